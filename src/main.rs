@@ -1,0 +1,5 @@
+//! The `jam` binary: a thin shell over [`jam::cli`].
+
+fn main() -> std::process::ExitCode {
+    jam::cli::main()
+}

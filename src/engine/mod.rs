@@ -6,3 +6,4 @@
 //! May not touch: the language, the criteria, the outputs. It knows nothing of `.jam` files.
 
 pub mod record;
+pub mod sample;

@@ -5,6 +5,16 @@
 //! packings. May not touch: the integrator or contact store (the engine builds its state from a
 //! [`Packing`]).
 
+pub mod cell_list;
+pub mod error;
+pub mod generate;
+pub mod overlap;
+pub mod psd;
+
+pub use error::SampleError;
+pub use generate::{generate, generate_with_stats, GenerationStats};
+pub use psd::Psd;
+
 use crate::math::{Matrix, Vector};
 use serde::{Deserialize, Serialize};
 

@@ -8,12 +8,16 @@
 pub mod cell_list;
 pub mod error;
 pub mod generate;
+pub mod lammps;
 pub mod overlap;
 pub mod psd;
+pub mod xyz;
 
 pub use error::SampleError;
 pub use generate::{generate, generate_with_stats, GenerationStats};
+pub use lammps::{format_lammps_data, parse_lammps_data, read_lammps_data, write_lammps_data};
 pub use psd::Psd;
+pub use xyz::{format_xyz, write_xyz};
 
 use crate::math::{Matrix, Vector};
 use serde::{Deserialize, Serialize};

@@ -137,7 +137,8 @@ impl Psd {
     /// Parse the text of a sieve-table CSV (see [`Psd::from_table_csv`]); `source` names it in
     /// errors.
     pub fn parse_table_csv(text: &str, source: &str) -> Result<Psd, SampleError> {
-        let mut scale_to_m: Option<f64> = None;
+        // Units per metre (divide, so that 0.18 mm reads as exactly the double nearest 1.8e-4 m).
+        let mut units_per_m: Option<f64> = None;
         let mut rows = Vec::new();
         let mut last_line = 0;
         for (k, raw) in text.lines().enumerate() {
@@ -158,11 +159,11 @@ impl Psd {
                     ),
                 ));
             }
-            match scale_to_m {
+            match units_per_m {
                 None => {
                     let unit = match cols[0].to_ascii_lowercase().as_str() {
-                        "diameter_mm" => 1e-3,
-                        "diameter_um" | "diameter_µm" => 1e-6,
+                        "diameter_mm" => 1e3,
+                        "diameter_um" | "diameter_µm" => 1e6,
                         "diameter_m" => 1.0,
                         other => {
                             return Err(SampleError::parse(
@@ -184,7 +185,7 @@ impl Psd {
                             ),
                         ));
                     }
-                    scale_to_m = Some(unit);
+                    units_per_m = Some(unit);
                 }
                 Some(unit) => {
                     let num = |s: &str, what: &str| -> Result<f64, SampleError> {
@@ -196,7 +197,7 @@ impl Psd {
                             )
                         })
                     };
-                    let d = num(cols[0], "diameter")? * unit;
+                    let d = num(cols[0], "diameter")? / unit;
                     let p = num(cols[1], "percent passing")?;
                     rows.push((d, p));
                     // Check as we go so that the error names the offending line.
@@ -206,7 +207,7 @@ impl Psd {
                 }
             }
         }
-        if scale_to_m.is_none() {
+        if units_per_m.is_none() {
             return Err(SampleError::parse(
                 source,
                 last_line.max(1),

@@ -97,6 +97,66 @@ fn tilted_box_maps_to_h_and_wraps_through_the_tilt() {
     assert!(s.iter().all(|&c| (0.0..1.0).contains(&c)));
 }
 
+/// Written by the Debian LAMMPS (29 Sep 2021) `write_data` after 500 steps of a compressed,
+/// sheared (xy) cell of 6 spheres; LAMMPS printed `phi=0.050328576093977298 xy=0.00052000000000000006
+/// lx=0.00396` for it (bench/lammps: hand-placed input, `fix deform ... remap x`).
+const REAL_LAMMPS_WRITE_DATA: &str = "\
+LAMMPS data file via write_data, version 29 Sep 2021, timestep = 500
+
+6 atoms
+1 atom types
+
+2e-05 0.00398 xlo xhi
+2e-05 0.00398 ylo yhi
+2e-05 0.00398 zlo zhi
+0.0005200000000000001 0 0 xy xz yz
+
+Atoms # sphere
+
+1 1 0.001 2650 0.0005678736624781552 0.0005149999999999998 0.0005398743312391056 0 0 0
+2 1 0.001 2650 0.002102932100880429 0.0005145026750436335 0.0005398743312391056 0 0 0
+3 1 0.0008 2650 0.0008753655392825493 0.0019990053500873696 0.0010348743312390489 0 0 0
+4 1 0.0012 2650 0.0028076739776846673 0.002196508025130949 0.0029158743312391548 0 0 0
+5 1 0.001 2650 0.00375498241608699 0.0031860107001745294 0.0002428743312390917 0 0 0
+6 1 0.0009000000000000001 2650 0.0015236658544891086 0.002492513375218107 0.003311874331239157 0 0 0
+
+Velocities
+
+1 0.01 0 0.005 0 0 0
+2 0.02 -0.02 0.005 0 0 0
+3 0.03 -0.04 0.005 0 0 0
+4 0.04 -0.06 0.005 0 0 0
+5 0.05 -0.08 0.005 0 0 0
+6 0.06 -0.1 0.005 0 0 0
+";
+
+#[test]
+fn reads_what_lammps_write_data_wrote() {
+    let p = parse_lammps_data(REAL_LAMMPS_WRITE_DATA, "lammps-2021.data").unwrap();
+    assert_eq!(p.radii.len(), 6);
+    let h = Matrix::new(0.00396, 0.00052, 0.0, 0.0, 0.00396, 0.0, 0.0, 0.0, 0.00396);
+    assert!((p.cell - h).abs().max() < 1e-18, "{}", p.cell);
+    // LAMMPS's own solid fraction of the same state.
+    assert!((p.solid_fraction() / 0.050_328_576_093_977_3 - 1.0).abs() < 1e-14);
+    assert_eq!(p.radii[3], 0.0006);
+    assert_eq!(
+        p.velocities.as_ref().unwrap()[5],
+        Vector::new(0.06, -0.1, 0.005)
+    );
+    // Positions relative to the origin (2e-5, 2e-5, 2e-5), inside the tilted cell.
+    let h_inv = p.cell.try_inverse().unwrap();
+    for x in &p.positions {
+        let s = h_inv * x;
+        assert!(s.iter().all(|&c| (0.0..1.0).contains(&c)), "{s}");
+    }
+    let x0 = Vector::new(
+        0.0005678736624781552,
+        0.0005149999999999998,
+        0.0005398743312391056,
+    ) - Vector::new(2e-5, 2e-5, 2e-5);
+    assert!((p.positions[0] - x0).norm() < 1e-19);
+}
+
 fn bits(p: &Packing) -> Vec<u64> {
     let mut b: Vec<u64> = p.cell.iter().map(|v| v.to_bits()).collect();
     for x in &p.positions {
@@ -234,4 +294,38 @@ fn extended_xyz_has_the_ovito_header_and_one_line_per_particle() {
     write_xyz(&p, &dir.join("p.xyz")).unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("p.xyz")).unwrap(), text);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Bench helper (ignored): writes a Toyoura packing for the LAMMPS bench (`bench/lammps/run-small.sh`).
+/// `JAM_BENCH_DATA=path JAM_BENCH_N=2000 cargo test --test sample_lammps write_bench_packing -- --ignored`
+#[test]
+#[ignore]
+fn write_bench_packing() {
+    let path = std::env::var("JAM_BENCH_DATA").expect("set JAM_BENCH_DATA to the output path");
+    let n: usize = std::env::var("JAM_BENCH_N")
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(2000);
+    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/data/toyoura_psd.csv"
+    )))
+    .unwrap();
+    let p = generate(n, &psd, 2650.0, 0.5, 1).unwrap();
+    write_lammps_data(&p, std::path::Path::new(&path)).unwrap();
+    assert_eq!(read_lammps_data(std::path::Path::new(&path)).unwrap(), p);
+}
+
+/// Bench helper (ignored): reads back what LAMMPS `write_data` wrote (`JAM_BENCH_READ=path`), prints φ.
+#[test]
+#[ignore]
+fn read_lammps_output() {
+    let path = std::env::var("JAM_BENCH_READ").expect("set JAM_BENCH_READ to a LAMMPS data file");
+    let p = read_lammps_data(std::path::Path::new(&path)).unwrap();
+    assert!(!p.radii.is_empty() && p.solid_fraction() > 0.0 && p.solid_fraction() < 0.74);
+    println!(
+        "jam read {} atoms, phi = {:.6}, velocities: {}",
+        p.radii.len(),
+        p.solid_fraction(),
+        p.velocities.is_some()
+    );
 }

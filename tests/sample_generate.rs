@@ -112,3 +112,19 @@ fn a_phi0_beyond_jamming_is_a_clear_error() {
     let msg = e.to_string();
     assert!(msg.contains("lower phi0"), "{msg}");
 }
+
+#[test]
+fn a_dilute_phi0_needs_insertion_only() {
+    let psd = Psd::Uniform {
+        dmin_m: 1e-4,
+        dmax_m: 2e-4,
+    };
+    let (p, stats) = generate_with_stats(500, &psd, 1000.0, 0.1, 8).unwrap();
+    assert_eq!(stats.growth_steps, 0);
+    assert_eq!(stats.fire_iterations, 0);
+    assert!((p.solid_fraction() - 0.1).abs() < 1e-12);
+    assert!(min_gap_brute_force_m(&p) > 0.0);
+    assert!(p.check().is_ok());
+    // Largest first.
+    assert!(p.radii.windows(2).all(|w| w[0] >= w[1]));
+}

@@ -329,3 +329,36 @@ fn read_lammps_output() {
         p.velocities.is_some()
     );
 }
+
+mod round_trip_property {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Any packing in any LAMMPS-representable (upper-triangular) cell survives
+        /// write → read bit for bit.
+        #[test]
+        fn any_packing_round_trips(
+            diag in prop::array::uniform3(1e-6f64..10.0),
+            tilt in prop::array::uniform3(-0.5f64..0.5),
+            pts in prop::collection::vec((prop::array::uniform3(0.0f64..1.0), 1e-9f64..1e-2, 1.0f64..1e4), 1..40),
+            with_v in any::<bool>(),
+        ) {
+            let cell = Matrix::new(
+                diag[0], tilt[0] * diag[1], tilt[1] * diag[2],
+                0.0, diag[1], tilt[2] * diag[2],
+                0.0, 0.0, diag[2],
+            );
+            let p = Packing {
+                cell,
+                positions: pts.iter().map(|(s, _, _)| cell * Vector::new(s[0], s[1], s[2])).collect(),
+                radii: pts.iter().map(|(_, r, _)| *r).collect(),
+                density_kg_per_m3: pts.iter().map(|(_, _, d)| *d).collect(),
+                velocities: with_v.then(|| pts.iter().map(|(s, r, _)| Vector::new(s[0] - 0.5, *r, -s[2])).collect()),
+            };
+            let q = parse_lammps_data(&format_lammps_data(&p).unwrap(), "prop.data").unwrap();
+            prop_assert_eq!(bits(&p), bits(&q));
+        }
+    }
+}

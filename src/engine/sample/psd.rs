@@ -22,13 +22,14 @@
 use super::error::SampleError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Truncation of the lognormal distribution, in standard deviations of ln d on each side.
 pub const LOGNORMAL_TRUNCATION_SIGMAS: f64 = 3.0;
 
 /// A particle size distribution. Diameters in metres.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Psd {
     /// All particles of diameter `d_m`.
     Mono {

@@ -101,6 +101,7 @@ fn every_psd_form_generates_at_phi0_half() {
         let p = generate(400, &psd, 2650.0, 0.5, 2).unwrap();
         assert!((p.solid_fraction() - 0.5).abs() < 1e-12, "{psd:?}");
         assert!(min_gap_brute_force_m(&p) > 0.0, "{psd:?}");
+        assert_eq!(max_overlap_m(&p), 0.0, "{psd:?}");
         assert!(p.velocities.is_none());
     }
 }

@@ -156,8 +156,7 @@ pub fn generate_with_stats(
         }
     }
 
-    // Exact rescale to φ0 and wrap into the cell.
-    let side_final = (volume_solid / phi0).cbrt();
+    // Exact rescale to φ0 (side_final = (Σ V_p / φ0)^⅓) and wrap into the cell.
     let c = side_final / side;
     let positions: Vec<Vector> = x
         .iter()

@@ -1,6 +1,7 @@
 //! Whole-tool tests of sample generation: solid fraction reached, no overlap (O(N) and O(N²)
 //! checks), determinism, the paper's Toyoura sample, and equal spheres up to φ0 = 0.6.
 
+use jam::engine::sample::cell_list;
 use jam::engine::sample::overlap::{max_overlap_m, min_gap_brute_force_m};
 use jam::engine::sample::{generate, generate_with_stats, Psd};
 use std::path::Path;
@@ -40,6 +41,34 @@ fn toyoura_20186_spheres_at_phi0_half_are_overlap_free() {
         rmax / rmin
     );
     assert!(seconds < 60.0, "took {seconds} s");
+
+    // The growth is isotropic, so the near-contact fabric ⟨n⊗n⟩ over pairs closer than 1 % of
+    // r_min must be I/3 up to sampling noise: for isotropic n, Var(n_x²) = 4/45, so a diagonal
+    // component has standard deviation 0.30/sqrt(pairs) (off-diagonal 0.26/sqrt(pairs)). Allow
+    // 5 of them (measured: 0.0036 for 16,257 pairs, 1.5 standard deviations).
+    let mut fabric = jam::math::Matrix::zeros();
+    let mut pairs = 0usize;
+    cell_list::for_each_pair_within(
+        &p.cell,
+        &p.positions,
+        2.0 * rmax + 0.01 * rmin,
+        |i, j, _, l| {
+            let gap = l.norm() - p.radii[i] - p.radii[j];
+            if gap < 0.01 * rmin {
+                let n = l.normalize();
+                fabric += n * n.transpose();
+                pairs += 1;
+            }
+        },
+    );
+    fabric /= pairs as f64;
+    let deviation = (fabric - jam::math::Matrix::identity() / 3.0).abs().max();
+    println!(
+        "near pairs {pairs} ({:.2} per particle), fabric deviation from I/3: {deviation:.4}",
+        2.0 * pairs as f64 / 20_186.0
+    );
+    assert!(pairs > 10_000);
+    assert!(deviation < 1.5 / (pairs as f64).sqrt(), "fabric {fabric}");
 }
 
 #[test]

@@ -138,8 +138,9 @@ impl Psd {
     /// Parse the text of a sieve-table CSV (see [`Psd::from_table_csv`]); `source` names it in
     /// errors.
     pub fn parse_table_csv(text: &str, source: &str) -> Result<Psd, SampleError> {
-        // Units per metre (divide, so that 0.18 mm reads as exactly the double nearest 1.8e-4 m).
-        let mut units_per_m: Option<f64> = None;
+        // Decimal exponent of the unit: the text `0.180` in mm is parsed as `0.180e-3`, so it
+        // becomes the double nearest to 1.8e-4 m (a multiplication would add a rounding).
+        let mut unit_exponent: Option<i32> = None;
         let mut rows = Vec::new();
         let mut last_line = 0;
         for (k, raw) in text.lines().enumerate() {
@@ -160,12 +161,12 @@ impl Psd {
                     ),
                 ));
             }
-            match units_per_m {
+            match unit_exponent {
                 None => {
                     let unit = match cols[0].to_ascii_lowercase().as_str() {
-                        "diameter_mm" => 1e3,
-                        "diameter_um" | "diameter_µm" => 1e6,
-                        "diameter_m" => 1.0,
+                        "diameter_mm" => -3,
+                        "diameter_um" | "diameter_µm" => -6,
+                        "diameter_m" => 0,
                         other => {
                             return Err(SampleError::parse(
                                 source,
@@ -186,7 +187,7 @@ impl Psd {
                             ),
                         ));
                     }
-                    units_per_m = Some(unit);
+                    unit_exponent = Some(unit);
                 }
                 Some(unit) => {
                     let num = |s: &str, what: &str| -> Result<f64, SampleError> {
@@ -198,7 +199,13 @@ impl Psd {
                             )
                         })
                     };
-                    let d = num(cols[0], "diameter")? / unit;
+                    num(cols[0], "diameter")?;
+                    // Shift the decimal exponent of the text itself (`1.5e2` → `1.5e-1`).
+                    let (mantissa, exponent) = match cols[0].split_once(['e', 'E']) {
+                        Some((m, e)) => (m, e.parse::<i32>().unwrap_or(0)),
+                        None => (cols[0], 0),
+                    };
+                    let d = num(&format!("{mantissa}e{}", exponent + unit), "diameter")?;
                     let p = num(cols[1], "percent passing")?;
                     rows.push((d, p));
                     // Check as we go so that the error names the offending line.
@@ -208,7 +215,7 @@ impl Psd {
                 }
             }
         }
-        if units_per_m.is_none() {
+        if unit_exponent.is_none() {
             return Err(SampleError::parse(
                 source,
                 last_line.max(1),
@@ -672,6 +679,17 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("end at 100 %"), "{e}");
+        let t = Psd::parse_table_csv(
+            "diameter_um,percent_passing_by_mass\n1e2,0\n180,100\n",
+            "j.csv",
+        )
+        .unwrap();
+        assert_eq!(
+            t,
+            Psd::Table {
+                rows: vec![(1e-4, 0.0), (1.8e-4, 100.0)]
+            }
+        );
         let e = Psd::parse_table_csv("size,percent\n0.1,0\n", "i.csv").unwrap_err();
         assert!(matches!(e, SampleError::Parse { line: 1, .. }), "{e}");
     }

@@ -4,6 +4,516 @@
 //! Owns: the cell, the particle arrays, the contact store, forces, the integrator, servos,
 //! checkpoints and the read-only [`record::Record`] it hands to the criteria.
 //! May not touch: the language, the criteria, the outputs. It knows nothing of `.jam` files.
+//!
+//! An [`Engine`] is built from a [`sample::Packing`], a [`material::Material`] and
+//! [`params::EngineParams`]; a stage sets a [`control::CellControl`] and calls
+//! [`Engine::step`], reading [`Engine::observables`] each step for its stop conditions and
+//! [`Engine::record`] at each record. See `docs/engine.md` for the laws and conventions.
 
+pub mod cell;
+pub mod checkpoint;
+pub mod contact;
+pub mod control;
+pub mod damping;
+pub mod error;
+pub mod integrator;
+pub mod material;
+pub mod neighbors;
+pub mod params;
+pub mod particles;
 pub mod record;
 pub mod sample;
+pub mod servo;
+pub mod stability;
+#[doc(hidden)]
+pub mod testing;
+
+use crate::math::{Matrix, Vector};
+use cell::Cell;
+use contact::linear_spring::LinearSpring;
+use contact::store::{ContactStore, ContactSums, ForceInputs};
+pub use control::{AxisControl, CellControl};
+pub use damping::Damping;
+pub use error::EngineError;
+pub use material::Material;
+use neighbors::Neighbors;
+pub use params::{EngineParams, TimeStep};
+use particles::Particles;
+use record::{ContactRecord, Record};
+use sample::Packing;
+use servo::{Deformation, ServoInputs};
+
+/// Cheap per-step observables for stop conditions (no allocation, no contact list).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observables {
+    /// Steps since the start of the run.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Solid fraction φ = Σ (4/3)π r³ / V.
+    pub phi: f64,
+    /// Contact (Love–Weber) stress σ (Pa), symmetric, compression positive.
+    pub stress_pa: Matrix,
+    /// Mean stress `p = tr σ / 3` (Pa).
+    pub p_pa: f64,
+    /// Deviator `q = σ_zz − (σ_xx + σ_yy)/2` (Pa).
+    pub q_pa: f64,
+    /// Compressive log strains `ε_a = −ln(H_aa/H_aa,0)` since the run start.
+    pub strains: [f64; 3],
+    /// Volumetric strain `ε_v = ε_x + ε_y + ε_z` = −ln(V/V_0) for a triangular H.
+    pub eps_v: f64,
+    /// Shear strain γ (xz) since the run start.
+    pub gamma: f64,
+    /// Number of touching contacts.
+    pub n_contacts: usize,
+    /// Kinetic energy of the fluctuations, translation + rotation (J).
+    pub e_kin_j: f64,
+    /// Elastic energy (J).
+    pub e_pot_j: f64,
+    /// Deviator target of a cyclic control (Pa), if one runs.
+    pub q_target_pa: Option<f64>,
+}
+
+/// The simulation state and its step.
+#[derive(Clone, Debug)]
+pub struct Engine {
+    cell: Cell,
+    particles: Particles,
+    store: ContactStore,
+    neighbors: Neighbors,
+    material: Material,
+    params: EngineParams,
+    control: CellControl,
+    control_start_s: f64,
+    deformation: Deformation,
+    dt_s: f64,
+    step: u64,
+    time_s: f64,
+    sums: ContactSums,
+    solid_volume_m3: f64,
+}
+
+impl Engine {
+    /// Builds the engine state from a packing: fractional coordinates, masses (density scaled),
+    /// the time step, the neighbour list and the initial forces. Errors on bad input, a cell
+    /// narrower than 4 largest diameters, or a time step too large for the stiffness.
+    pub fn new(
+        packing: &Packing,
+        material: Material,
+        params: EngineParams,
+    ) -> Result<Engine, EngineError> {
+        material.validate()?;
+        params.validate()?;
+        let n = packing.radii.len();
+        if n < 2 {
+            return Err(EngineError::InvalidInput(format!(
+                "a packing needs at least 2 particles, got {n}"
+            )));
+        }
+        if packing.positions.len() != n || packing.density_kg_per_m3.len() != n {
+            return Err(EngineError::InvalidInput(format!(
+                "packing arrays disagree: {} positions, {} radii, {} densities",
+                packing.positions.len(),
+                n,
+                packing.density_kg_per_m3.len()
+            )));
+        }
+        if let Some(v) = &packing.velocities {
+            if v.len() != n || v.iter().any(|x| x.iter().any(|c| !c.is_finite())) {
+                return Err(EngineError::InvalidInput(
+                    "packing velocities must be finite, one per particle".into(),
+                ));
+            }
+        }
+        for k in 0..n {
+            let (r, rho) = (packing.radii[k], packing.density_kg_per_m3[k]);
+            if !(r.is_finite() && r > 0.0) || !(rho.is_finite() && rho > 0.0) {
+                return Err(EngineError::InvalidInput(format!(
+                    "particle {k}: radius {r} m and density {rho} kg/m3 must be positive"
+                )));
+            }
+            if packing.positions[k].iter().any(|x| !x.is_finite()) {
+                return Err(EngineError::InvalidInput(format!(
+                    "particle {k} has a non-finite position"
+                )));
+            }
+        }
+        let cell = Cell::new(packing.cell)?;
+        let h_inv = cell.inverse();
+        let mut p = Particles::default();
+        for k in 0..n {
+            let r = packing.radii[k];
+            let m = params.density_scale * packing.density_kg_per_m3[k] * 4.0 / 3.0
+                * std::f64::consts::PI
+                * r
+                * r
+                * r;
+            p.s.push(h_inv * packing.positions[k]);
+            p.wraps.push([0; 3]);
+            p.v.push(
+                packing
+                    .velocities
+                    .as_ref()
+                    .map_or(Vector::zeros(), |v| v[k]),
+            );
+            p.w.push(Vector::zeros());
+            p.f.push(Vector::zeros());
+            p.t.push(Vector::zeros());
+            p.f_contact.push(Vector::zeros());
+            p.r.push(r);
+            p.m.push(m);
+            p.inv_m.push(1.0 / m);
+            p.inv_i.push(1.0 / (0.4 * m * r * r));
+            p.u_nonaffine.push(Vector::zeros());
+        }
+        let m_min = p.m.iter().cloned().fold(f64::INFINITY, f64::min);
+        let dt_s = params.resolve_time_step(m_min, material.kn_n_per_m)?;
+        let d_max = 2.0 * p.r.iter().cloned().fold(0.0, f64::max);
+        let d_min = 2.0 * p.r.iter().cloned().fold(f64::INFINITY, f64::min);
+        cell.check_size(d_max)?;
+        let solid_volume_m3 =
+            p.r.iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+                .sum();
+        let mut e = Engine {
+            cell,
+            particles: p,
+            store: ContactStore::default(),
+            neighbors: Neighbors::new(params.skin_fraction * d_min, d_max),
+            material,
+            params,
+            control: CellControl::hold(),
+            control_start_s: 0.0,
+            deformation: Deformation {
+                factors: [1.0; 3],
+                l_xz_per_s: 0.0,
+                q_target_pa: None,
+            },
+            dt_s,
+            step: 0,
+            time_s: 0.0,
+            sums: ContactSums::default(),
+            solid_volume_m3,
+        };
+        e.neighbors
+            .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
+        e.compute_contact_forces();
+        // Forces at t = 0 for the first half kick (a zero-length kick).
+        integrator::assemble_and_kick(
+            &mut e.particles,
+            &e.store,
+            &e.params.damping,
+            e.material.kn_n_per_m,
+            0.0,
+        );
+        e.choose_deformation();
+        Ok(e)
+    }
+
+    /// One time step, as a list of phases (velocity Verlet around the force evaluation).
+    pub fn step(&mut self) -> Result<(), EngineError> {
+        let dt = self.dt_s;
+        // Integrate (first half): kick with the last forces, drift s by H⁻¹ v' Δt.
+        integrator::kick_drift(&mut self.particles, &self.cell.inverse(), dt);
+        // Deform the cell with the rate the servos chose: H ← (I + Δt L) H.
+        self.cell
+            .deform(self.deformation.factors, self.deformation.l_xz_per_s, dt);
+        self.cell.check_size(self.neighbors.d_max_m)?;
+        // Neighbours: rebuild the Verlet list if a pair may have come within reach.
+        self.neighbors
+            .update(&mut self.particles, &self.cell, &mut self.store)?;
+        // Contact forces, in parallel into the store, reductions in fixed order.
+        self.compute_contact_forces();
+        // Integrate (second half): per-particle sums in fixed order, damping, kick.
+        integrator::assemble_and_kick(
+            &mut self.particles,
+            &self.store,
+            &self.params.damping,
+            self.material.kn_n_per_m,
+            dt,
+        );
+        self.step += 1;
+        self.time_s += dt;
+        // Servo: choose the deformation of the next step from the new stress.
+        self.choose_deformation();
+        // Checks.
+        stability::check(&self.particles, self.sums.max_overlap_ratio, self.step)
+    }
+
+    /// Runs `n` steps, stopping at the first error.
+    pub fn run(&mut self, n: u64) -> Result<(), EngineError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn compute_contact_forces(&mut self) {
+        let inp = ForceInputs {
+            particles: &self.particles,
+            h: &self.cell.h,
+            l: &self.cell.l,
+            law: LinearSpring {
+                kn_n_per_m: self.material.kn_n_per_m,
+                ks_n_per_m: self.material.ks_n_per_m,
+                friction: self.material.friction,
+            },
+            damping: self.params.damping,
+            dt_s: self.dt_s,
+        };
+        self.sums = self.store.compute_forces(&inp);
+    }
+
+    fn choose_deformation(&mut self) {
+        let inp = ServoInputs {
+            stress_pa: self.stress_contact_pa(),
+            stiffness_pa: servo::stress::stiffness_pa(self.sums.kn_l2, self.cell.volume_m3()),
+            h: self.cell.h,
+            dt_s: self.dt_s,
+            control_time_s: self.time_s - self.control_start_s,
+            gain: self.params.servo_gain,
+        };
+        self.deformation = servo::deformation(&self.control, &inp);
+    }
+
+    /// Sets the cell control of the next steps (a new stage); a cyclic target starts at t = 0.
+    pub fn set_control(&mut self, control: CellControl) -> Result<(), EngineError> {
+        control.validate()?;
+        self.control = control;
+        self.control_start_s = self.time_s;
+        self.choose_deformation();
+        Ok(())
+    }
+
+    /// The current cell control.
+    pub fn control(&self) -> &CellControl {
+        &self.control
+    }
+
+    /// Changes the damping forms (e.g. for a `relax` stage).
+    pub fn set_damping(&mut self, damping: Damping) -> Result<(), EngineError> {
+        damping.validate()?;
+        self.params.damping = damping;
+        Ok(())
+    }
+
+    /// Changes the friction coefficient μ (histories above the new limit are capped at the
+    /// next step).
+    pub fn set_friction(&mut self, friction: f64) -> Result<(), EngineError> {
+        let m = Material {
+            friction,
+            ..self.material
+        };
+        m.validate()?;
+        self.material = m;
+        Ok(())
+    }
+
+    /// Sets all fluctuating velocities and spins to zero.
+    pub fn zero_velocities(&mut self) {
+        self.particles
+            .v
+            .iter_mut()
+            .for_each(|v| *v = Vector::zeros());
+        self.particles
+            .w
+            .iter_mut()
+            .for_each(|w| *w = Vector::zeros());
+    }
+
+    /// Restarts the strain origin: the current cell becomes the run-start cell.
+    pub fn reset_strain_origin(&mut self) {
+        self.cell.h_run_start = self.cell.h;
+    }
+
+    /// Time step Δt (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Steps so far.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Number of particles.
+    pub fn n_particles(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Cell matrix H (m).
+    pub fn cell(&self) -> &Matrix {
+        &self.cell.h
+    }
+
+    /// Velocity gradient L of the last step (1/s).
+    pub fn velocity_gradient(&self) -> &Matrix {
+        &self.cell.l
+    }
+
+    /// Material in force.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// Parameters in force.
+    pub fn params(&self) -> &EngineParams {
+        &self.params
+    }
+
+    /// How many times the neighbour list was built.
+    pub fn neighbor_builds(&self) -> u64 {
+        self.neighbors.builds
+    }
+
+    /// Solid fraction φ.
+    pub fn solid_fraction(&self) -> f64 {
+        self.solid_volume_m3 / self.cell.volume_m3()
+    }
+
+    /// Love–Weber contact stress `σ = (1/V) Σ_c f^c ⊗ l^c`, symmetrised, compression positive
+    /// (Pa), of the elastic contact forces.
+    pub fn stress_contact_pa(&self) -> Matrix {
+        let s = self.sums.fl / self.cell.volume_m3();
+        (s + s.transpose()) * 0.5
+    }
+
+    /// `(1/V) Σ_c f^c ⊗ l^c` before symmetrisation (Pa). Its antisymmetric part is the sum of
+    /// the contact torques per volume, zero in rotational equilibrium.
+    pub fn stress_contact_unsymmetrised_pa(&self) -> Matrix {
+        self.sums.fl / self.cell.volume_m3()
+    }
+
+    /// Kinetic energy of the fluctuations `Σ ½ m v'² + ½ I ω²` (J), summed in index order.
+    pub fn kinetic_energy_j(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .map(|k| {
+                0.5 * p.m[k] * p.v[k].norm_squared() + 0.5 * p.inertia(k) * p.w[k].norm_squared()
+            })
+            .sum()
+    }
+
+    /// Elastic energy of the contacts (J).
+    pub fn potential_energy_j(&self) -> f64 {
+        self.sums.e_pot_j
+    }
+
+    /// The cheap observables of the current step.
+    pub fn observables(&self) -> Observables {
+        let s = self.stress_contact_pa();
+        let strains = self.cell.strains();
+        Observables {
+            step: self.step,
+            time_s: self.time_s,
+            phi: self.solid_fraction(),
+            stress_pa: s,
+            p_pa: s.trace() / 3.0,
+            q_pa: s[(2, 2)] - 0.5 * (s[(0, 0)] + s[(1, 1)]),
+            strains,
+            eps_v: strains.iter().sum(),
+            gamma: self.cell.shear_strain(),
+            n_contacts: self.sums.n_touching,
+            e_kin_j: self.kinetic_energy_j(),
+            e_pot_j: self.sums.e_pot_j,
+            q_target_pa: self.deformation.q_target_pa,
+        }
+    }
+
+    /// A read-only snapshot of the whole state (allocates; never changes the state).
+    pub fn record(&self) -> Record {
+        let p = &self.particles;
+        let h = self.cell.h;
+        let v = self.cell.volume_m3();
+        let n = p.len();
+        let floors: Vec<[i32; 3]> =
+            p.s.iter()
+                .map(|s| [0, 1, 2].map(|a| s[a].floor() as i32))
+                .collect();
+        let positions = (0..n)
+            .map(|k| {
+                let f = floors[k];
+                h * (p.s[k] - Vector::new(f[0] as f64, f[1] as f64, f[2] as f64))
+            })
+            .collect();
+        let wraps = (0..n)
+            .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a]))
+            .collect();
+        let contacts = self
+            .store
+            .contacts
+            .iter()
+            .filter(|c| c.touching())
+            .map(|c| {
+                let (fi, fj) = (floors[c.i as usize], floors[c.j as usize]);
+                let d = c.branch.norm();
+                let normal = c.branch * (c.fn_elastic / d);
+                ContactRecord {
+                    i: c.i,
+                    j: c.j,
+                    image: [0, 1, 2].map(|a| c.image[a] + fj[a] - fi[a]),
+                    branch: c.branch,
+                    overlap_m: c.overlap_m,
+                    normal_force_n: c.fn_elastic,
+                    tangential_force: c.ft,
+                    force: normal + c.ft,
+                    sliding: c.sliding,
+                }
+            })
+            .collect();
+        let mut stress_kinetic = Matrix::zeros();
+        for k in 0..n {
+            stress_kinetic += p.v[k] * p.v[k].transpose() * p.m[k];
+        }
+        Record {
+            step: self.step,
+            time_s: self.time_s,
+            cell: h,
+            cell_at_run_start: self.cell.h_run_start,
+            velocity_gradient: self.cell.l,
+            positions,
+            wraps,
+            velocities: p.v.clone(),
+            spins: p.w.clone(),
+            radii: p.r.clone(),
+            masses: p.m.clone(),
+            contact_force: p.f_contact.clone(),
+            nonaffine_displacement: p.u_nonaffine.clone(),
+            contacts,
+            stress_contact: self.stress_contact_pa(),
+            stress_kinetic: stress_kinetic / v,
+            e_kin: self.kinetic_energy_j(),
+            e_pot: self.sums.e_pot_j,
+            kn_n_per_m: self.material.kn_n_per_m,
+            ks_n_per_m: self.material.ks_n_per_m,
+            friction: self.material.friction,
+            density_scale: self.params.density_scale,
+        }
+    }
+
+    /// The current state as a packing (wrapped positions, velocities), e.g. to hand a
+    /// prepared sample to another run. Material densities are recovered from the masses.
+    pub fn to_packing(&self) -> Packing {
+        let p = &self.particles;
+        let r = self.record();
+        Packing {
+            cell: self.cell.h,
+            positions: r.positions,
+            radii: p.r.clone(),
+            density_kg_per_m3: (0..p.len())
+                .map(|k| {
+                    p.m[k]
+                        / (self.params.density_scale * 4.0 / 3.0
+                            * std::f64::consts::PI
+                            * p.r[k].powi(3))
+                })
+                .collect(),
+            velocities: Some(p.v.clone()),
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! Contacts: the contact law and the store that keeps every pair with its history.
+
+pub mod linear_spring;
+pub mod store;

@@ -1,0 +1,283 @@
+//! The contact store: every candidate pair of the Verlet list as one flat, sorted array, each
+//! entry carrying its tangential spring history and the forces of the current step.
+//!
+//! The entries are sorted by `(i, j)` with `i < j`; each pair has exactly one image within
+//! reach (the cell is at least 4 largest diameters wide), stored with it. When the neighbour
+//! list is rebuilt, the new sorted list is merged with the old one and the history of every
+//! pair present in both is carried over. A per-particle adjacency (CSR, contacts in ascending
+//! order) lets each particle sum its forces in a fixed order, so the sums are bit-identical
+//! whatever the number of threads.
+//!
+//! Owns: pairs, history, per-contact forces, the contact reductions (stress, energy, servo
+//! stiffness). May not touch: particle state (it only reads it).
+
+use super::linear_spring::LinearSpring;
+use crate::engine::damping::Damping;
+use crate::engine::particles::Particles;
+use crate::math::{Image, Matrix, Vector};
+use rayon::prelude::*;
+
+/// Contacts are processed in chunks of this many; partial sums are combined in chunk order.
+pub const CHUNK: usize = 2048;
+
+/// One candidate pair and, if touching, its contact.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Contact {
+    /// First particle, `i < j`.
+    pub i: u32,
+    /// Second particle.
+    pub j: u32,
+    /// Image shift of j in cell vectors, relative to the unwrapped fractional coordinates of
+    /// the last neighbour build.
+    pub image: Image,
+    /// Tangential spring history: elastic tangential force on j (N).
+    pub ft: Vector,
+    /// Elastic normal force `k_n δ` (N), 0 if not touching.
+    pub fn_elastic: f64,
+    /// Normal dashpot force on j (N).
+    pub f_viscous: Vector,
+    /// Branch vector `l = x_j + H image − x_i` (m).
+    pub branch: Vector,
+    /// Overlap `δ = r_i + r_j − |l|` (m), negative when apart.
+    pub overlap_m: f64,
+    /// On the Coulomb limit.
+    pub sliding: bool,
+}
+
+impl Contact {
+    /// Whether the two spheres overlap.
+    #[inline]
+    pub fn touching(&self) -> bool {
+        self.overlap_m > 0.0
+    }
+
+    /// Elastic force on j (N): `f_n n̂ + f_t`.
+    #[inline]
+    pub fn elastic_force(&self) -> Vector {
+        let d = self.branch.norm();
+        if d > 0.0 && self.touching() {
+            self.branch * (self.fn_elastic / d) + self.ft
+        } else {
+            Vector::zeros()
+        }
+    }
+}
+
+/// Sums over a chunk of contacts, combined in chunk order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSums {
+    /// `Σ f ⊗ l` of the elastic forces (N m), not divided by V, not symmetrised.
+    pub fl: Matrix,
+    /// Elastic energy `Σ f_n²/2k_n + |f_t|²/2k_s` (J).
+    pub e_pot_j: f64,
+    /// Number of touching contacts.
+    pub n_touching: usize,
+    /// `Σ k_n |l|²` over touching contacts (N m), for the servo stiffness.
+    pub kn_l2: f64,
+    /// Largest `δ / min(r_i, r_j)`.
+    pub max_overlap_ratio: f64,
+}
+
+impl Default for ContactSums {
+    fn default() -> Self {
+        ContactSums {
+            fl: Matrix::zeros(),
+            e_pot_j: 0.0,
+            n_touching: 0,
+            kn_l2: 0.0,
+            max_overlap_ratio: 0.0,
+        }
+    }
+}
+
+impl ContactSums {
+    fn add(&mut self, o: &ContactSums) {
+        self.fl += o.fl;
+        self.e_pot_j += o.e_pot_j;
+        self.n_touching += o.n_touching;
+        self.kn_l2 += o.kn_l2;
+        self.max_overlap_ratio = self.max_overlap_ratio.max(o.max_overlap_ratio);
+    }
+}
+
+/// The read-only inputs of the force pass.
+pub struct ForceInputs<'a> {
+    /// Particle state.
+    pub particles: &'a Particles,
+    /// Cell matrix H.
+    pub h: &'a Matrix,
+    /// Velocity gradient L of the last deformation step.
+    pub l: &'a Matrix,
+    /// Contact law.
+    pub law: LinearSpring,
+    /// Damping forms (for the dashpot).
+    pub damping: Damping,
+    /// Time step (s).
+    pub dt_s: f64,
+}
+
+/// The flat contact store with its per-particle adjacency.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactStore {
+    /// All candidate pairs, sorted by `(i, j)`.
+    pub contacts: Vec<Contact>,
+    /// CSR offsets: particle k's entries are `adjacency[start[k]..start[k+1]]`.
+    pub adjacency_start: Vec<u32>,
+    /// Contact index `<< 1`, low bit set when the particle is the contact's j.
+    pub adjacency: Vec<u32>,
+    partials: Vec<ContactSums>,
+}
+
+impl ContactStore {
+    /// Replaces the pairs by `new_pairs` (sorted by `(i, j)`), carrying the tangential history
+    /// of every pair present before: a merge of two sorted lists.
+    pub fn merge(&mut self, new_pairs: &[(u32, u32, Image)], scratch: &mut Vec<Contact>, n: usize) {
+        scratch.clear();
+        let old = &self.contacts;
+        let mut k = 0;
+        for &(i, j, image) in new_pairs {
+            while k < old.len() && (old[k].i, old[k].j) < (i, j) {
+                k += 1;
+            }
+            let mut c = Contact {
+                i,
+                j,
+                image,
+                ..Contact::default()
+            };
+            if k < old.len() && (old[k].i, old[k].j) == (i, j) {
+                let o = &old[k];
+                c.ft = o.ft;
+                c.fn_elastic = o.fn_elastic;
+                c.f_viscous = o.f_viscous;
+                c.branch = o.branch;
+                c.overlap_m = o.overlap_m;
+                c.sliding = o.sliding;
+            }
+            scratch.push(c);
+        }
+        std::mem::swap(&mut self.contacts, scratch);
+        self.build_adjacency(n);
+    }
+
+    /// Rebuilds the CSR adjacency from the sorted contacts.
+    pub fn build_adjacency(&mut self, n: usize) {
+        self.adjacency_start.clear();
+        self.adjacency_start.resize(n + 1, 0);
+        for c in &self.contacts {
+            self.adjacency_start[c.i as usize + 1] += 1;
+            self.adjacency_start[c.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.adjacency_start[k + 1] += self.adjacency_start[k];
+        }
+        self.adjacency.clear();
+        self.adjacency
+            .resize(self.adjacency_start[n] as usize, u32::MAX);
+        let mut fill: Vec<u32> = self.adjacency_start[..n].to_vec();
+        // Contacts ascend, so each particle's list ascends too.
+        for (idx, c) in self.contacts.iter().enumerate() {
+            let a = &mut fill[c.i as usize];
+            self.adjacency[*a as usize] = (idx as u32) << 1;
+            *a += 1;
+            let b = &mut fill[c.j as usize];
+            self.adjacency[*b as usize] = ((idx as u32) << 1) | 1;
+            *b += 1;
+        }
+    }
+
+    /// Computes every contact's force from the current state, in parallel over fixed chunks,
+    /// and returns the sums combined in chunk order (deterministic).
+    pub fn compute_forces(&mut self, inp: &ForceInputs<'_>) -> ContactSums {
+        let p = inp.particles;
+        self.contacts
+            .par_chunks_mut(CHUNK)
+            .map(|chunk| {
+                let mut sums = ContactSums::default();
+                for c in chunk.iter_mut() {
+                    evaluate(c, inp, p, &mut sums);
+                }
+                sums
+            })
+            .collect_into_vec(&mut self.partials);
+        let mut total = ContactSums::default();
+        for s in &self.partials {
+            total.add(s);
+        }
+        total
+    }
+
+    /// Number of touching contacts.
+    pub fn n_touching(&self) -> usize {
+        self.contacts.iter().filter(|c| c.touching()).count()
+    }
+}
+
+/// One contact: geometry, relative velocity (with the affine part `L l`), the law, the sums.
+#[inline]
+fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, p: &Particles, sums: &mut ContactSums) {
+    let (i, j) = (c.i as usize, c.j as usize);
+    let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
+    let l = inp.h * (p.s[j] + img - p.s[i]);
+    let dist = l.norm();
+    let (ri, rj) = (p.r[i], p.r[j]);
+    let overlap = ri + rj - dist;
+    c.branch = l;
+    c.overlap_m = overlap;
+    if overlap <= 0.0 || dist == 0.0 {
+        c.ft = Vector::zeros();
+        c.fn_elastic = 0.0;
+        c.f_viscous = Vector::zeros();
+        c.sliding = false;
+        return;
+    }
+    let n = l / dist;
+    // NOTE: the affine relative velocity L·l across the branch vector (image shift included)
+    // enters the tangential spring and the dashpot; without it both are wrong under strain.
+    let v_rel = p.v[j] - p.v[i] + inp.l * l - (p.w[i] * ri + p.w[j] * rj).cross(&n);
+    let m_eff = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
+    let dashpot = inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m);
+    let f = inp.law.force(&n, overlap, &v_rel, &c.ft, dashpot, inp.dt_s);
+    c.ft = f.ft;
+    c.fn_elastic = f.fn_elastic;
+    c.f_viscous = f.f_viscous;
+    c.sliding = f.sliding;
+    let fe = n * f.fn_elastic + f.ft;
+    sums.fl += fe * l.transpose();
+    sums.e_pot_j += f.fn_elastic * f.fn_elastic / (2.0 * inp.law.kn_n_per_m);
+    if inp.law.ks_n_per_m > 0.0 {
+        sums.e_pot_j += f.ft.norm_squared() / (2.0 * inp.law.ks_n_per_m);
+    }
+    sums.n_touching += 1;
+    sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
+    sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / ri.min(rj));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merge_carries_history_of_surviving_pairs_only() {
+        let mut store = ContactStore::default();
+        store.merge(
+            &[(0, 1, [0; 3]), (0, 2, [0; 3]), (1, 2, [0; 3])],
+            &mut Vec::new(),
+            3,
+        );
+        store.contacts[0].ft = Vector::new(1.0, 0.0, 0.0);
+        store.contacts[2].ft = Vector::new(0.0, 2.0, 0.0);
+        store.merge(
+            &[(0, 1, [0; 3]), (1, 2, [1, 0, 0]), (1, 3, [0; 3])],
+            &mut Vec::new(),
+            4,
+        );
+        assert_eq!(store.contacts[0].ft, Vector::new(1.0, 0.0, 0.0));
+        assert_eq!(store.contacts[1].ft, Vector::new(0.0, 2.0, 0.0));
+        assert_eq!(store.contacts[1].image, [1, 0, 0]);
+        assert_eq!(store.contacts[2].ft, Vector::zeros());
+        // Particle 1 sits in all three contacts, as j of the first and i of the others.
+        let s = store.adjacency_start[1] as usize;
+        assert_eq!(&store.adjacency[s..s + 3], &[1, 2, 4]);
+    }
+}

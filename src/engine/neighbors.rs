@@ -1,0 +1,239 @@
+//! Neighbour search: a cell list binned in fractional coordinates, feeding a Verlet list with a
+//! skin, rebuilt only when some pair could have come within reach.
+//!
+//! Rule. A pair (i, j) is listed when `|l| < r_i + r_j + skin` at the build. Between builds the
+//! change of a branch vector is `Δl = Δx_j − Δx_i + ΔH·image` with `Δx = H s − H_b s_b` (affine
+//! part included) and image components in {−1, 0, 1}; so the list is rebuilt as soon as
+//! `2 max_k |Δx_k| + Σ_c |ΔH e_c| > skin`, i.e. when the largest displacement since the build
+//! exceeds half the skin (plus the deformation of the image shifts).
+//!
+//! Binning in fractional coordinates is correct for tilted cells: a real distance d changes
+//! fractional coordinate a by at most `d / w_a` (w_a the perpendicular width), so with
+//! `n_a = ⌊w_a / cutoff⌋` bins per axis every pair within the cut-off `d_max + skin` lies in
+//! adjacent bins; and since the cut-off is below half of every width, the rounded fractional
+//! difference picks the one image within reach. Nothing depends on the size ratio beyond the
+//! cut-off using the largest diameter.
+//!
+//! Owns: the reference state of the last build, the bins, the build of the sorted pair list.
+//! May not touch: the contact history (it hands the new list to the store's merge).
+
+use super::cell::Cell;
+use super::contact::store::{Contact, ContactStore};
+use super::error::EngineError;
+use super::particles::Particles;
+use crate::math::{Image, Matrix, Vector};
+use rayon::prelude::*;
+
+/// Verlet list state.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Neighbors {
+    /// Skin (m).
+    pub skin_m: f64,
+    /// Largest diameter (m).
+    pub d_max_m: f64,
+    /// Fractional coordinates at the last build (wrapped).
+    pub s_ref: Vec<Vector>,
+    /// Cell matrix at the last build.
+    pub h_ref: Matrix,
+    /// Number of builds so far.
+    pub builds: u64,
+    bin_start: Vec<u32>,
+    bin_items: Vec<u32>,
+    bin_of: Vec<u32>,
+    pairs: Vec<(u32, u32, Image)>,
+    scratch: Vec<Contact>,
+}
+
+impl Neighbors {
+    /// An empty list (built at the first [`Neighbors::update`]).
+    pub fn new(skin_m: f64, d_max_m: f64) -> Neighbors {
+        Neighbors {
+            skin_m,
+            d_max_m,
+            builds: 0,
+            ..Neighbors::default()
+        }
+    }
+
+    /// Whether a pair could have come within reach since the last build.
+    pub fn needs_rebuild(&self, p: &Particles, cell: &Cell) -> bool {
+        if self.s_ref.len() != p.len() {
+            return true;
+        }
+        let h = cell.h;
+        let hb = self.h_ref;
+        let max_disp =
+            p.s.par_iter()
+                .zip(self.s_ref.par_iter())
+                .with_min_len(4096)
+                .map(|(s, sb)| (h * s - hb * sb).norm())
+                .reduce(|| 0.0, f64::max);
+        let dh = h - hb;
+        let image_term: f64 = (0..3).map(|c| dh.column(c).norm()).sum();
+        2.0 * max_disp + image_term > self.skin_m
+    }
+
+    /// Rebuilds the list if needed; returns whether it did.
+    pub fn update(
+        &mut self,
+        p: &mut Particles,
+        cell: &Cell,
+        store: &mut ContactStore,
+    ) -> Result<bool, EngineError> {
+        if !self.needs_rebuild(p, cell) {
+            return Ok(false);
+        }
+        self.rebuild(p, cell, store)?;
+        Ok(true)
+    }
+
+    /// Wraps the particles into the cell, bins them and builds the sorted pair list.
+    pub fn rebuild(
+        &mut self,
+        p: &mut Particles,
+        cell: &Cell,
+        store: &mut ContactStore,
+    ) -> Result<(), EngineError> {
+        cell.check_size(self.d_max_m)?;
+        let n = p.len();
+        // Wrap into [0, 1)³ and count the wraps.
+        for k in 0..n {
+            for a in 0..3 {
+                let fl = p.s[k][a].floor();
+                if fl != 0.0 {
+                    p.s[k][a] -= fl;
+                    if p.s[k][a] >= 1.0 {
+                        p.s[k][a] = 0.0;
+                    }
+                    p.wraps[k][a] += fl as i32;
+                }
+            }
+        }
+        let cutoff = self.d_max_m + self.skin_m;
+        let widths = cell.widths_m();
+        let nb: [usize; 3] = widths.map(|w| ((w / cutoff).floor() as usize).clamp(1, 1 << 10));
+        let n_bins = nb[0] * nb[1] * nb[2];
+        let bin_index = |s: &Vector| -> [usize; 3] {
+            [0, 1, 2].map(|a| ((s[a] * nb[a] as f64) as usize).min(nb[a] - 1))
+        };
+        // Counting sort of the particles into bins.
+        self.bin_of.clear();
+        self.bin_start.clear();
+        self.bin_start.resize(n_bins + 1, 0);
+        for k in 0..n {
+            let b = bin_index(&p.s[k]);
+            let id = (b[0] * nb[1] + b[1]) * nb[2] + b[2];
+            self.bin_of.push(id as u32);
+            self.bin_start[id + 1] += 1;
+        }
+        for b in 0..n_bins {
+            self.bin_start[b + 1] += self.bin_start[b];
+        }
+        self.bin_items.clear();
+        self.bin_items.resize(n, 0);
+        let mut fill: Vec<u32> = self.bin_start[..n_bins].to_vec();
+        for k in 0..n {
+            let b = self.bin_of[k] as usize;
+            self.bin_items[fill[b] as usize] = k as u32;
+            fill[b] += 1;
+        }
+        // Neighbouring bins along each axis, without duplicates when there are < 3 bins.
+        let offsets = |b: usize, m: usize| -> ([usize; 3], usize) {
+            match m {
+                1 => ([b, 0, 0], 1),
+                2 => ([b, 1 - b, 0], 2),
+                _ => ([(b + m - 1) % m, b, (b + 1) % m], 3),
+            }
+        };
+        self.pairs.clear();
+        let h = cell.h;
+        for i in 0..n {
+            let si = p.s[i];
+            let b = bin_index(&si);
+            let (ox, nx) = offsets(b[0], nb[0]);
+            let (oy, ny) = offsets(b[1], nb[1]);
+            let (oz, nz) = offsets(b[2], nb[2]);
+            let start = self.pairs.len();
+            for &bx in &ox[..nx] {
+                for &by in &oy[..ny] {
+                    for &bz in &oz[..nz] {
+                        let id = (bx * nb[1] + by) * nb[2] + bz;
+                        let lo = self.bin_start[id] as usize;
+                        let hi = self.bin_start[id + 1] as usize;
+                        for &jj in &self.bin_items[lo..hi] {
+                            let j = jj as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let ds = p.s[j] - si;
+                            let image: Image = [0, 1, 2].map(|a| -(ds[a].round()) as i32);
+                            let img =
+                                Vector::new(image[0] as f64, image[1] as f64, image[2] as f64);
+                            let l = h * (ds + img);
+                            let reach = p.r[i] + p.r[j] + self.skin_m;
+                            if l.norm_squared() < reach * reach {
+                                self.pairs.push((i as u32, jj, image));
+                            }
+                        }
+                    }
+                }
+            }
+            self.pairs[start..].sort_unstable_by_key(|q| q.1);
+        }
+        store.merge(&self.pairs, &mut self.scratch, n);
+        self.s_ref.clear();
+        self.s_ref.extend_from_slice(&p.s);
+        self.h_ref = h;
+        self.builds += 1;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Brute force over all pairs and all 27 images, in a tilted cell with size ratio 4.
+    #[test]
+    fn finds_exactly_the_brute_force_pairs_in_a_tilted_polydisperse_cell() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut h = Matrix::from_diagonal(&Vector::new(9.0, 8.5, 10.0));
+        h[(0, 2)] = 3.7; // tilted by simple shear
+        let cell = Cell::new(h).unwrap();
+        let n = 300;
+        let mut p = Particles::default();
+        for k in 0..n {
+            p.s.push(Vector::new(rng.gen(), rng.gen(), rng.gen()));
+            p.wraps.push([0; 3]);
+            p.r.push(if k % 10 == 0 { 1.0 } else { 0.25 });
+        }
+        let skin = 0.1;
+        let mut nb = Neighbors::new(skin, 2.0);
+        let mut store = ContactStore::default();
+        nb.rebuild(&mut p, &cell, &mut store).unwrap();
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                for ix in -1..=1 {
+                    for iy in -1..=1 {
+                        for iz in -1..=1 {
+                            let img = Vector::new(ix as f64, iy as f64, iz as f64);
+                            let l = h * (p.s[j] + img - p.s[i]);
+                            if l.norm() < p.r[i] + p.r[j] + skin {
+                                brute.push((i as u32, j as u32, [ix, iy, iz]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let listed: Vec<_> = store.contacts.iter().map(|c| (c.i, c.j, c.image)).collect();
+        assert!(
+            brute.len() > 100,
+            "test configuration too sparse: {}",
+            brute.len()
+        );
+        assert_eq!(listed, brute);
+    }
+}

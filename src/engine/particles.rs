@@ -1,0 +1,56 @@
+//! The particles as struct-of-arrays, one vector per attribute, one index per particle.
+//!
+//! Positions are fractional coordinates `s` (`x = H s`), so that the affine motion of every
+//! particle, and wrapping in a tilted cell, is carried exactly by the cell matrix H. Between two
+//! neighbour-list builds `s` is not wrapped (the list's image shifts stay valid); at each build
+//! it is wrapped back into `[0, 1)³` and the wrap counters are updated.
+//!
+//! Owns: per-particle state. May not touch: the cell or the contacts.
+
+use crate::math::{Image, Vector};
+
+/// Per-particle state (SI units).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    /// Fractional coordinates s (`x = H s`), unwrapped since the last neighbour build.
+    pub s: Vec<Vector>,
+    /// Wraps applied so far: the continuous position is `H (s + wraps)`.
+    pub wraps: Vec<Image>,
+    /// Velocity fluctuation v' about the affine field `L x` (m/s).
+    pub v: Vec<Vector>,
+    /// Angular velocity ω (rad/s).
+    pub w: Vec<Vector>,
+    /// Total force used by the integrator: contact + damping + drag (N).
+    pub f: Vec<Vector>,
+    /// Total torque (N m).
+    pub t: Vec<Vector>,
+    /// Resultant of the elastic contact forces only (N).
+    pub f_contact: Vec<Vector>,
+    /// Radius r (m).
+    pub r: Vec<f64>,
+    /// Mass m after density scaling (kg).
+    pub m: Vec<f64>,
+    /// 1/m (1/kg).
+    pub inv_m: Vec<f64>,
+    /// 1/I with `I = 2/5 m r²` (1/(kg m²)).
+    pub inv_i: Vec<f64>,
+    /// Non-affine displacement `∫ v' dt` since the run start (m).
+    pub u_nonaffine: Vec<Vector>,
+}
+
+impl Particles {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.r.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.r.is_empty()
+    }
+
+    /// Moment of inertia of particle k, `I = 2/5 m r²`.
+    pub fn inertia(&self, k: usize) -> f64 {
+        0.4 * self.m[k] * self.r[k] * self.r[k]
+    }
+}

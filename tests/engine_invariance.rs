@@ -1,0 +1,221 @@
+//! Symmetries of the engine: translation by a cell vector or any vector, relabelling,
+//! symmetric stress in equilibrium, a contact-free gas under homogeneous deformation,
+//! checkpoint round trips and thread-count independence, bit for bit where it must be.
+
+use jam::engine::sample::Packing;
+use jam::engine::testing::{compress_frictionless, random_gas};
+use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+use jam::math::{Matrix, Vector};
+
+const KN: f64 = 1.0e5;
+const D: f64 = 1.0e-3;
+
+fn frictional() -> Material {
+    Material {
+        kn_n_per_m: KN,
+        ks_n_per_m: 0.5 * KN,
+        friction: 0.3,
+    }
+}
+
+fn params(alpha: f64) -> EngineParams {
+    EngineParams {
+        time_step: TimeStep::Auto(0.1),
+        damping: Damping {
+            local_alpha: alpha,
+            ..Damping::default()
+        },
+        ..EngineParams::default()
+    }
+}
+
+fn dense(n: usize, seed: u64) -> Packing {
+    let gas = random_gas(n, 0.3, D, 0.2, 2650.0, seed).unwrap();
+    compress_frictionless(&gas, KN, 1e-3, 2e-5).unwrap()
+}
+
+/// A packing sheared with friction for `steps`, so contacts carry tangential history.
+fn sheared(p: &Packing, steps: u64) -> Engine {
+    let mut e = Engine::new(p, frictional(), params(0.2)).unwrap();
+    e.set_control(CellControl::simple_shear(1e-4 / e.dt_s()))
+        .unwrap();
+    e.run(steps).unwrap();
+    e
+}
+
+fn max_rel_diff(a: &[Vector], b: &[Vector]) -> f64 {
+    let scale = a.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm() / scale)
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn translation_and_relabelling_leave_forces_and_stress_unchanged() {
+    let p = dense(400, 1);
+    let base = sheared(&p, 300).record();
+    assert!(
+        base.contacts.len() > 600,
+        "{} contacts",
+        base.contacts.len()
+    );
+    assert!(base
+        .contacts
+        .iter()
+        .any(|c| c.tangential_force.norm() > 0.0));
+    // By a cell vector, and by an arbitrary vector.
+    let shifts = [
+        p.cell.column(0) + p.cell.column(2),
+        Vector::new(0.37, -0.21, 0.55) * p.cell[(0, 0)],
+    ];
+    for (k, shift) in shifts.iter().enumerate() {
+        let mut q = p.clone();
+        q.positions.iter_mut().for_each(|x| *x += shift);
+        let r = sheared(&q, 300).record();
+        let df = max_rel_diff(&base.contact_force, &r.contact_force);
+        let ds = (base.stress_contact - r.stress_contact).norm() / base.stress_contact.norm();
+        println!("shift {k}: force diff {df:.2e}, stress diff {ds:.2e}");
+        assert!(df < 1e-9 && ds < 1e-10, "shift {k}: {df:e} {ds:e}");
+        assert_eq!(base.contacts.len(), r.contacts.len());
+    }
+    // Relabelling: reverse the particle order.
+    let n = p.radii.len();
+    let mut q = p.clone();
+    q.positions.reverse();
+    q.radii.reverse();
+    let r = sheared(&q, 300).record();
+    let permuted: Vec<Vector> = (0..n).map(|k| r.contact_force[n - 1 - k]).collect();
+    let df = max_rel_diff(&base.contact_force, &permuted);
+    let ds = (base.stress_contact - r.stress_contact).norm() / base.stress_contact.norm();
+    println!("relabel: force diff {df:.2e}, stress diff {ds:.2e}");
+    assert!(df < 1e-9 && ds < 1e-10, "relabel: {df:e} {ds:e}");
+}
+
+#[test]
+fn stress_is_symmetric_in_rotational_equilibrium() {
+    let p = dense(400, 2);
+    let mut e = sheared(&p, 300);
+    let raw = e.stress_contact_unsymmetrised_pa();
+    let asym_sheared = (raw - raw.transpose()).norm() / raw.norm();
+    e.set_control(CellControl::hold()).unwrap();
+    e.set_damping(Damping {
+        local_alpha: 0.7,
+        ..Damping::default()
+    })
+    .unwrap();
+    e.run(20_000).unwrap();
+    let raw = e.stress_contact_unsymmetrised_pa();
+    let asym = (raw - raw.transpose()).norm() / raw.norm();
+    println!("antisymmetric part / |sigma|: sheared {asym_sheared:.2e}, relaxed {asym:.2e}");
+    assert!(asym < 1e-4, "{asym:e}");
+    assert!(e.observables().p_pa > 0.0);
+}
+
+#[test]
+fn contact_free_gas_deforms_affinely_with_zero_fluctuations() {
+    let gas = random_gas(200, 0.003, D, 0.2, 2650.0, 5).unwrap();
+    let mut e = Engine::new(&gas, frictional(), params(0.0)).unwrap();
+    let r0 = e.record();
+    let dt = e.dt_s();
+    let mut ctl = CellControl::isotropic_strain_rate(2e-5 / dt);
+    ctl.shear_rate_xz_per_s = 1e-4 / dt;
+    e.set_control(ctl).unwrap();
+    for _ in 0..3000 {
+        e.step().unwrap();
+        assert_eq!(e.observables().n_contacts, 0);
+    }
+    let r = e.record();
+    assert_eq!(r.e_kin, 0.0);
+    assert!(r.velocities.iter().all(|v| *v == Vector::zeros()));
+    // Unwrapped positions follow x = F x0 with F = H H0⁻¹.
+    let f = r.cell * r0.cell.try_inverse().unwrap();
+    let unwrap = |rec: &jam::engine::record::Record, k: usize| {
+        let w = rec.wraps[k];
+        rec.positions[k] + rec.cell * Vector::new(w[0] as f64, w[1] as f64, w[2] as f64)
+    };
+    let mut err: f64 = 0.0;
+    for k in 0..200 {
+        err = err.max((unwrap(&r, k) - f * unwrap(&r0, k)).norm() / r.cell[(0, 0)]);
+    }
+    println!("affine error {err:.2e}, gamma {}", e.observables().gamma);
+    assert!(err < 1e-12, "{err:e}");
+    assert!((e.observables().gamma - 0.3).abs() < 1e-12);
+}
+
+#[test]
+fn checkpoint_round_trip_is_bit_identical() {
+    let p = dense(300, 3);
+    let mut a = Engine::new(&p, frictional(), params(0.1)).unwrap();
+    a.set_control(CellControl::drained_triaxial(
+        2e-5 / a.dt_s(),
+        2e4,
+        1e-4 / a.dt_s(),
+    ))
+    .unwrap();
+    a.run(500).unwrap();
+    let bytes = a.checkpoint();
+    let mut b = Engine::restore(&bytes).unwrap();
+    assert_eq!(b.checkpoint(), bytes, "restore then save changes the bytes");
+    a.run(2000).unwrap();
+    b.run(2000).unwrap();
+    let (ra, rb) = (a.record(), b.record());
+    for k in 0..ra.positions.len() {
+        for c in 0..3 {
+            assert_eq!(ra.positions[k][c].to_bits(), rb.positions[k][c].to_bits());
+            assert_eq!(ra.velocities[k][c].to_bits(), rb.velocities[k][c].to_bits());
+            assert_eq!(ra.spins[k][c].to_bits(), rb.spins[k][c].to_bits());
+        }
+    }
+    assert_eq!(a.checkpoint(), b.checkpoint());
+    assert!(ra
+        .contacts
+        .iter()
+        .any(|c| c.sliding || c.tangential_force.norm() > 0.0));
+    // Damaged input is an error, not a panic.
+    assert!(Engine::restore(&bytes[..bytes.len() / 2]).is_err());
+    assert!(Engine::restore(b"not a checkpoint").is_err());
+}
+
+#[test]
+fn one_and_two_threads_give_identical_bits() {
+    // 6000 particles: several contact chunks and particle blocks, so the pool really splits.
+    let gas = random_gas(6000, 0.3, D, 0.3, 2650.0, 7).unwrap();
+    let run = |threads: usize| -> Vec<u8> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut e = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+            e.set_control(CellControl::isotropic_strain_rate(1e-4 / e.dt_s()))
+                .unwrap();
+            e.run(1500).unwrap();
+            assert!(e.observables().n_contacts > 1000);
+            e.checkpoint()
+        })
+    };
+    assert!(run(1) == run(2));
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let mut p = random_gas(50, 0.05, D, 0.0, 2650.0, 9).unwrap();
+    let ok = Engine::new(&p, frictional(), params(0.0));
+    assert!(ok.is_ok());
+    let too_big = EngineParams {
+        time_step: TimeStep::Auto(0.8),
+        ..params(0.0)
+    };
+    let err = Engine::new(&p, frictional(), too_big)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("time step"), "{err}");
+    p.cell = Matrix::identity() * 3.0 * D;
+    let err = Engine::new(&p, frictional(), params(0.0))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("4 x the largest particle diameter"), "{err}");
+    p.radii[0] = -1.0;
+    assert!(Engine::new(&p, frictional(), params(0.0)).is_err());
+}

@@ -1,0 +1,111 @@
+//! The jamming point of frictionless and frictional sphere packings: compressed fast past
+//! jamming, relaxed, then decompressed in small relaxed steps; the mean stress vanishes at φ_J,
+//! found by a linear fit `p = C (φ − φ_J)` of the last jammed states (linear springs).
+//!
+//! References: O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003): φ_J ≈ 0.639 for fast
+//! quenches of frictionless spheres; Agnolin & Roux, PRE 76, 061302 (2007): ≈ 0.593 for μ = 0.3
+//! and fast compression. Long version: `cargo test --release --test engine_jamming -- --ignored`.
+
+use jam::engine::testing::random_gas;
+use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+
+const KN: f64 = 1.0e5;
+const D: f64 = 1.0e-3;
+
+/// Returns φ_J and prints the (φ, p) series.
+fn phi_j(n: usize, mu: f64, relax_steps: u64, seed: u64) -> f64 {
+    let gas = random_gas(n, 0.3, D, 0.0, 2650.0, seed).unwrap();
+    let material = Material {
+        kn_n_per_m: KN,
+        ks_n_per_m: if mu > 0.0 { KN } else { 0.0 },
+        friction: mu,
+    };
+    let drag = Damping {
+        background_drag: 0.5,
+        contact_viscous_ratio: 0.5,
+        ..Damping::default()
+    };
+    let params = EngineParams {
+        time_step: TimeStep::Auto(0.1),
+        damping: drag,
+        ..EngineParams::default()
+    };
+    let mut e = Engine::new(&gas, material, params).unwrap();
+    let dt = e.dt_s();
+    let p_unit = KN / D; // p d / kn is the dimensionless pressure
+                         // Fast compression until the packing carries p = 1e-3 kn/d after relaxation.
+    loop {
+        e.set_control(CellControl::isotropic_strain_rate(5e-5 / dt))
+            .unwrap();
+        while e.observables().p_pa < 1e-3 * p_unit {
+            e.step().unwrap();
+        }
+        e.set_control(CellControl::hold()).unwrap();
+        e.run(relax_steps).unwrap();
+        if e.observables().p_pa > 1e-4 * p_unit {
+            break;
+        }
+    }
+    // Decompression in steps of Δφ/φ = 1e-3, each followed by a relaxation.
+    let mut series: Vec<(f64, f64)> = Vec::new();
+    let per_step = 1e-3 / 3.0 / 200.0;
+    loop {
+        let o = e.observables();
+        series.push((o.phi, o.p_pa / p_unit));
+        if o.p_pa < 1e-7 * p_unit || series.len() > 200 {
+            break;
+        }
+        e.set_control(CellControl::isotropic_strain_rate(-per_step / dt))
+            .unwrap();
+        e.run(200).unwrap();
+        e.set_control(CellControl::hold()).unwrap();
+        e.run(relax_steps).unwrap();
+    }
+    // Fit p = C (φ − φ_J) on the jammed states below p = 2e-4 kn/d.
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .cloned()
+        .filter(|&(_, p)| p > 1e-6 && p < 2e-4)
+        .collect();
+    assert!(pts.len() >= 3, "too few jammed states: {series:?}");
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mx, my) = (sx / m, sy / m);
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let c = sxy / sxx;
+    let phi_j = mx - my / c;
+    println!(
+        "N = {n}, mu = {mu}: phi_J = {phi_j:.4} (fit on {} states, C = {c:.3e})",
+        pts.len()
+    );
+    for (phi, p) in &series {
+        println!("  phi {phi:.5}  p d/kn {p:.3e}");
+    }
+    phi_j
+}
+
+#[test]
+fn frictionless_and_frictional_jamming_points_short() {
+    let phi0 = phi_j(1000, 0.0, 1500, 1);
+    assert!(
+        (0.635..=0.650).contains(&phi0),
+        "frictionless phi_J = {phi0}"
+    );
+    let phi3 = phi_j(1000, 0.3, 1500, 1);
+    assert!(phi3 < phi0 - 0.02, "mu = 0.3: phi_J = {phi3} vs {phi0}");
+    assert!((0.57..=0.625).contains(&phi3), "mu = 0.3: phi_J = {phi3}");
+}
+
+#[test]
+#[ignore]
+fn frictionless_and_frictional_jamming_points_long() {
+    let phi0 = phi_j(8000, 0.0, 6000, 2);
+    assert!(
+        (0.635..=0.650).contains(&phi0),
+        "frictionless phi_J = {phi0}"
+    );
+    let phi3 = phi_j(8000, 0.3, 6000, 2);
+    assert!(phi3 < phi0 - 0.02, "mu = 0.3: phi_J = {phi3} vs {phi0}");
+    assert!((0.57..=0.625).contains(&phi3), "mu = 0.3: phi_J = {phi3}");
+}

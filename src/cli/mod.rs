@@ -1,9 +1,124 @@
 //! Command-line interface: argument parsing and exit codes; all work is done by the library.
+//!
+//! Owns: the `jam` subcommands and what they print. May not touch: compilation or simulation
+//! logic (it calls [`crate::program`]).
 
+mod summary;
+
+use crate::program::{compile_file_with_overrides, Overrides};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// `jam`: jamming and unjamming of frictional particle packings.
+#[derive(Parser, Debug)]
+#[command(name = "jam", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Parse and compile .jam files; print a summary of each program (exit 0 iff all valid).
+    Check {
+        /// The .jam files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Print the compiled programs as JSON instead of the summary.
+        #[arg(long)]
+        json: bool,
+        /// Override a value: --set friction=0.1 (a sample/material key or a `let` variable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Add a sweep axis: --sweep seed=1..8 or --sweep friction=[0,0.25].
+        #[arg(long = "sweep", value_name = "KEY=LIST")]
+        sweep: Vec<String>,
+    },
+}
 
 /// Entry point of the `jam` binary.
 pub fn main() -> ExitCode {
-    eprintln!("jam: no commands yet");
-    ExitCode::FAILURE
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    match cli.command {
+        Command::Check {
+            files,
+            json,
+            set,
+            sweep,
+        } => check(&files, json, &set, &sweep),
+    }
+}
+
+fn overrides(set: &[String], sweep: &[String]) -> Result<Overrides, String> {
+    let mut o = Overrides::default();
+    for s in set {
+        o.set
+            .push(Overrides::split_pair(s).map_err(|e| format!("--set: {e}"))?);
+    }
+    for s in sweep {
+        o.sweep
+            .push(Overrides::split_pair(s).map_err(|e| format!("--sweep: {e}"))?);
+    }
+    Ok(o)
+}
+
+/// `jam check`: compiles every file, prints summaries (or JSON) on stdout and diagnostics on
+/// stderr.
+fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String]) -> ExitCode {
+    let o = match overrides(set, sweep) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut ok = true;
+    let mut programs = Vec::new();
+    for f in files {
+        match compile_file_with_overrides(f, &o) {
+            Ok(p) => {
+                if !json {
+                    print!("{}", summary::summary(&p));
+                }
+                programs.push(p);
+            }
+            Err(diags) => {
+                ok = false;
+                for d in &diags {
+                    eprint!("{}", d.render());
+                }
+                eprintln!(
+                    "{}: {} error{}",
+                    f.display(),
+                    diags.len(),
+                    if diags.len() == 1 { "" } else { "s" }
+                );
+            }
+        }
+    }
+    if json {
+        match serde_json::to_string_pretty(&programs) {
+            Ok(s) => println!("{s}"),
+            Err(e) => {
+                eprintln!("error: cannot write JSON: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }

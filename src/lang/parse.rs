@@ -63,9 +63,31 @@ pub fn parse_override_value(label: &str, text: &str) -> Result<Value, Diagnostic
     Ok(parse_value(value))
 }
 
+/// The span of a pair without the whitespace and comments pest's implicit skipping leaves at
+/// its end (a rule ending in `?` or `*` keeps what it skipped before the missing part).
 fn span_of(pair: &Pair<Rule>) -> Span {
     let s = pair.as_span();
-    Span::new(s.start(), s.end())
+    Span::new(s.start(), s.start() + content_end(s.as_str()))
+}
+
+/// Byte length of `text` up to its last character that is neither whitespace nor in a comment.
+fn content_end(text: &str) -> usize {
+    let (mut in_string, mut in_comment, mut end) = (false, false, 0);
+    for (i, c) in text.char_indices() {
+        if in_comment {
+            in_comment = c != '\n';
+        } else if c == '#' && !in_string {
+            in_comment = true;
+        } else {
+            if c == '"' {
+                in_string = !in_string;
+            }
+            if !c.is_whitespace() && c != '\u{FEFF}' {
+                end = i + c.len_utf8();
+            }
+        }
+    }
+    end
 }
 
 /// Inner pairs that carry meaning (keyword tokens dropped).

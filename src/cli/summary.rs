@@ -1,0 +1,147 @@
+//! The short human summary `jam check` prints for a compiled program.
+
+use crate::program::{
+    AxisControl, CellControl, Compare, Program, RecordRule, SampleSpec, Stage, StageKind, StopAtom,
+};
+use std::fmt::Write;
+
+/// Several lines: experiment, runs, sample, each stage with its control and stop, record rule.
+pub fn summary(p: &Program) -> String {
+    let mut s = String::new();
+    let n = p.runs.len();
+    let _ = writeln!(s, "{}: \"{}\"", p.source_file, p.experiment);
+    let ids: Vec<&str> = p.runs.iter().map(|r| r.id.as_str()).take(4).collect();
+    let more = if n > 4 { ", …" } else { "" };
+    let _ = writeln!(
+        s,
+        "  {n} run{} ({}{more})",
+        if n == 1 { "" } else { "s" },
+        ids.join("; ")
+    );
+    let Some(run) = p.runs.first() else {
+        return s;
+    };
+    let sample = match &run.sample {
+        SampleSpec::Generate {
+            particles, phi0, ..
+        } => format!("{particles} particles generated at phi0 = {phi0}"),
+        SampleSpec::FromSave { file, label } => format!("from {file} save \"{label}\""),
+        SampleSpec::FromLammps { path } => format!("from LAMMPS file {path}"),
+    };
+    let m = &run.material;
+    let _ = writeln!(
+        s,
+        "  sample: {sample}; kn = {:e} N/m, ks = {:e} N/m, friction = {}",
+        m.kn_n_per_m, m.ks_n_per_m, m.friction
+    );
+    for (i, st) in run.stages.iter().enumerate() {
+        let _ = writeln!(s, "  {}. {}", i + 1, stage_line(st));
+    }
+    let _ = writeln!(s, "  record every {}", record_text(&run.record));
+    s
+}
+
+fn stage_line(st: &Stage) -> String {
+    let mut line = st.kind.name().to_string();
+    match st.kind {
+        StageKind::Set => {
+            if let Some(c) = &st.material_change {
+                let _ = write!(line, " {c:?}");
+            }
+            return line;
+        }
+        StageKind::Save => {
+            let _ = write!(line, " \"{}\"", st.save_label.as_deref().unwrap_or(""));
+            return line;
+        }
+        StageKind::Quench => return line,
+        _ => {}
+    }
+    let _ = write!(line, " [{}]", control_text(&st.control));
+    if let Some(stop) = &st.stop {
+        let atoms: Vec<String> = stop.any.iter().map(atom_text).collect();
+        let _ = write!(line, " until {}", atoms.join(" or "));
+    }
+    if let Some(m) = &st.max {
+        let _ = write!(line, " (max |{}| = {:.4})", m.quantity, m.value);
+    }
+    line
+}
+
+fn axis_text(a: &AxisControl) -> String {
+    match a {
+        AxisControl::Fixed => "fixed".into(),
+        AxisControl::StrainRate { rate_per_s } => format!("rate {rate_per_s} /s"),
+        AxisControl::Velocity { velocity_m_per_s } => format!("edge {velocity_m_per_s} m/s"),
+        AxisControl::StressServo {
+            target_pa,
+            max_rate_per_s,
+        } => format!("servo to {target_pa} Pa (≤ {max_rate_per_s} /s)"),
+        AxisControl::HoldMeanStress { .. } => "servo holding p".into(),
+        AxisControl::ConstantVolume => "constant volume".into(),
+        AxisControl::CyclicDeviator {
+            amplitude_pa,
+            omega_rad_per_s,
+        } => format!("q = {amplitude_pa} Pa · sin({omega_rad_per_s:.4} rad/s · t)"),
+    }
+}
+
+fn control_text(c: &CellControl) -> String {
+    let [x, y, z] = &c.axes;
+    let mut t = if x == y && y == z {
+        format!("xyz: {}", axis_text(x))
+    } else if x == y {
+        format!("xy: {}; z: {}", axis_text(x), axis_text(z))
+    } else {
+        format!(
+            "x: {}; y: {}; z: {}",
+            axis_text(x),
+            axis_text(y),
+            axis_text(z)
+        )
+    };
+    if c.shear_xz_rate_per_s != 0.0 {
+        let _ = write!(t, "; shear xz {} /s", c.shear_xz_rate_per_s);
+    }
+    t
+}
+
+fn atom_text(a: &StopAtom) -> String {
+    match a {
+        StopAtom::Reach { quantity, value } => format!("{quantity} = {value}"),
+        StopAtom::Compare {
+            quantity,
+            op,
+            value,
+            abs,
+        } => {
+            let q = if *abs {
+                format!("|{quantity}|")
+            } else {
+                quantity.clone()
+            };
+            let o = if *op == Compare::Less { "<" } else { ">" };
+            format!("{q} {o} {value}")
+        }
+        StopAtom::Settled {
+            p_target_pa,
+            rel_tol,
+            energy_ratio_below,
+        } => format!(
+            "p within {}% of {p_target_pa} Pa and energy_ratio < {energy_ratio_below}",
+            rel_tol * 100.0
+        ),
+        StopAtom::Jammed => "jammed".into(),
+        StopAtom::Unjammed => "unjammed".into(),
+    }
+}
+
+fn record_text(r: &RecordRule) -> String {
+    match r {
+        RecordRule::Steps { n } => format!("{n} steps"),
+        RecordRule::Phi { dphi } => format!("{dphi} in phi"),
+        RecordRule::Strain { dstrain } => format!("{dstrain} strain"),
+        RecordRule::Cycles { dcycles } => format!("{dcycles} cycles"),
+        RecordRule::Time { dt_s } => format!("{dt_s} s"),
+    }
+}

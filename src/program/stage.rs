@@ -1,0 +1,263 @@
+//! One stage of a controller program: what each component of the cell does, when the stage
+//! stops, and the bound that stops it if the condition never comes.
+//!
+//! Owns: [`Stage`] and its parts. Conventions: strain rates are true (logarithmic) rates in
+//! 1/s, positive in compression; velocities in m/s, positive when the edge shortens; stresses
+//! in Pa, positive in compression; angular frequencies in rad/s.
+
+use crate::lang::ast::Span;
+use serde::{Deserialize, Serialize};
+
+/// The kind of a stage, one per path statement (the `stage_kind` column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageKind {
+    /// Isotropic compression at a constant rate.
+    Compress,
+    /// Isotropic expansion at a constant rate.
+    Decompress,
+    /// Cell held fixed while the sample dissipates.
+    Relax,
+    /// Velocity fluctuations and spins set to zero (an instant).
+    Quench,
+    /// Isotropic stress servo to a mean stress.
+    Consolidate,
+    /// Axial strain control, lateral constant volume or stress servo.
+    Triaxial,
+    /// Stress-controlled deviatoric cycles.
+    Cyclic,
+    /// Simple shear of the periodic cell.
+    Shear,
+    /// A material change (an instant).
+    Set,
+    /// Write the full state under a label (an instant).
+    Save,
+}
+
+impl StageKind {
+    /// The name written in the `stage_kind` column and in summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            StageKind::Compress => "compress",
+            StageKind::Decompress => "decompress",
+            StageKind::Relax => "relax",
+            StageKind::Quench => "quench",
+            StageKind::Consolidate => "consolidate",
+            StageKind::Triaxial => "triaxial",
+            StageKind::Cyclic => "cyclic",
+            StageKind::Shear => "shear",
+            StageKind::Set => "set",
+            StageKind::Save => "save",
+        }
+    }
+
+    /// Whether the stage takes no simulated time.
+    pub fn is_instant(self) -> bool {
+        matches!(self, StageKind::Quench | StageKind::Set | StageKind::Save)
+    }
+}
+
+/// What one normal component of the cell (edge length L_i) does.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum AxisControl {
+    /// L_i held.
+    Fixed,
+    /// `L_i(t) = L_i0 exp(−rate t)`: true strain rate, positive in compression.
+    StrainRate {
+        /// Strain rate (1/s).
+        rate_per_s: f64,
+    },
+    /// The edge shortens at a constant speed (negative: lengthens).
+    Velocity {
+        /// Edge velocity (m/s).
+        velocity_m_per_s: f64,
+    },
+    /// A servo drives the normal stress σ_ii to `target_pa`, its strain rate capped at
+    /// `max_rate_per_s`.
+    StressServo {
+        /// Target normal stress (Pa).
+        target_pa: f64,
+        /// Cap of the servo's strain rate (1/s).
+        max_rate_per_s: f64,
+    },
+    /// The lateral servo of `mean p held`: drives σ_ii so that p stays at its value at the
+    /// start of the stage.
+    HoldMeanStress {
+        /// Cap of the servo's strain rate (1/s).
+        max_rate_per_s: f64,
+    },
+    /// This axis takes the strain rate that keeps the cell volume exactly constant, shared
+    /// equally with the other `ConstantVolume` axes: `−(sum of the other rates)/n`.
+    ConstantVolume,
+    /// The axial servo of a cyclic stage: `q(t) = amplitude_pa sin(omega t)`, t from the start
+    /// of the stage; the strain rate is servoed on the error q(t) − q (gain from the contact
+    /// stiffness, capped by the engine).
+    CyclicDeviator {
+        /// Amplitude Q (Pa).
+        amplitude_pa: f64,
+        /// Angular frequency ω (rad/s).
+        omega_rad_per_s: f64,
+    },
+}
+
+/// The cell control of a stage: one control per normal component, and the shear rate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CellControl {
+    /// Controls of x, y, z (z is the axial direction).
+    pub axes: [AxisControl; 3],
+    /// Velocity-gradient component ∂v_x/∂z (1/s) of simple shear (Lees–Edwards, tilted cell);
+    /// 0 when not shearing.
+    pub shear_xz_rate_per_s: f64,
+}
+
+impl CellControl {
+    /// Every component held fixed.
+    pub fn fixed() -> Self {
+        CellControl {
+            axes: [AxisControl::Fixed; 3],
+            shear_xz_rate_per_s: 0.0,
+        }
+    }
+
+    /// The same control on all three axes.
+    pub fn isotropic(a: AxisControl) -> Self {
+        CellControl {
+            axes: [a; 3],
+            shear_xz_rate_per_s: 0.0,
+        }
+    }
+}
+
+/// Comparison of a stop atom.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Compare {
+    /// `<`.
+    Less,
+    /// `>`.
+    Greater,
+}
+
+/// One condition that stops a stage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StopAtom {
+    /// `quantity = value`: fires when the quantity reaches the value from either side (the
+    /// record at which it crosses or touches it).
+    Reach {
+        /// The series column (strains are the `_stage` columns; see [`StopCondition`]).
+        quantity: String,
+        /// The value, SI.
+        value: f64,
+    },
+    /// `quantity < value`, `quantity > value`, or with `abs(…)`.
+    Compare {
+        /// The series column.
+        quantity: String,
+        /// The comparison.
+        op: Compare,
+        /// The threshold, SI.
+        value: f64,
+        /// Compare `|quantity|`.
+        abs: bool,
+    },
+    /// `consolidate`'s stop: |p − p_target| ≤ rel_tol · p_target and the sample is static
+    /// (`energy_ratio < energy_ratio_below`).
+    Settled {
+        /// The servo's target mean stress (Pa).
+        p_target_pa: f64,
+        /// Relative tolerance on p.
+        rel_tol: f64,
+        /// Static when the kinetic/elastic energy ratio is below this.
+        energy_ratio_below: f64,
+    },
+    /// The stress reference detector says jammed (p above `p_tol` for `persist` records).
+    Jammed,
+    /// The stress reference detector says unjammed (p below `p_tol` for `persist` records).
+    Unjammed,
+}
+
+/// Stop conditions, any of which stops the stage.
+///
+/// Quantity names are criteria columns, with stage-relative meaning where it matters:
+/// `eps_a`, `eps_v`, `eps_q`, `gamma` compile to `eps_a_stage`, … ; `cycles` to `cycle`;
+/// `time` and `steps` to `time_stage` and `steps_stage` (simulated time and integration steps
+/// since the start of the stage).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StopCondition {
+    /// The atoms (an `or`).
+    pub any: Vec<StopAtom>,
+}
+
+/// The bound that ends a stage whose condition never comes: the stage stops, with a message
+/// in the run's log, when `|quantity| > value` or after `max_steps` steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MaxBound {
+    /// The stage coordinate bounded (`eps_v_stage`, `eps_a_stage`, `gamma_stage`, `cycle`,
+    /// `time_stage` or `steps_stage`).
+    pub quantity: String,
+    /// Its largest magnitude.
+    pub value: f64,
+    /// Step cap, whatever happens.
+    pub max_steps: u64,
+}
+
+/// A material change (`set`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "key", rename_all = "snake_case")]
+pub enum MaterialChange {
+    /// New friction coefficient.
+    Friction {
+        /// μ.
+        value: f64,
+    },
+    /// New normal stiffness.
+    Kn {
+        /// k_n (N/m).
+        n_per_m: f64,
+    },
+    /// New tangential stiffness.
+    Ks {
+        /// k_s (N/m).
+        n_per_m: f64,
+    },
+    /// New damping.
+    Damping {
+        /// The terms.
+        damping: super::Damping,
+    },
+}
+
+/// Where a stage was written (byte span, 1-based line and column), so that run-time messages
+/// point at the text.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SourceSpan {
+    /// Byte range.
+    pub span: Span,
+    /// Line, 1-based.
+    pub line: usize,
+    /// Column, 1-based.
+    pub column: usize,
+}
+
+/// One stage of the path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stage {
+    /// What kind of stage.
+    pub kind: StageKind,
+    /// The cell control (all fixed for instants).
+    pub control: CellControl,
+    /// The stop condition; `None` for instants.
+    pub stop: Option<StopCondition>,
+    /// The bound; `None` for instants.
+    pub max: Option<MaxBound>,
+    /// The target mean stress of `consolidate` (Pa), written to the `p_target` column.
+    pub p_target_pa: Option<f64>,
+    /// `set`: the change.
+    pub material_change: Option<MaterialChange>,
+    /// `save`: the label.
+    pub save_label: Option<String>,
+    /// Where the statement was written.
+    pub source: SourceSpan,
+}

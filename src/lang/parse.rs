@@ -667,6 +667,14 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
         Rule::record_decl,
         Rule::detect_block,
         Rule::sweep_block,
+        Rule::k_experiment,
+        Rule::k_let,
+        Rule::k_sample,
+        Rule::k_material,
+        Rule::k_path,
+        Rule::k_record,
+        Rule::k_detect,
+        Rule::k_sweep,
     ];
     let mut words: Vec<&'static str> = Vec::new();
     if rules.iter().filter(|r| top_level.contains(r)).count() >= 3 {
@@ -683,6 +691,12 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
             if !words.contains(&w) {
                 words.push(w);
             }
+        }
+    }
+    // A unit is always optional: mention it only when nothing else is expected.
+    if words.len() > 1 {
+        if let Some(u) = describe(Rule::unit) {
+            words.retain(|w| *w != u);
         }
     }
     words

@@ -702,7 +702,7 @@ impl Compiler {
         label: &ast::Str,
         stack: &mut Vec<PathBuf>,
     ) -> Option<(Dependency, ProducerRuns)> {
-        let path = self.dir.join(&file.value);
+        let path = join_clean(&self.dir, &file.value);
         let shown = path.display().to_string();
         let canonical = path.canonicalize().unwrap_or_else(|_| path.clone());
         let source = match std::fs::read(&path) {
@@ -1084,13 +1084,13 @@ impl Compiler {
         match src {
             ast::SampleSource::FromSave { file, label } => Some((
                 SampleSpec::FromSave {
-                    file: self.dir.join(&file.value).display().to_string(),
+                    file: join_clean(&self.dir, &file.value).display().to_string(),
                     label: label.value.clone(),
                 },
                 start_phi,
             )),
             ast::SampleSource::FromLammps(p) => {
-                let path = self.dir.join(&p.value);
+                let path = join_clean(&self.dir, &p.value);
                 if !path.is_file() {
                     self.err_main(
                         p.span,
@@ -1274,7 +1274,7 @@ impl Compiler {
                     );
                     return None;
                 };
-                let path = self.dir.join(&s.value);
+                let path = join_clean(&self.dir, &s.value);
                 match read_psd_table(&path) {
                     Ok(rows) => Some(Psd::Table {
                         path: path.display().to_string(),
@@ -2145,6 +2145,25 @@ impl Compiler {
         }
         Some(StopCondition { any })
     }
+}
+
+/// `dir/rel` with `.` and `name/..` removed lexically (so outputs show
+/// `experiments/data/toyoura_psd.csv`, not `experiments/paper/../data/…`).
+fn join_clean(dir: &Path, rel: &str) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in dir.join(rel).components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
 }
 
 /// What the cell can do in a stage, for reachability.

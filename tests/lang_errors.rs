@@ -46,7 +46,7 @@ fn every_corpus_file_fails_where_and_how_it_says() {
                 && d.column == col
                 && words
                     .split_whitespace()
-                    .all(|w| text.contains(&w.to_lowercase().trim_matches('\'')))
+                    .all(|w| text.contains(w.to_lowercase().trim_matches('\'')))
         });
         match found {
             Some(d) => {

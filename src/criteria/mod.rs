@@ -4,4 +4,5 @@
 //! Owns: every series column and every detector. May not touch: the engine's state (records are
 //! read-only snapshots) or files (that is [`crate::output`]).
 
+pub mod detect;
 pub mod series;

@@ -1,0 +1,114 @@
+//! The held-crossing machinery every threshold detector shares (criteria spec, "Detectors").
+//!
+//! A crossing counts only when the detector's condition, false at one record, becomes true and
+//! stays true for `persist` consecutive records (the first record of the held run included). The
+//! reported point is the first record of the held run, linearly interpolated between it and the
+//! record before it. More than one held crossing in a stage: the first is reported and flagged
+//! ambiguous.
+//!
+//! Owns: finding held runs in a boolean sequence, and the interpolation of a coordinate, a time
+//! and a threshold crossing between two records. May not touch: what the conditions mean (each
+//! detector builds its own).
+
+/// Where a held crossing starts, and how many a stage has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HeldCrossing {
+    /// Index (within the stage) of the first record of the first held run; always ≥ 1, since a
+    /// crossing needs the record before it.
+    pub index: usize,
+    /// More than one held crossing in the stage.
+    pub ambiguous: bool,
+}
+
+/// Every start of a held run in `holds`: an index `i ≥ 1` with `holds[i − 1] == false` and
+/// `holds[i..i + persist]` all true. A condition already true at the first record is not a
+/// crossing (nothing was crossed). `persist` 0 is read as 1.
+pub fn held_run_starts(holds: &[bool], persist: usize) -> Vec<usize> {
+    let persist = persist.max(1);
+    (1..holds.len())
+        .filter(|&i| {
+            !holds[i - 1] && i + persist <= holds.len() && holds[i..i + persist].iter().all(|&h| h)
+        })
+        .collect()
+}
+
+/// The first held crossing of `holds` (see [`held_run_starts`]), ambiguous when there are more.
+pub fn first_held_crossing(holds: &[bool], persist: usize) -> Option<HeldCrossing> {
+    let starts = held_run_starts(holds, persist);
+    starts.first().map(|&index| HeldCrossing {
+        index,
+        ambiguous: starts.len() > 1,
+    })
+}
+
+/// Fraction `t ∈ [0, 1]` of the way from record a to record b at which a linear signal going
+/// from `s_a` to `s_b` meets `threshold`. Without a value at a (or with a flat signal) the
+/// crossing is placed at b (`t = 1`).
+pub fn crossing_fraction(s_a: Option<f64>, s_b: Option<f64>, threshold: f64) -> f64 {
+    match (s_a, s_b) {
+        (Some(a), Some(b)) if a.is_finite() && b.is_finite() && b != a => {
+            ((threshold - a) / (b - a)).clamp(0.0, 1.0)
+        }
+        _ => 1.0,
+    }
+}
+
+/// `a + t (b − a)`, `None` when either end has no value.
+pub fn lerp(a: Option<f64>, b: Option<f64>, t: f64) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a + t * (b - a)),
+        _ => None,
+    }
+}
+
+/// Midpoints `(x_{i−1} + x_i)/2` of consecutive values, the first entry `None`: the place of a
+/// quantity that belongs to the increment ending at record i (second-order work, dq/dε).
+pub fn midpoints(values: &[Option<f64>]) -> Vec<Option<f64>> {
+    (0..values.len())
+        .map(|i| {
+            if i == 0 {
+                None
+            } else {
+                lerp(values[i - 1], values[i], 0.5)
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_one_record_blip_is_rejected_and_the_held_run_after_it_found() {
+        let holds = [false, false, true, false, false, true, true, true, true];
+        let c = first_held_crossing(&holds, 3).unwrap();
+        assert_eq!(c.index, 5);
+        assert!(!c.ambiguous);
+    }
+
+    #[test]
+    fn two_held_runs_are_ambiguous_and_the_first_is_reported() {
+        let holds = [false, true, true, false, true, true];
+        let c = first_held_crossing(&holds, 2).unwrap();
+        assert_eq!(c.index, 1);
+        assert!(c.ambiguous);
+    }
+
+    #[test]
+    fn true_from_the_start_or_too_short_at_the_end_is_no_crossing() {
+        assert_eq!(first_held_crossing(&[true, true, true], 1), None);
+        assert_eq!(first_held_crossing(&[false, false, true, true], 3), None);
+        assert_eq!(first_held_crossing(&[], 3), None);
+    }
+
+    #[test]
+    fn fraction_of_a_linear_signal() {
+        assert_eq!(crossing_fraction(Some(1.0), Some(3.0), 1.5), 0.25);
+        assert_eq!(crossing_fraction(None, Some(3.0), 1.5), 1.0);
+        assert_eq!(
+            midpoints(&[Some(1.0), Some(2.0), None]),
+            vec![None, Some(1.5), None]
+        );
+    }
+}

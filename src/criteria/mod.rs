@@ -9,6 +9,7 @@
 //! [`quantities::compute_row`] assembles them into a [`series::SeriesRow`].
 
 pub mod coordination;
+pub mod detect;
 pub mod energy;
 pub mod error;
 pub mod inertial;

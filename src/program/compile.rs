@@ -183,6 +183,8 @@ struct Compiler {
     main: Rc<Origin>,
     dir: PathBuf,
     errors: Vec<Diagnostic>,
+    /// Grading tables already read (a sweep compiles the sample once per run).
+    tables: HashMap<PathBuf, Result<Vec<PsdRow>, String>>,
 }
 
 fn compile_inner(
@@ -200,6 +202,7 @@ fn compile_inner(
         }),
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         errors: Vec::new(),
+        tables: HashMap::new(),
     };
     let result = c.program(&file, overrides, stack);
     let mut errors = c.errors;
@@ -331,7 +334,6 @@ impl Compiler {
             self.err_main(end, "this experiment has no 'material'").hint =
                 Some("add 'material { kn = 1e8 N/m; friction = 0.25 }'".into());
         }
-        let from_save = matches!(it.sample, Some((ast::SampleSource::FromSave { .. }, _)));
         let sample_is_generated = matches!(it.sample, Some((ast::SampleSource::Generate(_), _)));
         for block in [it.material, it.detect].into_iter().flatten() {
             self.check_duplicate_keys(block);
@@ -543,7 +545,6 @@ impl Compiler {
                 }
             }
         }
-        let _ = from_save;
         if !self.errors.is_empty() {
             return None;
         }
@@ -729,7 +730,7 @@ impl Compiler {
         stack.push(canonical);
         let compiled = compile_inner(&source, &path, &Overrides::default(), stack);
         stack.pop();
-        let (program, runs) = match compiled {
+        let (_program, runs) = match compiled {
             Ok(x) => x,
             Err(ds) => {
                 let first = ds
@@ -774,7 +775,6 @@ impl Compiler {
             });
             return None;
         }
-        let _ = program;
         Some((
             Dependency {
                 file: shown,
@@ -1275,7 +1275,12 @@ impl Compiler {
                     return None;
                 };
                 let path = join_clean(&self.dir, &s.value);
-                match read_psd_table(&path) {
+                match self
+                    .tables
+                    .entry(path.clone())
+                    .or_insert_with(|| read_psd_table(&path))
+                    .clone()
+                {
                     Ok(rows) => Some(Psd::Table {
                         path: path.display().to_string(),
                         rows,
@@ -2055,21 +2060,6 @@ impl Compiler {
                 _ => None,
             };
             if let (Some(grows), "phi", Some(p0), false) = (grows, column, start_phi, abs) {
-                let wants_more = match op {
-                    CmpOp::Reach | CmpOp::Greater => x > p0,
-                    CmpOp::Less => x < p0,
-                };
-                let passes = match op {
-                    CmpOp::Reach => {
-                        if grows {
-                            x > p0
-                        } else {
-                            x < p0
-                        }
-                    }
-                    _ => !wants_more ^ grows,
-                };
-                let _ = passes;
                 let unreachable = match (op, grows) {
                     (CmpOp::Reach | CmpOp::Greater, true) => x <= p0,
                     (CmpOp::Reach | CmpOp::Less, false) => x >= p0,

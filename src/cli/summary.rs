@@ -1,7 +1,8 @@
 //! The short human summary `jam check` prints for a compiled program.
 
 use crate::program::{
-    AxisControl, CellControl, Compare, Program, RecordRule, SampleSpec, Stage, StageKind, StopAtom,
+    AxisControl, CellControl, Compare, MaterialChange, Program, RecordRule, SampleSpec, Stage,
+    StageKind, StopAtom,
 };
 use std::fmt::Write;
 
@@ -46,7 +47,16 @@ fn stage_line(st: &Stage) -> String {
     match st.kind {
         StageKind::Set => {
             if let Some(c) = &st.material_change {
-                let _ = write!(line, " {c:?}");
+                let _ = match c {
+                    MaterialChange::Friction { value } => write!(line, " friction = {value}"),
+                    MaterialChange::Kn { n_per_m } => write!(line, " kn = {n_per_m:e} N/m"),
+                    MaterialChange::Ks { n_per_m } => write!(line, " ks = {n_per_m:e} N/m"),
+                    MaterialChange::Damping { damping: d } => write!(
+                        line,
+                        " damping = local {}, viscous {}, background {}",
+                        d.local, d.viscous, d.background
+                    ),
+                };
             }
             return line;
         }

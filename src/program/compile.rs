@@ -865,11 +865,21 @@ impl Compiler {
         let (v, dim) = match units::to_si(&q.number, q.pi, unit) {
             Ok(x) => x,
             Err(msg) => {
-                let uspan = q.unit.as_ref().map_or(span, |u| u.span);
+                let uspan = match &q.unit {
+                    Some(u) if msg.starts_with("unknown unit") => u.span,
+                    _ => span,
+                };
                 self.err(&origin, uspan, format!("{msg} in '{key}'"));
-                let hint = unit
-                    .and_then(units::suggest)
-                    .map(|s| format!("did you mean '{s}'?"));
+                let hint = if unit == Some("pi") {
+                    Some(format!(
+                        "π is written right after its number, without a space: '{}pi'",
+                        q.number
+                    ))
+                } else {
+                    unit.filter(|u| units::lookup(u).is_none())
+                        .and_then(units::suggest)
+                        .map(|s| format!("did you mean '{s}'?"))
+                };
                 let all: Vec<String> = expect
                     .dims
                     .iter()
@@ -882,7 +892,7 @@ impl Compiler {
                     format!("'{key}' takes {}", all.join(", "))
                 };
                 self.hint(match hint {
-                    Some(h) => format!("{h} {units_text}"),
+                    Some(h) => format!("{h}; {units_text}"),
                     None => units_text,
                 });
                 return None;

@@ -404,3 +404,33 @@ fn a_swept_producer_sweeps_the_consumer() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_reference_page_examples_compile() {
+    // docs/language.md is the user's reference: its path example (every statement) and its
+    // sweep examples must stay valid.
+    let doc = std::fs::read_to_string("docs/language.md").unwrap();
+    let blocks: Vec<&str> = doc.split("```").skip(1).step_by(2).collect();
+    let path = blocks
+        .iter()
+        .find(|b| b.trim_start().starts_with("path {"))
+        .expect("path example");
+    let src = format!(
+        "experiment \"doc\"\nlet mu_prep = 0.1\nsample {{ particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }}\nmaterial {{ kn = 1e8 N/m }}\n{path}"
+    );
+    let p =
+        compile(&src, Path::new("docs/doc.jam")).unwrap_or_else(|d| panic!("{}", d[0].render()));
+    assert_eq!(p.runs[0].stages.len(), 13);
+    for (start, runs) in [("sweep {", 32), ("sweep zip", 3)] {
+        let sweep = blocks
+            .iter()
+            .find(|b| b.trim_start().starts_with(start))
+            .expect("sweep example");
+        let src = format!(
+            "experiment \"doc\"\nlet q_cyc = 1 kPa\nsample {{ particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }}\nmaterial {{ kn = 1e8 N/m }}\npath {{ relax; }}\n{sweep}"
+        );
+        let p = compile(&src, Path::new("docs/doc.jam"))
+            .unwrap_or_else(|d| panic!("{}", d[0].render()));
+        assert_eq!(p.runs.len(), runs, "{start}");
+    }
+}

@@ -241,6 +241,9 @@ struct Items<'f> {
 /// One sweep axis: its key and values (with their id text).
 struct Axis {
     key: String,
+    /// Where the key was written (for "swept twice").
+    key_span: Span,
+    origin: Rc<Origin>,
     values: Vec<(Val, String)>,
 }
 
@@ -407,7 +410,8 @@ impl Compiler {
                 if set_keys.contains(&e.key.name) {
                     continue;
                 }
-                let Some(axis) = self.axis(&e.key.name, &e.value, &self.main.clone()) else {
+                let Some(axis) = self.axis(&e.key.name, e.key.span, &e.value, &self.main.clone())
+                else {
                     continue;
                 };
                 if *zip {
@@ -453,7 +457,12 @@ impl Compiler {
                 continue;
             }
             let origin = val.origin.clone();
-            let Some(axis) = self.axis(key, &val.value, &origin) else {
+            let Some(axis) = self.axis(
+                key,
+                Span::new(0, val.origin.text.len()),
+                &val.value,
+                &origin,
+            ) else {
                 continue;
             };
             // The command line replaces the file's axis of the same key.
@@ -464,13 +473,19 @@ impl Compiler {
             groups.push(vec![axis]);
         }
         let mut seen_keys = Vec::new();
+        let mut twice = Vec::new();
         for g in &groups {
             for a in g {
                 if seen_keys.contains(&a.key) {
-                    self.err_main(Span::default(), format!("'{}' is swept twice", a.key));
+                    twice.push((a.origin.clone(), a.key_span, a.key.clone()));
                 }
                 seen_keys.push(a.key.clone());
             }
+        }
+        for (origin, span, key) in twice {
+            self.err(&origin, span, format!("'{key}' is swept twice"))
+                .hint =
+                Some("sweep each key in one place; 'sweep zip' and 'sweep' axes multiply".into());
         }
 
         // The producing experiment.
@@ -631,7 +646,13 @@ impl Compiler {
         false
     }
 
-    fn axis(&mut self, key: &str, value: &Value, origin: &Rc<Origin>) -> Option<Axis> {
+    fn axis(
+        &mut self,
+        key: &str,
+        key_span: Span,
+        value: &Value,
+        origin: &Rc<Origin>,
+    ) -> Option<Axis> {
         let mk = |s: Scalar, text: String| {
             (
                 Val {
@@ -693,6 +714,8 @@ impl Compiler {
         };
         Some(Axis {
             key: key.to_string(),
+            key_span,
+            origin: origin.clone(),
             values,
         })
     }

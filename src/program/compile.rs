@@ -1088,6 +1088,12 @@ impl Compiler {
                 }
             }
         }
+        if let (RecordRule::Cycles { .. }, Some(decl)) = (record, it.record) {
+            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
+                self.err_main(decl.span, "'record every … cycles' counts load cycles, but no stage of the path is cyclic")
+                    .hint = Some("record every … steps, phi, strain or a time instead".into());
+            }
+        }
         if statements.is_empty() {
             if let Some((_, span)) = it.path {
                 self.err_main(span, "the path is empty").hint =
@@ -2098,6 +2104,21 @@ impl Compiler {
                     (CmpOp::Reach | CmpOp::Less, false) => x >= p0,
                     _ => false,
                 };
+                let at_once = match (op, grows) {
+                    (CmpOp::Less, true) => x > p0,
+                    (CmpOp::Greater, false) => x < p0,
+                    _ => false,
+                };
+                if at_once {
+                    self.err_main(
+                        span,
+                        format!(
+                            "this stop condition already holds when the stage starts (phi = {p0}), so the stage would stop at once"
+                        ),
+                    )
+                    .hint = Some(format!("did you mean 'phi {} {x}'?", if grows { '>' } else { '<' }));
+                    continue;
+                }
                 if unreachable {
                     never(
                         self,

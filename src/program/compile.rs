@@ -31,6 +31,8 @@ const GENERIC_MAX_EPS_V: f64 = 3.0 * 0.747_214_401_830_221; // 3 ln(0.74/0.35)
 const MAX_STEPS: u64 = 100_000_000;
 /// Default bound of `relax`, in steps.
 const RELAX_MAX_STEPS: f64 = 2.0e6;
+/// Most runs one experiment may expand to.
+const MAX_RUNS: usize = 100_000;
 /// Depth of `sample from "…jam"` chains accepted.
 const MAX_DEPENDENCY_DEPTH: usize = 8;
 
@@ -505,6 +507,19 @@ impl Compiler {
             .iter()
             .map(|g| (g.len(), g.first().map_or(0, |a| a.values.len())))
             .collect();
+        let producer_count = producer.as_ref().map_or(1, |(_, runs)| runs.len().max(1));
+        let count = lengths
+            .iter()
+            .fold(producer_count, |n, (_, len)| n.saturating_mul(*len));
+        if count > MAX_RUNS {
+            let span = it.sweeps.first().map_or(Span::default(), |(_, b)| b.span);
+            self.err_main(
+                span,
+                format!("this sweep makes {count} runs; at most {MAX_RUNS} are allowed"),
+            )
+            .hint = Some("sweep fewer values, or split the study into several experiments".into());
+            return None;
+        }
         let axes: Vec<&Axis> = groups.iter().flatten().collect();
         let points = expand(&lengths);
         let producer_runs: ProducerRuns = match &producer {

@@ -729,6 +729,71 @@ fn found_at(source: &str, pos: usize) -> String {
     }
 }
 
+/// The brackets still open at `pos` (outside strings and comments), innermost last, with their
+/// byte offsets.
+fn open_brackets(source: &str, pos: usize) -> Vec<(usize, char)> {
+    let mut stack = Vec::new();
+    let (mut in_string, mut in_comment) = (false, false);
+    for (i, c) in source[..pos].char_indices() {
+        if in_comment {
+            in_comment = c != '\n';
+        } else if in_string {
+            in_string = c != '"' && c != '\n';
+        } else {
+            match c {
+                '#' => in_comment = true,
+                '"' => in_string = true,
+                '{' | '[' | '(' => stack.push((i, c)),
+                '}' | ']' | ')' => {
+                    stack.pop();
+                }
+                _ => {}
+            }
+        }
+    }
+    stack
+}
+
+/// A clearer message when the failure is a bracket left open: at the end of the file, or
+/// closed by the wrong kind of bracket.
+fn bracket_error(file: &str, source: &str, pos: usize) -> Option<Diagnostic> {
+    let closer = |c: char| match c {
+        '{' => '}',
+        '[' => ']',
+        _ => ')',
+    };
+    let stack = open_brackets(source, pos);
+    let &(at, open) = stack.last()?;
+    let next = source[pos..].chars().next();
+    let opened = Diagnostic::new(file, source, Span::new(at, at + 1), "");
+    match next {
+        None => Some(
+            Diagnostic::new(
+                file,
+                source,
+                Span::new(at, at + 1),
+                format!("this '{open}' is never closed"),
+            )
+            .with_hint(format!("add a '{}' where the block ends", closer(open))),
+        ),
+        Some(c @ ('}' | ']' | ')')) if c != closer(open) => Some(
+            Diagnostic::new(
+                file,
+                source,
+                Span::new(pos, pos + 1),
+                format!(
+                    "expected '{}' to close the '{open}' at {}:{}, found '{c}'",
+                    closer(open),
+                    opened.line,
+                    opened.column
+                ),
+            )
+            .with_hint("brackets close in the reverse order they open"),
+        ),
+        _ => None,
+    }
+}
+
 /// Turns a pest failure into a [`Diagnostic`] in a user's words.
 fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let pos = match e.location {
@@ -752,6 +817,12 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
     }
     let words = expected_words(&rules);
     let found = found_at(source, pos);
+    let wants_stop = rules.contains(&Rule::stop) || rules.contains(&Rule::stop_atom);
+    if !wants_stop {
+        if let Some(d) = bracket_error(file, source, pos) {
+            return d;
+        }
+    }
     let mut message = if words.is_empty() {
         format!("unexpected {found}")
     } else {

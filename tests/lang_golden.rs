@@ -142,12 +142,13 @@ fn group_one_in_si_units() {
         }]
     );
     // Max bound: 3 × |ln(φ_target/φ_start)| of volumetric strain: 3 ln(0.63/0.5) = 0.69333.
-    let m0 = run.stages[0].max.as_ref().unwrap();
+    let m0 = run.stages[0].max_bound.as_ref().unwrap();
     assert_eq!(m0.quantity, "eps_v_stage");
     assert!((m0.value - 3.0 * (0.63f64 / 0.5).ln()).abs() < 1e-15);
     // Stage 3 starts where stage 1 ended (relax keeps φ): 3 ln(0.66/0.63) = 0.13956.
     assert!(
-        (run.stages[2].max.as_ref().unwrap().value - 3.0 * (0.66f64 / 0.63).ln()).abs() < 1e-15
+        (run.stages[2].max_bound.as_ref().unwrap().value - 3.0 * (0.66f64 / 0.63).ln()).abs()
+            < 1e-15
     );
     assert_eq!(run.record, RecordRule::Phi { dphi: 0.0001 });
     assert_eq!(run.detect, DetectSpec::default());

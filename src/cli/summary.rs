@@ -72,7 +72,7 @@ fn stage_line(st: &Stage) -> String {
         let atoms: Vec<String> = stop.any.iter().map(atom_text).collect();
         let _ = write!(line, " until {}", atoms.join(" or "));
     }
-    if let Some(m) = &st.max {
+    if let Some(m) = &st.max_bound {
         let _ = write!(line, " (max |{}| = {:.4})", m.quantity, m.value);
     }
     line

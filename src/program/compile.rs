@@ -969,12 +969,16 @@ impl Compiler {
             self.err(
                 &origin,
                 uspan,
-                format!(
-                    "'{key}' expects {what}, but '{u}' is a unit of {}",
-                    dim.describe()
-                        .trim_start_matches("a ")
-                        .trim_start_matches("an ")
-                ),
+                if dim == Dimension::Dimensionless {
+                    format!("'{key}' expects {what}, but '{u}' makes a plain number")
+                } else {
+                    format!(
+                        "'{key}' expects {what}, but '{u}' is a unit of {}",
+                        dim.describe()
+                            .trim_start_matches("a ")
+                            .trim_start_matches("an ")
+                    )
+                },
             )
             .hint = Some(format!("units of '{key}': {}", expected_units()));
             return None;
@@ -1614,7 +1618,8 @@ impl Compiler {
     fn source_span(&self, span: Span) -> SourceSpan {
         let d = Diagnostic::new("", &self.main.text, span, "");
         SourceSpan {
-            span,
+            start: span.start,
+            end: span.end,
             line: d.line,
             column: d.column,
         }
@@ -1681,11 +1686,11 @@ impl Compiler {
             kind: StageKind::Relax,
             control: CellControl::fixed(),
             stop: None,
-            max: None,
+            max_bound: None,
             p_target_pa: None,
             material_change: None,
             save_label: None,
-            source: self.source_span(st.span),
+            span: self.source_span(st.span),
         };
         let start_phi = *phi;
         match &st.kind {
@@ -1706,7 +1711,7 @@ impl Compiler {
                     _ => eps_target(&cond, "eps_v_stage")
                         .map_or(GENERIC_MAX_EPS_V, |e| 3.0 * e.abs()),
                 };
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_v_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1735,7 +1740,7 @@ impl Compiler {
                         ],
                     },
                 });
-                stage.max = Some(match max {
+                stage.max_bound = Some(match max {
                     None => MaxBound {
                         quantity: "steps_stage".into(),
                         value: RELAX_MAX_STEPS,
@@ -1800,7 +1805,7 @@ impl Compiler {
                         energy_ratio_below: 1e-6,
                     }],
                 });
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_v_stage".into(),
                     value: GENERIC_MAX_EPS_V,
                     max_steps: MAX_STEPS,
@@ -1838,7 +1843,7 @@ impl Compiler {
                     Some(!extension),
                 )?;
                 let bound = eps_target(&cond, "eps_a_stage").map_or(0.5, |e| 3.0 * e.abs());
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_a_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1895,7 +1900,7 @@ impl Compiler {
                         _ => None,
                     })
                     .unwrap_or(100.0);
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "cycle".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1926,7 +1931,7 @@ impl Compiler {
                     None,
                 )?;
                 let bound = eps_target(&cond, "gamma_stage").map_or(1.0, |e| 3.0 * e.abs());
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "gamma_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,

@@ -5,7 +5,6 @@
 //! 1/s, positive in compression; velocities in m/s, positive when the edge shortens; stresses
 //! in Pa, positive in compression; angular frequencies in rad/s.
 
-use crate::lang::ast::Span;
 use serde::{Deserialize, Serialize};
 
 /// The kind of a stage, one per path statement (the `stage_kind` column).
@@ -233,8 +232,10 @@ pub enum MaterialChange {
 /// point at the text.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SourceSpan {
-    /// Byte range.
-    pub span: Span,
+    /// First byte.
+    pub start: usize,
+    /// One past the last byte.
+    pub end: usize,
     /// Line, 1-based.
     pub line: usize,
     /// Column, 1-based.
@@ -251,7 +252,7 @@ pub struct Stage {
     /// The stop condition; `None` for instants.
     pub stop: Option<StopCondition>,
     /// The bound; `None` for instants.
-    pub max: Option<MaxBound>,
+    pub max_bound: Option<MaxBound>,
     /// The target mean stress of `consolidate` (Pa), written to the `p_target` column.
     pub p_target_pa: Option<f64>,
     /// `set`: the change.
@@ -259,5 +260,5 @@ pub struct Stage {
     /// `save`: the label.
     pub save_label: Option<String>,
     /// Where the statement was written.
-    pub source: SourceSpan,
+    pub span: SourceSpan,
 }

@@ -2399,3 +2399,107 @@ pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
         )),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "experiment \"t\"\nsample { particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }\nmaterial { kn = 1e8 N/m }\n";
+
+    fn ok(path: &str) -> Run {
+        let src = format!("{HEAD}path {{ {path} }}\n");
+        let p = compile(&src, Path::new("t.jam")).unwrap_or_else(|d| panic!("{}", d[0].render()));
+        p.runs.into_iter().next().unwrap()
+    }
+
+    fn err(path: &str) -> Diagnostic {
+        let src = format!("{HEAD}path {{ {path} }}\n");
+        compile(&src, Path::new("t.jam")).unwrap_err().remove(0)
+    }
+
+    #[test]
+    fn phi_is_followed_through_relax_and_quench() {
+        // 0.5 → 0.6, relax and quench keep it, so decompressing "to 0.65" is unreachable.
+        let d = err(
+            "compress rate 1/s to phi = 0.6; relax; quench; decompress rate 1/s to phi = 0.65;",
+        );
+        assert!(d.message.contains("starts at phi = 0.6"), "{}", d.message);
+        // Once a stage ends at an unknown phi (jammed), nothing is claimed.
+        ok("compress rate 1/s until jammed; decompress rate 1/s to phi = 0.55;");
+    }
+
+    #[test]
+    fn max_bound_is_three_times_the_needed_volumetric_strain() {
+        let run = ok("compress rate 2/s to phi = 0.6;");
+        let m = run.stages[0].max_bound.clone().unwrap();
+        // φ ∝ 1/V, so reaching 0.6 from 0.5 needs |ε_v| = ln(0.6/0.5) = 0.18232.
+        assert_eq!(m.quantity, "eps_v_stage");
+        assert!((m.value - 3.0 * (1.2f64).ln()).abs() < 1e-15);
+        assert_eq!(m.max_steps, MAX_STEPS);
+    }
+
+    #[test]
+    fn hertz_and_pi_give_the_same_cyclic_stage() {
+        let a = ok("consolidate to p = 100 kPa; cyclic q = 10 kPa omega = 5 Hz until cycles = 2;");
+        let b = ok("consolidate to p = 100 kPa; cyclic q = 10 kPa omega = 10pi until cycles = 2;");
+        let w = |r: &Run| match r.stages[1].control.axes[2] {
+            AxisControl::CyclicDeviator {
+                omega_rad_per_s, ..
+            } => omega_rad_per_s,
+            other => panic!("{other:?}"),
+        };
+        assert!((w(&a) - w(&b)).abs() < 1e-12);
+        assert!((w(&b) - 31.415_926_535_897_93).abs() < 1e-12);
+    }
+
+    #[test]
+    fn triaxial_controls_and_directions() {
+        let r = ok("triaxial extension rate 0.5/s lateral p = 50 kPa until eps_a < -2%;");
+        let c = r.stages[0].control;
+        assert_eq!(c.axes[2], AxisControl::StrainRate { rate_per_s: -0.5 });
+        assert_eq!(
+            c.axes[0],
+            AxisControl::StressServo {
+                target_pa: 5e4,
+                max_rate_per_s: 1.0
+            }
+        );
+        let d = err("triaxial extension rate 0.5/s constant volume until eps_a = 2%;");
+        assert!(d.message.contains("never be reached"), "{}", d.message);
+        let r = ok("shear simple xz rate 0.1/s until gamma = 20%;");
+        assert_eq!(r.stages[0].control.shear_xz_rate_per_s, 0.1);
+        assert_eq!(r.stages[0].max_bound.clone().unwrap().value, 3.0 * 0.2);
+    }
+
+    #[test]
+    fn grading_table_reader_checks_units_and_order() {
+        let dir = std::env::temp_dir().join(format!("jam_psd_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.csv");
+        std::fs::write(&f, "# c\ndiameter_um,percent\n100,0\n200,50\n300,100\n").unwrap();
+        let rows = read_psd_table(&f).unwrap();
+        assert_eq!(
+            rows[1],
+            PsdRow {
+                diameter_m: 0.0002,
+                percent_passing: 50.0
+            }
+        );
+        std::fs::write(&f, "diameter_mm,percent\n0.2,0\n0.1,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("increase"));
+        std::fs::write(&f, "diameter,percent\n0.1,0\n0.2,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("unit"));
+        std::fs::write(&f, "diameter_mm,percent\n0.1,0\n0.2,90\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("100"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn join_clean_removes_parent_steps() {
+        assert_eq!(
+            join_clean(Path::new("experiments/paper"), "../data/x.csv"),
+            PathBuf::from("experiments/data/x.csv")
+        );
+        assert_eq!(join_clean(Path::new(""), "../x"), PathBuf::from("../x"));
+    }
+}

@@ -1,7 +1,7 @@
 //! The syntax tree of a `.jam` file: what was written, where, before any meaning is given to it.
 //!
 //! Owns: the node types, each with the byte [`Span`] of the text it came from. May not touch:
-//! units, defaults or checks (that is [`crate::program::compile`]).
+//! units, defaults or checks (that is [`crate::program::compile`](mod@crate::program::compile)).
 
 use serde::{Deserialize, Serialize};
 

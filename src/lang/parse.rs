@@ -2,7 +2,7 @@
 //! rule, and the translation of pest's failures into messages a user understands.
 //!
 //! Owns: the grammar's `Rule` enum and everything that looks at pest pairs. May not touch:
-//! meaning (units, defaults, checks), which belongs to [`crate::program::compile`].
+//! meaning (units, defaults, checks), which belongs to [`crate::program::compile`](mod@crate::program::compile).
 
 use super::ast::*;
 use super::diagnostic::Diagnostic;

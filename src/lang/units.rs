@@ -2,7 +2,7 @@
 //! SI, and the conversion of a written quantity to an SI number.
 //!
 //! Owns: the unit table. May not touch: which key expects which dimension (that is the
-//! compiler's key table in [`crate::program::compile`]).
+//! compiler's key table in [`crate::program::compile`](mod@crate::program::compile)).
 //!
 //! Factors that are powers of ten are applied to the decimal text before it is read as a
 //! floating-point number, so `0.2 mm` is exactly the double nearest 0.0002 (not

@@ -2,7 +2,7 @@
 //! default resolved, the sweep expanded into runs.
 //!
 //! Owns: the [`Program`] types (serde-serialisable) and the compiler from the syntax tree
-//! ([`compile`]). May not touch: the engine (a program says what to do, never how).
+//! ([`compile`](mod@compile)). May not touch: the engine (a program says what to do, never how).
 
 // A diagnostic is a value the user reads; it is returned rarely, so its size does not matter.
 #![allow(clippy::result_large_err)]

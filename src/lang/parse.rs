@@ -794,6 +794,32 @@ fn bracket_error(file: &str, source: &str, pos: usize) -> Option<Diagnostic> {
     }
 }
 
+/// The words that start a path statement.
+const STATEMENT_WORDS: [&str; 10] = [
+    "compress",
+    "decompress",
+    "relax",
+    "quench",
+    "consolidate",
+    "triaxial",
+    "cyclic",
+    "shear",
+    "set",
+    "save",
+];
+
+/// The words that start a top-level item.
+const BLOCK_WORDS: [&str; 8] = [
+    "experiment",
+    "let",
+    "sample",
+    "material",
+    "path",
+    "record",
+    "detect",
+    "sweep",
+];
+
 /// Turns a pest failure into a [`Diagnostic`] in a user's words.
 fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let pos = match e.location {
@@ -846,6 +872,26 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
         hint = Some("blocks do not nest: 'sample', 'material', 'detect' and 'sweep' hold 'key = value' lines".into());
     } else if rules.contains(&Rule::k_or) || (rules.is_empty() && rest.starts_with("and")) {
         hint = Some("stop conditions combine with 'or'; path statements end with ';'".into());
+    }
+    // A misspelt keyword: suggest the closest one the grammar accepts here.
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+        .collect();
+    if !word.is_empty() {
+        let mut known: Vec<&str> = Vec::new();
+        if rules.contains(&Rule::statement) {
+            known.extend(STATEMENT_WORDS);
+        }
+        if expected_words(&rules)
+            .first()
+            .is_some_and(|w| w.starts_with("a block"))
+        {
+            known.extend(BLOCK_WORDS);
+        }
+        if let Some(k) = super::diagnostic::closest(&word, known.iter().copied()) {
+            hint = Some(format!("did you mean '{k}'?"));
+        }
     }
     let d = Diagnostic::new(file, source, span, message);
     match hint {

@@ -866,7 +866,10 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
              'abs(quantity) > value', 'jammed' or 'unjammed', combined with 'or'"
                 .into(),
         );
-    } else if rules.contains(&Rule::statement) && !rules.contains(&Rule::EOI) {
+    } else if rules.contains(&Rule::statement)
+        && !rules.contains(&Rule::EOI)
+        && !source[..pos].trim_end().ends_with(['{', ';'])
+    {
         hint = Some("path statements are separated by ';'".into());
     } else if rest.starts_with('{') && rules.iter().any(|r| describe(*r).is_some()) {
         hint = Some("blocks do not nest: 'sample', 'material', 'detect' and 'sweep' hold 'key = value' lines".into());
@@ -878,6 +881,21 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
         .chars()
         .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
         .collect();
+    let inside_path = open_brackets(source, pos)
+        .last()
+        .is_some_and(|&(at, c)| c == '{' && source[..at].trim_end().ends_with("path"));
+    if inside_path
+        && STATEMENT_WORDS.contains(&word.as_str())
+        && !source[..pos].trim_end().ends_with(['{', ';'])
+    {
+        return Diagnostic::new(
+            file,
+            source,
+            span,
+            format!("expected ';' before '{word}': path statements are separated by ';'"),
+        )
+        .with_hint("end the statement before it with ';'");
+    }
     if !word.is_empty() {
         let mut known: Vec<&str> = Vec::new();
         if rules.contains(&Rule::statement) {

@@ -142,12 +142,13 @@ fn group_one_in_si_units() {
         }]
     );
     // Max bound: 3 × |ln(φ_target/φ_start)| of volumetric strain: 3 ln(0.63/0.5) = 0.69333.
-    let m0 = run.stages[0].max.as_ref().unwrap();
+    let m0 = run.stages[0].max_bound.as_ref().unwrap();
     assert_eq!(m0.quantity, "eps_v_stage");
     assert!((m0.value - 3.0 * (0.63f64 / 0.5).ln()).abs() < 1e-15);
     // Stage 3 starts where stage 1 ended (relax keeps φ): 3 ln(0.66/0.63) = 0.13956.
     assert!(
-        (run.stages[2].max.as_ref().unwrap().value - 3.0 * (0.66f64 / 0.63).ln()).abs() < 1e-15
+        (run.stages[2].max_bound.as_ref().unwrap().value - 3.0 * (0.66f64 / 0.63).ln()).abs()
+            < 1e-15
     );
     assert_eq!(run.record, RecordRule::Phi { dphi: 0.0001 });
     assert_eq!(run.detect, DetectSpec::default());
@@ -403,4 +404,34 @@ fn a_swept_producer_sweeps_the_consumer() {
         e[0].render()
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_reference_page_examples_compile() {
+    // docs/language.md is the user's reference: its path example (every statement) and its
+    // sweep examples must stay valid.
+    let doc = std::fs::read_to_string("docs/language.md").unwrap();
+    let blocks: Vec<&str> = doc.split("```").skip(1).step_by(2).collect();
+    let path = blocks
+        .iter()
+        .find(|b| b.trim_start().starts_with("path {"))
+        .expect("path example");
+    let src = format!(
+        "experiment \"doc\"\nlet mu_prep = 0.1\nsample {{ particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }}\nmaterial {{ kn = 1e8 N/m }}\n{path}"
+    );
+    let p =
+        compile(&src, Path::new("docs/doc.jam")).unwrap_or_else(|d| panic!("{}", d[0].render()));
+    assert_eq!(p.runs[0].stages.len(), 13);
+    for (start, runs) in [("sweep {", 32), ("sweep zip", 3)] {
+        let sweep = blocks
+            .iter()
+            .find(|b| b.trim_start().starts_with(start))
+            .expect("sweep example");
+        let src = format!(
+            "experiment \"doc\"\nlet q_cyc = 1 kPa\nsample {{ particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }}\nmaterial {{ kn = 1e8 N/m }}\npath {{ relax; }}\n{sweep}"
+        );
+        let p = compile(&src, Path::new("docs/doc.jam"))
+            .unwrap_or_else(|d| panic!("{}", d[0].render()));
+        assert_eq!(p.runs.len(), runs, "{start}");
+    }
 }

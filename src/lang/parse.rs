@@ -2,7 +2,7 @@
 //! rule, and the translation of pest's failures into messages a user understands.
 //!
 //! Owns: the grammar's `Rule` enum and everything that looks at pest pairs. May not touch:
-//! meaning (units, defaults, checks), which belongs to [`crate::program::compile`].
+//! meaning (units, defaults, checks), which belongs to [`crate::program::compile`](mod@crate::program::compile).
 
 use super::ast::*;
 use super::diagnostic::Diagnostic;
@@ -729,6 +729,97 @@ fn found_at(source: &str, pos: usize) -> String {
     }
 }
 
+/// The brackets still open at `pos` (outside strings and comments), innermost last, with their
+/// byte offsets.
+fn open_brackets(source: &str, pos: usize) -> Vec<(usize, char)> {
+    let mut stack = Vec::new();
+    let (mut in_string, mut in_comment) = (false, false);
+    for (i, c) in source[..pos].char_indices() {
+        if in_comment {
+            in_comment = c != '\n';
+        } else if in_string {
+            in_string = c != '"' && c != '\n';
+        } else {
+            match c {
+                '#' => in_comment = true,
+                '"' => in_string = true,
+                '{' | '[' | '(' => stack.push((i, c)),
+                '}' | ']' | ')' => {
+                    stack.pop();
+                }
+                _ => {}
+            }
+        }
+    }
+    stack
+}
+
+/// A clearer message when the failure is a bracket left open: at the end of the file, or
+/// closed by the wrong kind of bracket.
+fn bracket_error(file: &str, source: &str, pos: usize) -> Option<Diagnostic> {
+    let closer = |c: char| match c {
+        '{' => '}',
+        '[' => ']',
+        _ => ')',
+    };
+    let stack = open_brackets(source, pos);
+    let &(at, open) = stack.last()?;
+    let next = source[pos..].chars().next();
+    let opened = Diagnostic::new(file, source, Span::new(at, at + 1), "");
+    match next {
+        None => Some(
+            Diagnostic::new(
+                file,
+                source,
+                Span::new(at, at + 1),
+                format!("this '{open}' is never closed"),
+            )
+            .with_hint(format!("add a '{}' where the block ends", closer(open))),
+        ),
+        Some(c @ ('}' | ']' | ')')) if c != closer(open) => Some(
+            Diagnostic::new(
+                file,
+                source,
+                Span::new(pos, pos + 1),
+                format!(
+                    "expected '{}' to close the '{open}' at {}:{}, found '{c}'",
+                    closer(open),
+                    opened.line,
+                    opened.column
+                ),
+            )
+            .with_hint("brackets close in the reverse order they open"),
+        ),
+        _ => None,
+    }
+}
+
+/// The words that start a path statement.
+const STATEMENT_WORDS: [&str; 10] = [
+    "compress",
+    "decompress",
+    "relax",
+    "quench",
+    "consolidate",
+    "triaxial",
+    "cyclic",
+    "shear",
+    "set",
+    "save",
+];
+
+/// The words that start a top-level item.
+const BLOCK_WORDS: [&str; 8] = [
+    "experiment",
+    "let",
+    "sample",
+    "material",
+    "path",
+    "record",
+    "detect",
+    "sweep",
+];
+
 /// Turns a pest failure into a [`Diagnostic`] in a user's words.
 fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let pos = match e.location {
@@ -752,6 +843,12 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
     }
     let words = expected_words(&rules);
     let found = found_at(source, pos);
+    let wants_stop = rules.contains(&Rule::stop) || rules.contains(&Rule::stop_atom);
+    if !wants_stop {
+        if let Some(d) = bracket_error(file, source, pos) {
+            return d;
+        }
+    }
     let mut message = if words.is_empty() {
         format!("unexpected {found}")
     } else {
@@ -769,12 +866,50 @@ fn syntax_error(file: &str, source: &str, e: pest::error::Error<Rule>) -> Diagno
              'abs(quantity) > value', 'jammed' or 'unjammed', combined with 'or'"
                 .into(),
         );
-    } else if rules.contains(&Rule::statement) && !rules.contains(&Rule::EOI) {
+    } else if rules.contains(&Rule::statement)
+        && !rules.contains(&Rule::EOI)
+        && !source[..pos].trim_end().ends_with(['{', ';'])
+    {
         hint = Some("path statements are separated by ';'".into());
     } else if rest.starts_with('{') && rules.iter().any(|r| describe(*r).is_some()) {
         hint = Some("blocks do not nest: 'sample', 'material', 'detect' and 'sweep' hold 'key = value' lines".into());
     } else if rules.contains(&Rule::k_or) || (rules.is_empty() && rest.starts_with("and")) {
         hint = Some("stop conditions combine with 'or'; path statements end with ';'".into());
+    }
+    // A misspelt keyword: suggest the closest one the grammar accepts here.
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+        .collect();
+    let inside_path = open_brackets(source, pos)
+        .last()
+        .is_some_and(|&(at, c)| c == '{' && source[..at].trim_end().ends_with("path"));
+    if inside_path
+        && STATEMENT_WORDS.contains(&word.as_str())
+        && !source[..pos].trim_end().ends_with(['{', ';'])
+    {
+        return Diagnostic::new(
+            file,
+            source,
+            span,
+            format!("expected ';' before '{word}': path statements are separated by ';'"),
+        )
+        .with_hint("end the statement before it with ';'");
+    }
+    if !word.is_empty() {
+        let mut known: Vec<&str> = Vec::new();
+        if rules.contains(&Rule::statement) {
+            known.extend(STATEMENT_WORDS);
+        }
+        if expected_words(&rules)
+            .first()
+            .is_some_and(|w| w.starts_with("a block"))
+        {
+            known.extend(BLOCK_WORDS);
+        }
+        if let Some(k) = super::diagnostic::closest(&word, known.iter().copied()) {
+            hint = Some(format!("did you mean '{k}'?"));
+        }
     }
     let d = Diagnostic::new(file, source, span, message);
     match hint {

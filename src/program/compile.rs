@@ -31,6 +31,8 @@ const GENERIC_MAX_EPS_V: f64 = 3.0 * 0.747_214_401_830_221; // 3 ln(0.74/0.35)
 const MAX_STEPS: u64 = 100_000_000;
 /// Default bound of `relax`, in steps.
 const RELAX_MAX_STEPS: f64 = 2.0e6;
+/// Most runs one experiment may expand to.
+const MAX_RUNS: usize = 100_000;
 /// Depth of `sample from "…jam"` chains accepted.
 const MAX_DEPENDENCY_DEPTH: usize = 8;
 
@@ -183,6 +185,8 @@ struct Compiler {
     main: Rc<Origin>,
     dir: PathBuf,
     errors: Vec<Diagnostic>,
+    /// Grading tables already read (a sweep compiles the sample once per run).
+    tables: HashMap<PathBuf, Result<Vec<PsdRow>, String>>,
 }
 
 fn compile_inner(
@@ -200,6 +204,7 @@ fn compile_inner(
         }),
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         errors: Vec::new(),
+        tables: HashMap::new(),
     };
     let result = c.program(&file, overrides, stack);
     let mut errors = c.errors;
@@ -238,6 +243,9 @@ struct Items<'f> {
 /// One sweep axis: its key and values (with their id text).
 struct Axis {
     key: String,
+    /// Where the key was written (for "swept twice").
+    key_span: Span,
+    origin: Rc<Origin>,
     values: Vec<(Val, String)>,
 }
 
@@ -331,7 +339,6 @@ impl Compiler {
             self.err_main(end, "this experiment has no 'material'").hint =
                 Some("add 'material { kn = 1e8 N/m; friction = 0.25 }'".into());
         }
-        let from_save = matches!(it.sample, Some((ast::SampleSource::FromSave { .. }, _)));
         let sample_is_generated = matches!(it.sample, Some((ast::SampleSource::Generate(_), _)));
         for block in [it.material, it.detect].into_iter().flatten() {
             self.check_duplicate_keys(block);
@@ -405,7 +412,8 @@ impl Compiler {
                 if set_keys.contains(&e.key.name) {
                     continue;
                 }
-                let Some(axis) = self.axis(&e.key.name, &e.value, &self.main.clone()) else {
+                let Some(axis) = self.axis(&e.key.name, e.key.span, &e.value, &self.main.clone())
+                else {
                     continue;
                 };
                 if *zip {
@@ -451,7 +459,12 @@ impl Compiler {
                 continue;
             }
             let origin = val.origin.clone();
-            let Some(axis) = self.axis(key, &val.value, &origin) else {
+            let Some(axis) = self.axis(
+                key,
+                Span::new(0, val.origin.text.len()),
+                &val.value,
+                &origin,
+            ) else {
                 continue;
             };
             // The command line replaces the file's axis of the same key.
@@ -462,13 +475,19 @@ impl Compiler {
             groups.push(vec![axis]);
         }
         let mut seen_keys = Vec::new();
+        let mut twice = Vec::new();
         for g in &groups {
             for a in g {
                 if seen_keys.contains(&a.key) {
-                    self.err_main(Span::default(), format!("'{}' is swept twice", a.key));
+                    twice.push((a.origin.clone(), a.key_span, a.key.clone()));
                 }
                 seen_keys.push(a.key.clone());
             }
+        }
+        for (origin, span, key) in twice {
+            self.err(&origin, span, format!("'{key}' is swept twice"))
+                .hint =
+                Some("sweep each key in one place; 'sweep zip' and 'sweep' axes multiply".into());
         }
 
         // The producing experiment.
@@ -488,6 +507,19 @@ impl Compiler {
             .iter()
             .map(|g| (g.len(), g.first().map_or(0, |a| a.values.len())))
             .collect();
+        let producer_count = producer.as_ref().map_or(1, |(_, runs)| runs.len().max(1));
+        let count = lengths
+            .iter()
+            .fold(producer_count, |n, (_, len)| n.saturating_mul(*len));
+        if count > MAX_RUNS {
+            let span = it.sweeps.first().map_or(Span::default(), |(_, b)| b.span);
+            self.err_main(
+                span,
+                format!("this sweep makes {count} runs; at most {MAX_RUNS} are allowed"),
+            )
+            .hint = Some("sweep fewer values, or split the study into several experiments".into());
+            return None;
+        }
         let axes: Vec<&Axis> = groups.iter().flatten().collect();
         let points = expand(&lengths);
         let producer_runs: ProducerRuns = match &producer {
@@ -543,7 +575,6 @@ impl Compiler {
                 }
             }
         }
-        let _ = from_save;
         if !self.errors.is_empty() {
             return None;
         }
@@ -630,7 +661,13 @@ impl Compiler {
         false
     }
 
-    fn axis(&mut self, key: &str, value: &Value, origin: &Rc<Origin>) -> Option<Axis> {
+    fn axis(
+        &mut self,
+        key: &str,
+        key_span: Span,
+        value: &Value,
+        origin: &Rc<Origin>,
+    ) -> Option<Axis> {
         let mk = |s: Scalar, text: String| {
             (
                 Val {
@@ -692,6 +729,8 @@ impl Compiler {
         };
         Some(Axis {
             key: key.to_string(),
+            key_span,
+            origin: origin.clone(),
             values,
         })
     }
@@ -729,7 +768,7 @@ impl Compiler {
         stack.push(canonical);
         let compiled = compile_inner(&source, &path, &Overrides::default(), stack);
         stack.pop();
-        let (program, runs) = match compiled {
+        let (_program, runs) = match compiled {
             Ok(x) => x,
             Err(ds) => {
                 let first = ds
@@ -774,7 +813,6 @@ impl Compiler {
             });
             return None;
         }
-        let _ = program;
         Some((
             Dependency {
                 file: shown,
@@ -865,11 +903,21 @@ impl Compiler {
         let (v, dim) = match units::to_si(&q.number, q.pi, unit) {
             Ok(x) => x,
             Err(msg) => {
-                let uspan = q.unit.as_ref().map_or(span, |u| u.span);
+                let uspan = match &q.unit {
+                    Some(u) if msg.starts_with("unknown unit") => u.span,
+                    _ => span,
+                };
                 self.err(&origin, uspan, format!("{msg} in '{key}'"));
-                let hint = unit
-                    .and_then(units::suggest)
-                    .map(|s| format!("did you mean '{s}'?"));
+                let hint = if unit == Some("pi") {
+                    Some(format!(
+                        "π is written right after its number, without a space: '{}pi'",
+                        q.number
+                    ))
+                } else {
+                    unit.filter(|u| units::lookup(u).is_none())
+                        .and_then(units::suggest)
+                        .map(|s| format!("did you mean '{s}'?"))
+                };
                 let all: Vec<String> = expect
                     .dims
                     .iter()
@@ -882,7 +930,7 @@ impl Compiler {
                     format!("'{key}' takes {}", all.join(", "))
                 };
                 self.hint(match hint {
-                    Some(h) => format!("{h} {units_text}"),
+                    Some(h) => format!("{h}; {units_text}"),
                     None => units_text,
                 });
                 return None;
@@ -921,12 +969,16 @@ impl Compiler {
             self.err(
                 &origin,
                 uspan,
-                format!(
-                    "'{key}' expects {what}, but '{u}' is a unit of {}",
-                    dim.describe()
-                        .trim_start_matches("a ")
-                        .trim_start_matches("an ")
-                ),
+                if dim == Dimension::Dimensionless {
+                    format!("'{key}' expects {what}, but '{u}' makes a plain number")
+                } else {
+                    format!(
+                        "'{key}' expects {what}, but '{u}' is a unit of {}",
+                        dim.describe()
+                            .trim_start_matches("a ")
+                            .trim_start_matches("an ")
+                    )
+                },
             )
             .hint = Some(format!("units of '{key}': {}", expected_units()));
             return None;
@@ -1053,6 +1105,12 @@ impl Compiler {
                 if self.errors.len() == before {
                     stages.push(stage);
                 }
+            }
+        }
+        if let (RecordRule::Cycles { .. }, Some(decl)) = (record, it.record) {
+            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
+                self.err_main(decl.span, "'record every … cycles' counts load cycles, but no stage of the path is cyclic")
+                    .hint = Some("record every … steps, phi, strain or a time instead".into());
             }
         }
         if statements.is_empty() {
@@ -1275,7 +1333,12 @@ impl Compiler {
                     return None;
                 };
                 let path = join_clean(&self.dir, &s.value);
-                match read_psd_table(&path) {
+                match self
+                    .tables
+                    .entry(path.clone())
+                    .or_insert_with(|| read_psd_table(&path))
+                    .clone()
+                {
                     Ok(rows) => Some(Psd::Table {
                         path: path.display().to_string(),
                         rows,
@@ -1555,7 +1618,8 @@ impl Compiler {
     fn source_span(&self, span: Span) -> SourceSpan {
         let d = Diagnostic::new("", &self.main.text, span, "");
         SourceSpan {
-            span,
+            start: span.start,
+            end: span.end,
             line: d.line,
             column: d.column,
         }
@@ -1622,11 +1686,11 @@ impl Compiler {
             kind: StageKind::Relax,
             control: CellControl::fixed(),
             stop: None,
-            max: None,
+            max_bound: None,
             p_target_pa: None,
             material_change: None,
             save_label: None,
-            source: self.source_span(st.span),
+            span: self.source_span(st.span),
         };
         let start_phi = *phi;
         match &st.kind {
@@ -1647,7 +1711,7 @@ impl Compiler {
                     _ => eps_target(&cond, "eps_v_stage")
                         .map_or(GENERIC_MAX_EPS_V, |e| 3.0 * e.abs()),
                 };
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_v_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1676,7 +1740,7 @@ impl Compiler {
                         ],
                     },
                 });
-                stage.max = Some(match max {
+                stage.max_bound = Some(match max {
                     None => MaxBound {
                         quantity: "steps_stage".into(),
                         value: RELAX_MAX_STEPS,
@@ -1741,7 +1805,7 @@ impl Compiler {
                         energy_ratio_below: 1e-6,
                     }],
                 });
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_v_stage".into(),
                     value: GENERIC_MAX_EPS_V,
                     max_steps: MAX_STEPS,
@@ -1779,7 +1843,7 @@ impl Compiler {
                     Some(!extension),
                 )?;
                 let bound = eps_target(&cond, "eps_a_stage").map_or(0.5, |e| 3.0 * e.abs());
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "eps_a_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1836,7 +1900,7 @@ impl Compiler {
                         _ => None,
                     })
                     .unwrap_or(100.0);
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "cycle".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -1867,7 +1931,7 @@ impl Compiler {
                     None,
                 )?;
                 let bound = eps_target(&cond, "gamma_stage").map_or(1.0, |e| 3.0 * e.abs());
-                stage.max = Some(MaxBound {
+                stage.max_bound = Some(MaxBound {
                     quantity: "gamma_stage".into(),
                     value: bound,
                     max_steps: MAX_STEPS,
@@ -2055,26 +2119,26 @@ impl Compiler {
                 _ => None,
             };
             if let (Some(grows), "phi", Some(p0), false) = (grows, column, start_phi, abs) {
-                let wants_more = match op {
-                    CmpOp::Reach | CmpOp::Greater => x > p0,
-                    CmpOp::Less => x < p0,
-                };
-                let passes = match op {
-                    CmpOp::Reach => {
-                        if grows {
-                            x > p0
-                        } else {
-                            x < p0
-                        }
-                    }
-                    _ => !wants_more ^ grows,
-                };
-                let _ = passes;
                 let unreachable = match (op, grows) {
                     (CmpOp::Reach | CmpOp::Greater, true) => x <= p0,
                     (CmpOp::Reach | CmpOp::Less, false) => x >= p0,
                     _ => false,
                 };
+                let at_once = match (op, grows) {
+                    (CmpOp::Less, true) => x > p0,
+                    (CmpOp::Greater, false) => x < p0,
+                    _ => false,
+                };
+                if at_once {
+                    self.err_main(
+                        span,
+                        format!(
+                            "this stop condition already holds when the stage starts (phi = {p0}), so the stage would stop at once"
+                        ),
+                    )
+                    .hint = Some(format!("did you mean 'phi {} {x}'?", if grows { '>' } else { '<' }));
+                    continue;
+                }
                 if unreachable {
                     never(
                         self,
@@ -2333,5 +2397,109 @@ pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
             "the size table '{}' needs at least two rows and must end at 100 % passing",
             path.display()
         )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "experiment \"t\"\nsample { particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }\nmaterial { kn = 1e8 N/m }\n";
+
+    fn ok(path: &str) -> Run {
+        let src = format!("{HEAD}path {{ {path} }}\n");
+        let p = compile(&src, Path::new("t.jam")).unwrap_or_else(|d| panic!("{}", d[0].render()));
+        p.runs.into_iter().next().unwrap()
+    }
+
+    fn err(path: &str) -> Diagnostic {
+        let src = format!("{HEAD}path {{ {path} }}\n");
+        compile(&src, Path::new("t.jam")).unwrap_err().remove(0)
+    }
+
+    #[test]
+    fn phi_is_followed_through_relax_and_quench() {
+        // 0.5 → 0.6, relax and quench keep it, so decompressing "to 0.65" is unreachable.
+        let d = err(
+            "compress rate 1/s to phi = 0.6; relax; quench; decompress rate 1/s to phi = 0.65;",
+        );
+        assert!(d.message.contains("starts at phi = 0.6"), "{}", d.message);
+        // Once a stage ends at an unknown phi (jammed), nothing is claimed.
+        ok("compress rate 1/s until jammed; decompress rate 1/s to phi = 0.55;");
+    }
+
+    #[test]
+    fn max_bound_is_three_times_the_needed_volumetric_strain() {
+        let run = ok("compress rate 2/s to phi = 0.6;");
+        let m = run.stages[0].max_bound.clone().unwrap();
+        // φ ∝ 1/V, so reaching 0.6 from 0.5 needs |ε_v| = ln(0.6/0.5) = 0.18232.
+        assert_eq!(m.quantity, "eps_v_stage");
+        assert!((m.value - 3.0 * (1.2f64).ln()).abs() < 1e-15);
+        assert_eq!(m.max_steps, MAX_STEPS);
+    }
+
+    #[test]
+    fn hertz_and_pi_give_the_same_cyclic_stage() {
+        let a = ok("consolidate to p = 100 kPa; cyclic q = 10 kPa omega = 5 Hz until cycles = 2;");
+        let b = ok("consolidate to p = 100 kPa; cyclic q = 10 kPa omega = 10pi until cycles = 2;");
+        let w = |r: &Run| match r.stages[1].control.axes[2] {
+            AxisControl::CyclicDeviator {
+                omega_rad_per_s, ..
+            } => omega_rad_per_s,
+            other => panic!("{other:?}"),
+        };
+        assert!((w(&a) - w(&b)).abs() < 1e-12);
+        assert!((w(&b) - 31.415_926_535_897_93).abs() < 1e-12);
+    }
+
+    #[test]
+    fn triaxial_controls_and_directions() {
+        let r = ok("triaxial extension rate 0.5/s lateral p = 50 kPa until eps_a < -2%;");
+        let c = r.stages[0].control;
+        assert_eq!(c.axes[2], AxisControl::StrainRate { rate_per_s: -0.5 });
+        assert_eq!(
+            c.axes[0],
+            AxisControl::StressServo {
+                target_pa: 5e4,
+                max_rate_per_s: 1.0
+            }
+        );
+        let d = err("triaxial extension rate 0.5/s constant volume until eps_a = 2%;");
+        assert!(d.message.contains("never be reached"), "{}", d.message);
+        let r = ok("shear simple xz rate 0.1/s until gamma = 20%;");
+        assert_eq!(r.stages[0].control.shear_xz_rate_per_s, 0.1);
+        assert_eq!(r.stages[0].max_bound.clone().unwrap().value, 3.0 * 0.2);
+    }
+
+    #[test]
+    fn grading_table_reader_checks_units_and_order() {
+        let dir = std::env::temp_dir().join(format!("jam_psd_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.csv");
+        std::fs::write(&f, "# c\ndiameter_um,percent\n100,0\n200,50\n300,100\n").unwrap();
+        let rows = read_psd_table(&f).unwrap();
+        assert_eq!(
+            rows[1],
+            PsdRow {
+                diameter_m: 0.0002,
+                percent_passing: 50.0
+            }
+        );
+        std::fs::write(&f, "diameter_mm,percent\n0.2,0\n0.1,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("increase"));
+        std::fs::write(&f, "diameter,percent\n0.1,0\n0.2,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("unit"));
+        std::fs::write(&f, "diameter_mm,percent\n0.1,0\n0.2,90\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("100"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn join_clean_removes_parent_steps() {
+        assert_eq!(
+            join_clean(Path::new("experiments/paper"), "../data/x.csv"),
+            PathBuf::from("experiments/data/x.csv")
+        );
+        assert_eq!(join_clean(Path::new(""), "../x"), PathBuf::from("../x"));
     }
 }

@@ -602,3 +602,115 @@ fn macro_second_order_work_by_hand() {
     // No change: the normalised form is null.
     assert_eq!(macro_second_order_work(&a, &a, 1e-6).norm, None);
 }
+
+#[test]
+fn open_chain_longer_than_the_cell_has_index_one_but_does_not_wrap() {
+    // Ten spheres along x at spacing a = 1.8 r, drifting by h = 0.3 r in y per sphere, in a
+    // cube of side 8a: the chain is 9a + 2r long (> L) but sphere 8, at x = 8a ≡ 0, is 8h =
+    // 2.4 r > 2r above sphere 0, so the ring never closes. Index x = 1, no wrap; across it
+    // spans 9h + 2r = 4.7 r.
+    let r = 0.5e-3;
+    let (a, h) = (1.8 * r, 0.3 * r);
+    let side = 8.0 * a;
+    let positions = (0..10)
+        .map(|k| Vector::new((k as f64 + 0.5) * a, 0.2 * side + k as f64 * h, 0.5 * side))
+        .collect();
+    let rec = build_record(&Config::new(
+        Matrix::identity() * side,
+        positions,
+        vec![r; 10],
+    ));
+    assert_eq!(rec.contacts.len(), 9);
+    let p = &row(&rec, &[1.0]).percolation[0];
+    assert_eq!(p.wraps, [false; 3]);
+    assert_eq!(p.index[0], 1.0);
+    assert!(rel(p.index[1], 4.7 * r / side) < 1e-9, "{}", p.index[1]);
+}
+
+#[test]
+fn largest_cluster_ties_go_to_more_contacts_then_lowest_id() {
+    // Spheres r = 0.5 mm, contact distance s = 1.8 r, in a cube of side 40 r.
+    let r = 0.5e-3;
+    let s = 1.8 * r;
+    let side = 40.0 * r;
+    let c0 = Vector::new(5.0 * r, 5.0 * r, 5.0 * r);
+    let c1 = Vector::new(20.0 * r, 20.0 * r, 20.0 * r);
+    let line_x = |o: Vector| (0..3).map(move |k| o + Vector::new(k as f64 * s, 0.0, 0.0));
+    let line_y = |o: Vector| (0..3).map(move |k| o + Vector::new(0.0, k as f64 * s, 0.0));
+    let triangle = |o: Vector| {
+        [
+            o,
+            o + Vector::new(s, 0.0, 0.0),
+            o + Vector::new(0.5 * s, 0.75f64.sqrt() * s, 0.0),
+        ]
+    };
+    // A 3-sphere line (ids 0–2, 2 contacts) and a triangle (ids 3–5, 3 contacts), all forces
+    // equal: the triangle wins on contacts; its x extent is s + 2r.
+    let positions: Vec<Vector> = line_x(c0).chain(triangle(c1)).collect();
+    let rec = build_record(&Config::new(
+        Matrix::identity() * side,
+        positions,
+        vec![r; 6],
+    ));
+    assert_eq!(rec.contacts.len(), 5);
+    let p = &row(&rec, &[1.0]).percolation[0];
+    assert!(
+        rel(p.index[0], (s + 2.0 * r) / side) < 1e-9,
+        "{}",
+        p.index[0]
+    );
+    // Two equal lines, ids 0–2 along y and ids 3–5 along x: the tie goes to the lowest id,
+    // so the y line: x extent 2r, y extent 2s + 2r.
+    let positions: Vec<Vector> = line_y(c0).chain(line_x(c1)).collect();
+    let rec = build_record(&Config::new(
+        Matrix::identity() * side,
+        positions,
+        vec![r; 6],
+    ));
+    let p = &row(&rec, &[1.0]).percolation[0];
+    assert!(rel(p.index[0], 2.0 * r / side) < 1e-9, "{}", p.index[0]);
+    assert!(rel(p.index[1], (2.0 * s + 2.0 * r) / side) < 1e-9);
+}
+
+#[test]
+fn percolation_and_work_do_not_depend_on_where_the_cell_boundary_falls() {
+    // Translational symmetry: shifting every sphere by the same vector (so that different
+    // spheres are wrapped) changes neither the cluster's wrap flags and indices nor W2μ of an
+    // affine increment.
+    let r = 0.5e-3;
+    let side = 14.4 * r;
+    let base = chain(r, |k| {
+        0.5 * side + 0.5 * r * (2.0 * std::f64::consts::PI * k as f64 / 8.0).sin()
+    });
+    let f = Matrix::from_diagonal(&Vector::new(1.0 - 1e-5, 1.0, 1.0));
+    let reference = {
+        let a = build_record(&base);
+        let b = later(&a, &base.deformed(&f));
+        increment(&a, &b)
+    };
+    for shift in [
+        Vector::new(0.37, 0.5, 0.0),
+        Vector::new(-0.9, 0.45, 0.21),
+        Vector::new(0.05, -0.52, 0.77),
+    ] {
+        let mut moved = base.clone();
+        for x in &mut moved.positions {
+            *x += shift * side;
+        }
+        let a = build_record(&moved);
+        let b = later(&a, &moved.deformed(&f));
+        let got = increment(&a, &b);
+        let (p, q) = (&got.percolation[0], &reference.percolation[0]);
+        assert_eq!(p.wraps, q.wraps);
+        for d in 0..3 {
+            assert!(
+                (p.index[d] - q.index[d]).abs() < 1e-9,
+                "{:?} vs {:?}",
+                p.index,
+                q.index
+            );
+        }
+        let (w, w0) = (got.w2_micro.unwrap(), reference.w2_micro.unwrap());
+        assert!(rel(w, w0) < 1e-6, "{w} vs {w0}");
+    }
+}

@@ -60,14 +60,25 @@ impl UnionFind {
     }
 }
 
+/// `|f^c|` of every contact, in record order: computed once per record and shared by all k.
+pub fn contact_force_norms(rec: &Record) -> Vec<f64> {
+    rec.contacts.iter().map(|c| c.force.norm()).collect()
+}
+
 /// Percolation indices and wrap flags of the largest strong-force cluster for threshold `k`.
 ///
 /// The mean `⟨|f^c|⟩` runs over all contacts. NOTE: a contact is strong when
 /// `|f^c| ≥ k ⟨|f^c|⟩ (1 − 1e-9)`: the relative guard keeps contacts whose force equals the
 /// mean exactly (a uniform network at k = 1) strong despite round-off in the mean. The largest
 /// cluster has most particles; ties go to most strong contacts, then to the lowest particle id.
-/// With no strong contact all indices are 0 and nothing wraps. `cell_inverse` is `H⁻¹`.
-pub fn percolation(rec: &Record, cell_inverse: &Matrix, k: f64) -> Percolation {
+/// With no strong contact all indices are 0 and nothing wraps. `cell_inverse` is `H⁻¹`,
+/// `force_norms` the [`contact_force_norms`] of the record.
+pub fn percolation(
+    rec: &Record,
+    cell_inverse: &Matrix,
+    force_norms: &[f64],
+    k: f64,
+) -> Percolation {
     let none = Percolation {
         k,
         index: [0.0; 3],
@@ -77,10 +88,10 @@ pub fn percolation(rec: &Record, cell_inverse: &Matrix, k: f64) -> Percolation {
     if contacts.is_empty() {
         return none;
     }
-    let mean = contacts.iter().map(|c| c.force.norm()).sum::<f64>() / contacts.len() as f64;
+    let mean = force_norms.iter().sum::<f64>() / contacts.len() as f64;
     let threshold = k * mean * (1.0 - 1e-9);
     let strong: Vec<usize> = (0..contacts.len())
-        .filter(|&c| contacts[c].force.norm() >= threshold)
+        .filter(|&c| force_norms[c] >= threshold)
         .collect();
     if strong.is_empty() || mean.is_nan() || mean <= 0.0 {
         return none;

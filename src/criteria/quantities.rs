@@ -9,7 +9,7 @@ use super::energy::{elastic_energy, energy_ratio, kinetic_energy};
 use super::error::CriteriaError;
 use super::inertial::{inertial_number, scaled_density_kg_per_m3, strain_rate_per_s, RateMeasure};
 use super::order::bond_order_q6;
-use super::percolation::percolation;
+use super::percolation::{contact_force_norms, percolation};
 use super::rattlers::rattlers;
 use super::second_order_work::{macro_second_order_work, micro_second_order_work};
 use super::series::SeriesRow;
@@ -180,10 +180,11 @@ pub fn compute_row(
     let e_kin = kinetic_energy(&rec.masses, &rec.radii, &rec.velocities, &rec.spins);
     let e_pot = elastic_energy(&rec.contacts, rec.kn_n_per_m, rec.ks_n_per_m)?;
 
+    let force_norms = contact_force_norms(rec);
     let percolation = ctx
         .percolation_k
         .iter()
-        .map(|&k| percolation(rec, &cell_inverse, k))
+        .map(|&k| percolation(rec, &cell_inverse, &force_norms, k))
         .collect();
 
     let rate = strain_rate_per_s(&rec.velocity_gradient, ctx.rate_measure);

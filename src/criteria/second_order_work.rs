@@ -73,16 +73,20 @@ fn keyed_contacts(rec: &Record) -> Vec<KeyedContact> {
     out
 }
 
-#[inline]
-fn unwrapped(rec: &Record, p: u32) -> Vector {
-    let w = rec.wraps[p as usize];
-    rec.positions[p as usize] + rec.cell * Vector::new(w[0] as f64, w[1] as f64, w[2] as f64)
+/// Unwrapped positions `X = x + H·w` of every particle.
+fn unwrapped_positions(rec: &Record) -> Vec<Vector> {
+    rec.positions
+        .iter()
+        .zip(&rec.wraps)
+        .map(|(x, w)| x + rec.cell * Vector::new(w[0] as f64, w[1] as f64, w[2] as f64))
+        .collect()
 }
 
+/// Branch `X_j − X_i + H·U` from unwrapped positions.
 #[inline]
-fn branch(rec: &Record, i: u32, j: u32, u: Image) -> Vector {
-    unwrapped(rec, j) - unwrapped(rec, i)
-        + rec.cell * Vector::new(u[0] as f64, u[1] as f64, u[2] as f64)
+fn branch(unwrapped: &[Vector], cell: &crate::math::Matrix, i: u32, j: u32, u: Image) -> Vector {
+    unwrapped[j as usize] - unwrapped[i as usize]
+        + cell * Vector::new(u[0] as f64, u[1] as f64, u[2] as f64)
 }
 
 /// `W2μ` over the increment a → b (paper Eq. 2 with the spec's sign), over the union of the
@@ -98,9 +102,10 @@ pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, Crit
     }
     let ka = keyed_contacts(a);
     let kb = keyed_contacts(b);
+    let (xa, xb) = (unwrapped_positions(a), unwrapped_positions(b));
     let (mut w2, mut scale) = (0.0, 0.0);
     let mut add = |i: u32, j: u32, u: Image, fa: Vector, fb: Vector| {
-        let dl = branch(b, i, j, u) - branch(a, i, j, u);
+        let dl = branch(&xb, &b.cell, i, j, u) - branch(&xa, &a.cell, i, j, u);
         let df = fb - fa;
         w2 -= df.dot(&dl);
         scale += df.norm() * dl.norm();

@@ -714,3 +714,40 @@ fn percolation_and_work_do_not_depend_on_where_the_cell_boundary_falls() {
         assert!(rel(w, w0) < 1e-6, "{w} vs {w0}");
     }
 }
+
+#[test]
+fn normalised_micro_work_stays_in_the_unit_interval() {
+    // Cauchy–Schwarz: |W2μ| ≤ Σ_c |δf||δl| + Σ_p |δF||δu| for any increment: random affine
+    // strains (all directions, loading and unloading) plus random non-affine displacements of
+    // a jammed packing, 20 seeded draws. Hill's condition: a jammed elastic packing is stable,
+    // its stiffness positive definite, so a purely affine increment in any direction has
+    // W2μ > 0.
+    use rand::{Rng, SeedableRng};
+    let base = jammed_packing();
+    let a = build_record(&base);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..20 {
+        let mut f = Matrix::identity();
+        for v in f.iter_mut() {
+            *v += 1e-4 * (2.0 * rng.gen::<f64>() - 1.0);
+        }
+        let affine = base.deformed(&f);
+        let b = later(&a, &affine);
+        let norm = increment(&a, &b).w2_micro_norm.unwrap();
+        assert!(norm > 0.0 && norm <= 1.0, "affine: {norm}");
+        let mut moved = affine.clone();
+        let mut du = Vec::with_capacity(moved.positions.len());
+        for x in &mut moved.positions {
+            let d = Vector::new(rng.gen(), rng.gen(), rng.gen()).map(|c| 2e-7 * (2.0 * c - 1.0));
+            *x += d;
+            du.push(d);
+        }
+        let mut b = later(&a, &moved);
+        b.nonaffine_displacement = du;
+        let norm = increment(&a, &b).w2_micro_norm.unwrap();
+        assert!(
+            (-1.0..=1.0).contains(&norm),
+            "with non-affine motion: {norm}"
+        );
+    }
+}

@@ -228,6 +228,39 @@ pub fn percolation(
 mod tests {
     use super::*;
 
+    use crate::criteria::testing::{build_record, Config};
+    use crate::engine::record::ContactRecord;
+    use crate::math::Vector;
+
+    #[test]
+    fn a_sphere_touching_its_own_image_wraps() {
+        // One sphere whose image along y touches it: the contact (0, 0, [0, 1, 0]) is a cycle
+        // of the cluster with net shift (0, 1, 0), so the cluster wraps along y only; along x
+        // and z it spans 2r of the 10 r cell.
+        let r = 1e-3;
+        let cell = Matrix::identity() * (10.0 * r);
+        let mut rec = build_record(&Config::new(cell, vec![Vector::repeat(5.0 * r)], vec![r]));
+        assert!(rec.contacts.is_empty());
+        let branch = Vector::new(0.0, 1.9 * r, 0.0);
+        rec.contacts.push(ContactRecord {
+            i: 0,
+            j: 0,
+            image: [0, 1, 0],
+            branch,
+            overlap_m: 0.1 * r,
+            normal_force_n: 10.0,
+            tangential_force: Vector::zeros(),
+            force: branch.normalize() * 10.0,
+            sliding: false,
+        });
+        let inv = cell.try_inverse().unwrap();
+        let p = percolation(&rec, &inv, &contact_force_norms(&rec), 1.0);
+        assert_eq!(p.wraps, [false, true, false]);
+        assert_eq!(p.index[1], 1.0);
+        assert!((p.index[0] - 0.2).abs() < 1e-12);
+        assert!((p.index[2] - 0.2).abs() < 1e-12);
+    }
+
     #[test]
     fn column_stems() {
         assert_eq!(column_stem(1.0), "k1");

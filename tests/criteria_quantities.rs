@@ -407,12 +407,18 @@ fn non_affine_motion_at_fixed_cell_does_no_micro_work() {
 
 /// A jammed frictionless random packing: 1000 spheres, radii 0.5 mm ± 20 %, placed at random
 /// at φ = 0.70 and relaxed by FIRE at fixed cell.
+/// Built once and shared by the tests that read it.
 fn jammed_packing() -> Config {
-    let mut cfg = random_spheres(1000, 0.70, 0.2, 7);
-    cfg.friction = 0.0;
-    let left = relax(&mut cfg, 20_000, 1e-6);
-    assert!(left < 1e-4, "relaxation left a force of {left} N");
-    cfg
+    static PACKING: std::sync::OnceLock<Config> = std::sync::OnceLock::new();
+    PACKING
+        .get_or_init(|| {
+            let mut cfg = random_spheres(1000, 0.70, 0.2, 7);
+            cfg.friction = 0.0;
+            let left = relax(&mut cfg, 20_000, 1e-6);
+            assert!(left < 1e-4, "relaxation left a force of {left} N");
+            cfg
+        })
+        .clone()
 }
 
 /// Record b of an increment from a: the run started at a's cell.

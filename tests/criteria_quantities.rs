@@ -757,3 +757,30 @@ fn normalised_micro_work_stays_in_the_unit_interval() {
         );
     }
 }
+
+#[test]
+fn love_weber_stress_of_one_frictional_contact_by_hand() {
+    // Two spheres r = 1 mm along x at d = 1.99 mm in a 1 cm cube: f_n = 1 N. Add a tangential
+    // force f_t = 0.2 N along y. σ = (1/V) sym(f ⊗ l): σ_xx = f_n d / V = 1.99e-3 / 1e-6 = 1990 Pa,
+    // σ_xy = f_t d / 2V = 199 Pa, p = σ_xx / 3, q = −σ_xx / 2.
+    let cell = Matrix::identity() * 1e-2;
+    let cfg = Config::new(
+        cell,
+        vec![
+            Vector::new(4e-3, 5e-3, 5e-3),
+            Vector::new(5.99e-3, 5e-3, 5e-3),
+        ],
+        vec![1e-3, 1e-3],
+    );
+    let mut rec = build_record(&cfg);
+    set_tangential(&mut rec, 0, Vector::new(0.0, 0.2, 0.0));
+    refresh(&mut rec);
+    let r = row(&rec, &[]);
+    assert!(rel(r.sigma_xx, 1990.0) < 1e-9, "{}", r.sigma_xx);
+    assert!(rel(r.sigma_xy, 199.0) < 1e-9, "{}", r.sigma_xy);
+    assert!(r.sigma_yy.abs() < 1e-9 && r.sigma_xz.abs() < 1e-9);
+    assert!(rel(r.p, 1990.0 / 3.0) < 1e-9);
+    assert!(rel(r.q, -1990.0 / 2.0) < 1e-9);
+    // |f_t| = 0.2 < μ f_n = 0.5: not sliding.
+    assert_eq!(r.sliding_fraction, 0.0);
+}

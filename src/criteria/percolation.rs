@@ -60,14 +60,25 @@ impl UnionFind {
     }
 }
 
+/// `|f^c|` of every contact, in record order: computed once per record and shared by all k.
+pub fn contact_force_norms(rec: &Record) -> Vec<f64> {
+    rec.contacts.iter().map(|c| c.force.norm()).collect()
+}
+
 /// Percolation indices and wrap flags of the largest strong-force cluster for threshold `k`.
 ///
 /// The mean `⟨|f^c|⟩` runs over all contacts. NOTE: a contact is strong when
 /// `|f^c| ≥ k ⟨|f^c|⟩ (1 − 1e-9)`: the relative guard keeps contacts whose force equals the
 /// mean exactly (a uniform network at k = 1) strong despite round-off in the mean. The largest
 /// cluster has most particles; ties go to most strong contacts, then to the lowest particle id.
-/// With no strong contact all indices are 0 and nothing wraps. `cell_inverse` is `H⁻¹`.
-pub fn percolation(rec: &Record, cell_inverse: &Matrix, k: f64) -> Percolation {
+/// With no strong contact all indices are 0 and nothing wraps. `cell_inverse` is `H⁻¹`,
+/// `force_norms` the [`contact_force_norms`] of the record.
+pub fn percolation(
+    rec: &Record,
+    cell_inverse: &Matrix,
+    force_norms: &[f64],
+    k: f64,
+) -> Percolation {
     let none = Percolation {
         k,
         index: [0.0; 3],
@@ -77,10 +88,10 @@ pub fn percolation(rec: &Record, cell_inverse: &Matrix, k: f64) -> Percolation {
     if contacts.is_empty() {
         return none;
     }
-    let mean = contacts.iter().map(|c| c.force.norm()).sum::<f64>() / contacts.len() as f64;
+    let mean = force_norms.iter().sum::<f64>() / contacts.len() as f64;
     let threshold = k * mean * (1.0 - 1e-9);
     let strong: Vec<usize> = (0..contacts.len())
-        .filter(|&c| contacts[c].force.norm() >= threshold)
+        .filter(|&c| force_norms[c] >= threshold)
         .collect();
     if strong.is_empty() || mean.is_nan() || mean <= 0.0 {
         return none;
@@ -216,6 +227,39 @@ pub fn percolation(rec: &Record, cell_inverse: &Matrix, k: f64) -> Percolation {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::criteria::testing::{build_record, Config};
+    use crate::engine::record::ContactRecord;
+    use crate::math::Vector;
+
+    #[test]
+    fn a_sphere_touching_its_own_image_wraps() {
+        // One sphere whose image along y touches it: the contact (0, 0, [0, 1, 0]) is a cycle
+        // of the cluster with net shift (0, 1, 0), so the cluster wraps along y only; along x
+        // and z it spans 2r of the 10 r cell.
+        let r = 1e-3;
+        let cell = Matrix::identity() * (10.0 * r);
+        let mut rec = build_record(&Config::new(cell, vec![Vector::repeat(5.0 * r)], vec![r]));
+        assert!(rec.contacts.is_empty());
+        let branch = Vector::new(0.0, 1.9 * r, 0.0);
+        rec.contacts.push(ContactRecord {
+            i: 0,
+            j: 0,
+            image: [0, 1, 0],
+            branch,
+            overlap_m: 0.1 * r,
+            normal_force_n: 10.0,
+            tangential_force: Vector::zeros(),
+            force: branch.normalize() * 10.0,
+            sliding: false,
+        });
+        let inv = cell.try_inverse().unwrap();
+        let p = percolation(&rec, &inv, &contact_force_norms(&rec), 1.0);
+        assert_eq!(p.wraps, [false, true, false]);
+        assert_eq!(p.index[1], 1.0);
+        assert!((p.index[0] - 0.2).abs() < 1e-12);
+        assert!((p.index[2] - 0.2).abs() < 1e-12);
+    }
 
     #[test]
     fn column_stems() {

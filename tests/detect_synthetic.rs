@@ -1,0 +1,529 @@
+//! Detectors on synthetic series with known answers: clean, noisy, interpolated and absent
+//! crossings, ambiguous double crossings, the energy-ratio branches, the Göncü fit, the q peak,
+//! and which detectors each stage kind gets.
+
+use jam::criteria::detect::pressure_fit::fit;
+use jam::criteria::detect::{
+    detect_run, detectors_for, split_stages, DetectConfig, Direction, PressureScale, StageKind,
+    StageSeries, Transition,
+};
+use jam::criteria::series::{Percolation, SeriesRow};
+
+/// A stress-free row of `stage` at step `step`; fields a test does not set are physically
+/// neutral (no contacts, no stress).
+fn row(stage: u32, kind: &str, step: u64, phi: f64) -> SeriesRow {
+    SeriesRow {
+        step,
+        time: step as f64 * 1e-6,
+        stage,
+        stage_kind: kind.to_string(),
+        phi,
+        p: 0.0,
+        q: 0.0,
+        sigma_xx: 0.0,
+        sigma_yy: 0.0,
+        sigma_zz: 0.0,
+        sigma_xy: 0.0,
+        sigma_yz: 0.0,
+        sigma_xz: 0.0,
+        q_target: None,
+        p_target: None,
+        eps_v: 0.0,
+        eps_a: 0.0,
+        eps_q: 0.0,
+        gamma: 0.0,
+        eps_v_stage: 0.0,
+        eps_a_stage: 0.0,
+        eps_q_stage: 0.0,
+        gamma_stage: 0.0,
+        cycle: None,
+        coord_cr: 0.0,
+        coord_star: 0.0,
+        coord_mech: None,
+        coord_mech_thornton: None,
+        sliding_fraction: 0.0,
+        coord_iso: 4.0,
+        n_rattlers: 100,
+        nonrattler_fraction: 0.0,
+        e_kin: 0.0,
+        e_pot: 0.0,
+        energy_ratio: None,
+        percolation: vec![1.0, 1.5, 2.2]
+            .into_iter()
+            .map(|k| Percolation {
+                k,
+                index: [0.0; 3],
+                wraps: [false; 3],
+            })
+            .collect(),
+        w2_micro: None,
+        w2_micro_norm: None,
+        w2_macro: None,
+        w2_macro_norm: None,
+        inertial_number: None,
+        unbalanced_force: None,
+        order_q6: None,
+    }
+}
+
+/// A compression from `phi0` to `phi1` in `n` records, stage 0.
+fn compression(phi0: f64, phi1: f64, n: usize) -> Vec<SeriesRow> {
+    (0..n)
+        .map(|i| {
+            let phi = phi0 + (phi1 - phi0) * i as f64 / (n - 1) as f64;
+            row(0, "compress", 100 * i as u64, phi)
+        })
+        .collect()
+}
+
+fn one<'a>(ts: &'a [Transition], stage: u32, id: &str) -> &'a Transition {
+    let found: Vec<&Transition> = ts
+        .iter()
+        .filter(|t| t.stage == stage && t.detector == id)
+        .collect();
+    assert_eq!(found.len(), 1, "exactly one row for ({stage}, {id})");
+    found[0]
+}
+
+fn run(rows: &[SeriesRow], cfg: &DetectConfig) -> Vec<Transition> {
+    detect_run(&split_stages(rows).unwrap(), cfg)
+}
+
+const P_TOL: f64 = 1e3;
+
+#[test]
+fn clean_linear_crossing_gives_phi_c_to_interpolation_precision() {
+    // p(φ) = p_tol + K (φ − φ_c): crosses p_tol exactly at φ_c, between two records.
+    let (k_pa, phi_c) = (1e6, 0.64137);
+    let mut rows = compression(0.60, 0.70, 201);
+    for r in &mut rows {
+        r.p = (P_TOL + k_pa * (r.phi - phi_c)).max(0.0);
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let s = one(&t, 0, "stress");
+    assert!(s.fired && !s.ambiguous);
+    assert_eq!(s.direction, Direction::Jamming);
+    assert_eq!(s.coordinate, "phi");
+    assert!((s.value.unwrap() - phi_c).abs() < 1e-12, "{:?}", s.value);
+    // The first record past φ_c is record 83 (φ = 0.6415); time interpolates linearly too.
+    assert_eq!(s.step, Some(8300));
+    let t_expected = 1e-4 * (phi_c - 0.60) / 0.0005;
+    assert!((s.time.unwrap() - t_expected).abs() < 1e-14);
+}
+
+#[test]
+fn decompression_unjams_where_p_falls_below_p_tol() {
+    let (k_pa, phi_c) = (1e6, 0.62131);
+    let mut rows: Vec<SeriesRow> = (0..120)
+        .map(|i| row(1, "decompress", i, 0.66 - 0.0005 * i as f64))
+        .collect();
+    for r in &mut rows {
+        r.p = (P_TOL + k_pa * (r.phi - phi_c)).max(0.0);
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let s = one(&t, 1, "stress");
+    assert_eq!(s.direction, Direction::Unjamming);
+    assert!(s.fired);
+    assert!((s.value.unwrap() - phi_c).abs() < 1e-12, "{:?}", s.value);
+}
+
+#[test]
+fn a_one_record_blip_is_rejected_by_persistence() {
+    let phi_c = 0.6437;
+    let mut rows = compression(0.60, 0.70, 101); // Δφ = 0.001
+    for r in &mut rows {
+        r.p = (P_TOL + 1e6 * (r.phi - phi_c)).max(0.0);
+    }
+    rows[20].p = 2.0 * P_TOL; // φ = 0.62: one noisy record above p_tol
+    let held = run(&rows, &DetectConfig::default());
+    let s = one(&held, 0, "stress");
+    assert!(s.fired && !s.ambiguous);
+    assert!((s.value.unwrap() - phi_c).abs() < 1e-12);
+
+    // Without persistence the blip counts: it is reported first, and flagged ambiguous.
+    let cfg = DetectConfig {
+        persist: 1,
+        ..DetectConfig::default()
+    };
+    let t = run(&rows, &cfg);
+    let s = one(&t, 0, "stress");
+    assert!(s.fired && s.ambiguous);
+    assert!(s.value.unwrap() > 0.619 && s.value.unwrap() <= 0.62);
+}
+
+#[test]
+fn interpolated_value_lies_between_the_records_at_the_linear_root() {
+    // Coarse records (Δφ = 0.01) and a crossing at 30 % of the interval from 0.64 to 0.65.
+    let mut rows = compression(0.60, 0.70, 11);
+    let p_at = [
+        0.0, 0.0, 0.0, 0.0, 700.0, 1700.0, 2700.0, 3700.0, 4700.0, 5700.0, 6700.0,
+    ];
+    for (r, p) in rows.iter_mut().zip(p_at) {
+        r.p = p;
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let s = one(&t, 0, "stress");
+    assert!((s.value.unwrap() - 0.643).abs() < 1e-12, "{:?}", s.value);
+    assert_eq!(s.step, Some(500));
+}
+
+#[test]
+fn no_crossing_is_reported_as_not_fired() {
+    let mut rows = compression(0.55, 0.60, 50);
+    for r in &mut rows {
+        r.p = 10.0; // always stress-free
+    }
+    let t = run(&rows, &DetectConfig::default());
+    for id in [
+        "stress",
+        "coord_cr_6",
+        "nonrattler_0.83",
+        "percolation_k1",
+        "w2_micro",
+    ] {
+        let s = one(&t, 0, id);
+        assert!(!s.fired && !s.ambiguous, "{id}");
+        assert_eq!((s.value, s.step, s.time), (None, None, None), "{id}");
+    }
+}
+
+#[test]
+fn two_held_crossings_report_the_first_and_are_ambiguous() {
+    let mut rows = compression(0.60, 0.62, 21);
+    // Jams at record 3 (5 records), unjams for 4 records, jams again at record 12.
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.p = if (3..8).contains(&i) || i >= 12 {
+            3e3
+        } else {
+            0.0
+        };
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let s = one(&t, 0, "stress");
+    assert!(s.fired && s.ambiguous);
+    assert_eq!(s.step, Some(300));
+    // p goes 0 → 3000 over [φ_2, φ_3]: p_tol is a third of the way.
+    assert!((s.value.unwrap() - (0.602 + 0.001 / 3.0)).abs() < 1e-12);
+}
+
+#[test]
+fn energy_ratio_branches_cross_at_the_known_phi() {
+    // ln R_c = −5 − 200 (φ − 0.6) on compression; ln R_d = ln R_c + 40 (φ − φ*) on
+    // decompression, on a different φ grid: the branches cross at φ* exactly.
+    let phi_star = 0.62131;
+    let ln_rc = |phi: f64| -5.0 - 200.0 * (phi - 0.6);
+    let mut rows = compression(0.58, 0.68, 101);
+    for r in &mut rows {
+        r.energy_ratio = Some(ln_rc(r.phi).exp());
+    }
+    let stressed = rows.len() as u64;
+    for i in 0..93 {
+        let phi = 0.6777 - 0.00107 * i as f64;
+        let mut r = row(1, "decompress", 100 * (stressed + i), phi);
+        r.p = 1e5;
+        r.energy_ratio = Some((ln_rc(phi) + 40.0 * (phi - phi_star)).exp());
+        rows.push(r);
+    }
+    let t = run(&rows, &DetectConfig::default());
+    assert!(t
+        .iter()
+        .all(|t| t.stage != 0 || t.detector != "energy_ratio"));
+    let e = one(&t, 1, "energy_ratio");
+    assert!(e.fired && !e.ambiguous);
+    assert_eq!(e.direction, Direction::Unjamming);
+    assert!((e.value.unwrap() - phi_star).abs() < 1e-12, "{:?}", e.value);
+}
+
+#[test]
+fn energy_ratio_without_a_preceding_compression_does_not_fire() {
+    let rows: Vec<SeriesRow> = (0..30)
+        .map(|i| {
+            let mut r = row(0, "decompress", i, 0.65 - 0.001 * i as f64);
+            r.p = 1e5;
+            r.energy_ratio = Some(1e-3);
+            r
+        })
+        .collect();
+    let e = run(&rows, &DetectConfig::default());
+    assert!(!one(&e, 0, "energy_ratio").fired);
+}
+
+#[test]
+fn goncu_fit_recovers_phi_c_from_data_on_the_fit_law() {
+    // P/(C* φ) = P_ref ln(φ/φ_c) with P = p r0/kn, C* rising with φ like a real packing.
+    let (phi_c, p_ref, r0, kn) = (0.63912, 0.0371, 1e-4, 1e8);
+    let mut rows = compression(0.60, 0.70, 201);
+    for r in &mut rows {
+        r.coord_star = if r.phi > phi_c {
+            6.0 + 8.0 * (r.phi - phi_c).sqrt()
+        } else {
+            0.0
+        };
+        let big_p = if r.phi > phi_c {
+            p_ref * r.coord_star * r.phi * (r.phi / phi_c).ln()
+        } else {
+            0.0
+        };
+        r.p = big_p * kn / r0;
+    }
+    let scale = PressureScale {
+        r0_m: r0,
+        kn_n_per_m: kn,
+    };
+    let f = fit(&rows, P_TOL, Some(scale)).unwrap();
+    assert!((f.phi_c - phi_c).abs() < 1e-9, "{}", f.phi_c);
+    assert!((f.p_ref - p_ref).abs() < 1e-9 * p_ref, "{}", f.p_ref);
+    // The scale changes P_ref, not φ_c.
+    let g = fit(&rows, P_TOL, None).unwrap();
+    assert!((g.phi_c - phi_c).abs() < 1e-9);
+    assert!((g.p_ref - p_ref * kn / r0).abs() < 1e-9 * g.p_ref);
+    // Through the detector table.
+    let cfg = DetectConfig {
+        pressure_scale: Some(scale),
+        ..DetectConfig::default()
+    };
+    let t = run(&rows, &cfg);
+    let pf = one(&t, 0, "pressure_fit");
+    assert!(pf.fired && (pf.value.unwrap() - phi_c).abs() < 1e-9);
+}
+
+#[test]
+fn goncu_fit_with_too_few_jammed_records_is_an_error_not_a_number() {
+    let rows = compression(0.60, 0.62, 10);
+    let e = fit(&rows, P_TOL, None).unwrap_err();
+    assert!(e.contains("at least 3 jammed records"), "{e}");
+    assert!(!one(&run(&rows, &DetectConfig::default()), 0, "pressure_fit").fired);
+}
+
+#[test]
+fn q_peak_of_a_parabolic_stress_strain_curve_is_its_vertex() {
+    // q(ε) = q_max − a (ε − ε*)², ε in %: the slope between records sits at their midpoints
+    // and is linear in ε, so its zero is the vertex exactly.
+    let (q_max, a, eps_star) = (50e3, 1e3, 5.783);
+    let rows: Vec<SeriesRow> = (0..=120)
+        .map(|i| {
+            let mut r = row(2, "triaxial", 10 * i, 0.6);
+            r.eps_a_stage = 0.001 * i as f64; // 0.1 % per record
+            let e = 100.0 * r.eps_a_stage;
+            r.q = q_max - a * (e - eps_star).powi(2);
+            r.p = 2e4;
+            r
+        })
+        .collect();
+    let t = run(&rows, &DetectConfig::default());
+    let q = one(&t, 2, "q_peak");
+    assert!(q.fired && !q.ambiguous);
+    assert_eq!(q.coordinate, "eps_a_stage");
+    assert!((q.value.unwrap() - eps_star).abs() < 1e-9, "{:?}", q.value);
+    // The first record lower than the one before: ε = 5.9 % (q still rises to 5.8 %).
+    assert_eq!(q.step, Some(590));
+}
+
+#[test]
+fn yield_stress_fires_where_the_later_of_q_and_p_crosses() {
+    // p = 1 kPa at ε = 1 %, q = 1 kPa at ε = 2.37 % (both linear): q is the later one.
+    let rows: Vec<SeriesRow> = (0..=60)
+        .map(|i| {
+            let mut r = row(0, "triaxial", i, 0.6);
+            r.eps_a_stage = 0.001 * i as f64;
+            let e = 100.0 * r.eps_a_stage;
+            r.p = (1e3 * e).max(0.0);
+            r.q = 1e3 + 800.0 * (e - 2.37);
+            r
+        })
+        .collect();
+    let t = run(&rows, &DetectConfig::default());
+    let y = one(&t, 0, "yield_stress");
+    assert_eq!(y.direction, Direction::Jamming);
+    assert!(
+        y.fired && (y.value.unwrap() - 2.37).abs() < 1e-12,
+        "{:?}",
+        y.value
+    );
+}
+
+#[test]
+fn second_order_work_is_placed_at_increment_midpoints() {
+    // w2_micro_norm of the increment ending at record i, as a linear function of the
+    // increment's midpoint m_i: crosses w_tol exactly at φ* = 0.6504.
+    let phi_star = 0.6504;
+    let mut rows = compression(0.63, 0.67, 41);
+    for i in 1..rows.len() {
+        let m = 0.5 * (rows[i - 1].phi + rows[i].phi);
+        rows[i].w2_micro_norm = Some(0.05 + 3.0 * (m - phi_star));
+        rows[i].w2_macro_norm = Some(0.05 + 3.0 * (m - phi_star));
+    }
+    let t = run(&rows, &DetectConfig::default());
+    for id in ["w2_micro", "w2_macro"] {
+        let w = one(&t, 0, id);
+        assert!(w.fired, "{id}");
+        assert!(
+            (w.value.unwrap() - phi_star).abs() < 1e-12,
+            "{id}: {:?}",
+            w.value
+        );
+    }
+}
+
+#[test]
+fn mechanical_coordination_crosses_the_isostatic_value_of_its_sliding_fraction() {
+    // f_s = 0.5 ⇒ Z_iso = 12 / 2.5 = 4.8; Z_m = 4 + 20 (φ − 0.6) reaches 4.8 at φ = 0.64.
+    let mut rows = compression(0.60, 0.70, 101);
+    for r in &mut rows {
+        r.sliding_fraction = 0.5;
+        r.coord_iso = 12.0 / (3.0 - r.sliding_fraction);
+        r.coord_mech = Some(4.0 + 20.0 * (r.phi - 0.6));
+        r.coord_mech_thornton = Some(3.9 + 20.0 * (r.phi - 0.6));
+        r.coord_cr = 3.0 + 50.0 * (r.phi - 0.6); // reaches 6 at φ = 0.66
+        r.coord_star = 4.5 + 50.0 * (r.phi - 0.6); // reaches 6 at φ = 0.63
+        r.nonrattler_fraction = (r.phi - 0.6) * 10.0; // 0.83 at φ = 0.683
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let close = |id: &str, phi: f64| {
+        let v = one(&t, 0, id).value.unwrap();
+        assert!((v - phi).abs() < 1e-12, "{id}: {v}");
+    };
+    close("coord_mech_iso", 0.64);
+    close("coord_mech_thornton_iso", 0.645);
+    close("coord_cr_6", 0.66);
+    close("coord_star_6", 0.63);
+    close("nonrattler_0.83", 0.683);
+}
+
+#[test]
+fn percolation_all_directions_and_fragile_fire_at_their_records() {
+    let mut rows = compression(0.60, 0.62, 21);
+    for (i, r) in rows.iter_mut().enumerate() {
+        let p = &mut r.percolation[1]; // k = 1.5
+        p.wraps = [i >= 6, i >= 8, i >= 10];
+    }
+    let t = run(&rows, &DetectConfig::default());
+    let strict = one(&t, 0, "percolation_k1p5");
+    let fragile = one(&t, 0, "percolation_k1p5_fragile");
+    assert!(strict.fired && fragile.fired);
+    assert!((strict.value.unwrap() - 0.610).abs() < 1e-12);
+    assert!((fragile.value.unwrap() - 0.606).abs() < 1e-12);
+    assert_eq!(strict.step, Some(1000));
+    assert!(!one(&t, 0, "percolation_k2p2").fired);
+}
+
+#[test]
+fn elastic_energy_vanishing_is_found_at_a_millionth_of_its_stage_maximum() {
+    // e_pot = E0 (φ − φ_c) above φ_c, falling on decompression from φ = 0.66; a record sits
+    // at φ_c, so the law is linear between the two records around the threshold.
+    let (e0, phi_c) = (2.0, 0.62);
+    let rows: Vec<SeriesRow> = (0..200)
+        .map(|i| {
+            let mut r = row(0, "decompress", i, 0.66 - 0.0004 * i as f64);
+            r.p = if r.phi > phi_c { 1e5 } else { 0.0 };
+            r.e_pot = (e0 * (r.phi - phi_c)).max(0.0);
+            r
+        })
+        .collect();
+    let t = run(&rows, &DetectConfig::default());
+    let e = one(&t, 0, "epot_zero");
+    let expected = phi_c + 1e-6 * (0.66 - phi_c);
+    assert!(
+        e.fired && (e.value.unwrap() - expected).abs() < 1e-12,
+        "{:?}",
+        e.value
+    );
+}
+
+#[test]
+fn each_stage_kind_gets_its_detectors_one_row_each() {
+    let cfg = DetectConfig::default();
+    let mut rows = compression(0.6, 0.65, 10);
+    rows.extend((0..10).map(|i| row(1, "decompress", 20 + i, 0.65)));
+    rows.extend((0..10).map(|i| row(2, "triaxial", 40 + i, 0.65)));
+    rows.extend((0..10).map(|i| {
+        let mut r = row(3, "cyclic", 60 + i, 0.65);
+        r.cycle = Some(0.1 * i as f64);
+        r
+    }));
+    rows.extend((0..10).map(|i| row(4, "shear", 80 + i, 0.65)));
+    let t = run(&rows, &cfg);
+    for (stage, kind) in [
+        (0, StageKind::Compress),
+        (1, StageKind::Decompress),
+        (2, StageKind::Triaxial),
+        (3, StageKind::Cyclic),
+        (4, StageKind::Shear),
+    ] {
+        let ids: Vec<&str> = t
+            .iter()
+            .filter(|t| t.stage == stage)
+            .map(|t| t.detector.as_str())
+            .collect();
+        let expected = detectors_for(kind, &cfg);
+        assert_eq!(ids, expected.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(t
+            .iter()
+            .filter(|t| t.stage == stage)
+            .all(|t| t.stage_kind == kind && t.coordinate == kind.coordinate()));
+    }
+    let common = [
+        "stress",
+        "coord_cr_6",
+        "coord_star_6",
+        "coord_mech_iso",
+        "coord_mech_thornton_iso",
+        "nonrattler_0.83",
+        "epot_zero",
+        "percolation_k1",
+        "percolation_k1_fragile",
+        "percolation_k1p5",
+        "percolation_k1p5_fragile",
+        "percolation_k2p2",
+        "percolation_k2p2_fragile",
+        "w2_micro",
+        "w2_macro",
+    ];
+    for kind in StageKind::ALL {
+        let ids = detectors_for(kind, &cfg);
+        for c in common {
+            assert!(ids.iter().any(|i| i == c), "{kind}: {c}");
+        }
+        let has = |id: &str| ids.iter().any(|i| i == id);
+        assert_eq!(has("q_peak"), kind.is_shearing(), "{kind}");
+        assert_eq!(has("yield_stress"), kind.is_shearing(), "{kind}");
+        assert_eq!(has("energy_ratio"), kind == StageKind::Decompress, "{kind}");
+        assert_eq!(
+            has("pressure_fit"),
+            matches!(
+                kind,
+                StageKind::Compress | StageKind::Decompress | StageKind::Consolidate
+            ),
+            "{kind}"
+        );
+    }
+    assert_eq!(StageKind::Cyclic.coordinate(), "cycle");
+    assert_eq!(StageKind::Shear.coordinate(), "gamma_stage");
+}
+
+#[test]
+fn bad_series_and_bad_config_are_clear_errors() {
+    let mut rows = compression(0.6, 0.65, 4);
+    rows[2].stage_kind = "squash".into();
+    let e = split_stages(&rows).unwrap_err();
+    assert!(e.contains("squash") && e.contains("stage 0"), "{e}");
+
+    let mut rows = compression(0.6, 0.65, 4);
+    rows[1].stage = 1;
+    let e = split_stages(&rows).unwrap_err();
+    assert!(e.contains("stage 0 appears twice"), "{e}");
+
+    let cfg = DetectConfig {
+        persist: 0,
+        ..DetectConfig::default()
+    };
+    assert!(cfg.validate().unwrap_err().contains("persist"));
+    let cfg = DetectConfig {
+        percolation_k: vec![1.0, 1.0],
+        ..DetectConfig::default()
+    };
+    assert!(cfg.validate().unwrap_err().contains("twice"));
+    assert!(DetectConfig::default().validate().is_ok());
+    let stages: Vec<StageSeries> = Vec::new();
+    assert!(detect_run(&stages, &DetectConfig::default()).is_empty());
+}

@@ -527,3 +527,69 @@ fn bad_series_and_bad_config_are_clear_errors() {
     let stages: Vec<StageSeries> = Vec::new();
     assert!(detect_run(&stages, &DetectConfig::default()).is_empty());
 }
+
+#[test]
+fn cyclic_liquefaction_is_reported_in_cycles() {
+    // GIV-like: p decays linearly with the cycle number while q cycles; p falls below p_tol at
+    // c* = 2.71 cycles, between records 0.02 cycles apart.
+    let c_star = 2.71;
+    let rows: Vec<SeriesRow> = (0..250)
+        .map(|i| {
+            let c = 0.02 * i as f64 + 0.003;
+            let mut r = row(3, "cyclic", 50 * i, 0.62);
+            r.cycle = Some(c);
+            r.q = 1e4 * (2.0 * std::f64::consts::PI * c).sin();
+            r.q_target = Some(r.q);
+            r.p = (P_TOL + 2e4 * (c_star - c)).max(0.0);
+            r
+        })
+        .collect();
+    let t = run(&rows, &DetectConfig::default());
+    let s = one(&t, 3, "stress");
+    assert_eq!(s.direction, Direction::Unjamming);
+    assert_eq!(s.coordinate, "cycle");
+    assert!((s.value.unwrap() - c_star).abs() < 1e-12, "{:?}", s.value);
+    assert!(
+        t.iter().all(|t| t.detector != "q_peak"),
+        "no q_peak on a cyclic stage"
+    );
+}
+
+#[test]
+fn simple_shear_peak_is_found_on_the_shear_stress_in_gamma() {
+    // τ = σ_xz = τ_max − a (γ − γ*)², q stays 0 under simple shear.
+    let (tau_max, a, g_star) = (3e4, 2e6, 0.1234);
+    let rows: Vec<SeriesRow> = (0..=300)
+        .map(|i| {
+            let mut r = row(4, "shear", i, 0.6);
+            r.gamma_stage = 0.001 * i as f64;
+            r.sigma_xz = tau_max - a * (r.gamma_stage - g_star).powi(2);
+            r.p = 5e4;
+            r
+        })
+        .collect();
+    let t = run(&rows, &DetectConfig::default());
+    let q = one(&t, 4, "q_peak");
+    assert_eq!(q.coordinate, "gamma_stage");
+    assert!(
+        q.fired && (q.value.unwrap() - g_star).abs() < 1e-9,
+        "{:?}",
+        q.value
+    );
+}
+
+#[test]
+fn detection_is_deterministic_bit_for_bit() {
+    let mut rows = compression(0.60, 0.70, 201);
+    for r in &mut rows {
+        r.p = (P_TOL + 1e6 * (r.phi - 0.6413)).max(0.0);
+        r.coord_cr = 3.0 + 50.0 * (r.phi - 0.6);
+    }
+    let a = run(&rows, &DetectConfig::default());
+    let b = run(&rows, &DetectConfig::default());
+    let bits = |t: &[Transition]| -> Vec<Option<u64>> {
+        t.iter().map(|t| t.value.map(f64::to_bits)).collect()
+    };
+    assert_eq!(a, b);
+    assert_eq!(bits(&a), bits(&b));
+}

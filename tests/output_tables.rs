@@ -8,10 +8,11 @@ use arrow_array::{
 };
 use jam::criteria::detect::{Direction, StageKind, Transition};
 use jam::criteria::series::{Percolation, SeriesRow};
+use jam::output::layout::RunFolder;
 use jam::output::manifest::{Manifest, RunStatus};
 use jam::output::sample::write_sample;
 use jam::output::series::SeriesWriter;
-use jam::output::summary::{RunTransitions, Summary};
+use jam::output::summary::{collect_runs, Focus, RunTransitions, Summary};
 use jam::output::transitions::{read_transitions, write_transitions};
 use jam::output::{Provenance, JAM_VERSION};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -618,5 +619,55 @@ fn manifest_is_written_atomically_and_reads_back() {
         Some(2000)
     );
     assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
+    fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn experiment_summary_is_assembled_from_run_folders_and_focused_for_table_3() {
+    let root = scratch("collect");
+    let prov = Provenance::new("h", "r");
+    let g2 = |id: &str, phi_j: f64| {
+        let f = RunFolder::create(&root, "g2", id).unwrap();
+        let ts = vec![
+            transition(0, StageKind::Compress, "stress", Some(0.66)),
+            transition(1, StageKind::Decompress, "stress", Some(0.64)),
+            transition(2, StageKind::Compress, "stress", Some(0.65)),
+            transition(3, StageKind::Decompress, "stress", Some(phi_j)),
+        ];
+        write_transitions(f.transitions(), &ts, &prov).unwrap();
+    };
+    g2("seed2", 0.6215);
+    g2("seed1", 0.6213);
+    fs::create_dir_all(root.join("g2/unfinished")).unwrap();
+    let runs = collect_runs(root.join("g2")).unwrap();
+    let ids: Vec<&str> = runs.iter().map(|r| r.run_id.as_str()).collect();
+    assert_eq!(ids, ["seed1", "seed2"]);
+    let s = Summary::from_runs(&runs).focused(Focus::LastDecompression);
+    assert_eq!(s.rows.len(), 2);
+    assert!(s.rows.iter().all(|r| r.stage == 3));
+    assert_eq!(s.rows[0].values, vec![Some(0.6213)]);
+    assert_eq!(s.rows[1].values, vec![Some(0.6215)]);
+    assert!(Summary::from_runs(&runs)
+        .focused(Focus::Triaxial)
+        .rows
+        .is_empty());
+    fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn the_same_rows_give_the_same_file_byte_for_byte() {
+    let dir = scratch("bytes");
+    let prov = Provenance::new("h", "r");
+    for name in ["a.parquet", "b.parquet"] {
+        let mut w = SeriesWriter::with_row_group_rows(dir.join(name), &KS, &prov, 500).unwrap();
+        for i in 0..1200 {
+            w.push(&synthetic(i)).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    assert_eq!(
+        fs::read(dir.join("a.parquet")).unwrap(),
+        fs::read(dir.join("b.parquet")).unwrap()
+    );
     fs::remove_dir_all(&dir).unwrap();
 }

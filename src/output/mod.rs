@@ -12,6 +12,7 @@
 
 pub mod atomic;
 pub mod error;
+pub mod layout;
 pub mod manifest;
 pub mod parquet_io;
 pub mod sample;

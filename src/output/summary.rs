@@ -8,7 +8,9 @@
 //! Owns: those layouts. May not touch: the detectors.
 
 use super::atomic::write_atomic;
+use super::layout::{SUMMARY_CSV, SUMMARY_LONG, SUMMARY_PARQUET, TRANSITIONS};
 use super::parquet_io::{field, write_table};
+use super::transitions::read_transitions;
 use super::transitions::{transitions_columns, transitions_schema};
 use super::{OutputError, Provenance};
 use crate::criteria::detect::{Direction, StageKind, Transition};
@@ -247,12 +249,12 @@ impl Summary {
             ));
         }
         write_table(
-            &dir.join("summary.parquet"),
+            &dir.join(SUMMARY_PARQUET),
             self.wide_schema(),
             cols,
             provenance,
         )?;
-        write_atomic(dir.join("summary.csv"), self.to_csv().as_bytes())?;
+        write_atomic(dir.join(SUMMARY_CSV), self.to_csv().as_bytes())?;
         let mut ids: Vec<&str> = Vec::new();
         let mut ts: Vec<&Transition> = Vec::new();
         for r in &self.runs {
@@ -262,13 +264,85 @@ impl Summary {
             }
         }
         write_table(
-            &dir.join("summary_long.parquet"),
+            &dir.join(SUMMARY_LONG),
             transitions_schema(true),
             transitions_columns(&ts, Some(&ids)),
             provenance,
         )?;
         Ok(())
     }
+}
+
+/// The stage of a run that a group of the paper's Table 3 is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Focus {
+    /// GI, GII: the last decompression of the run.
+    LastDecompression,
+    /// GIII, GV: the (first) triaxial stage.
+    Triaxial,
+    /// GIV: the (first) cyclic stage.
+    Cyclic,
+}
+
+impl Summary {
+    /// The summary cut to one row per run: the stage `focus` names (runs without such a stage
+    /// are left out). This is the row `jam table` puts into the paper's Table 3.
+    pub fn focused(&self, focus: Focus) -> Summary {
+        let mut rows: Vec<SummaryRow> = Vec::new();
+        let mut run_ids: Vec<&str> = self.rows.iter().map(|r| r.run_id.as_str()).collect();
+        run_ids.dedup();
+        for id in run_ids {
+            let of_run: Vec<&SummaryRow> = self.rows.iter().filter(|r| r.run_id == id).collect();
+            let of_kind = |k: StageKind| of_run.iter().filter(move |r| r.stage_kind == k);
+            let pick = match focus {
+                Focus::LastDecompression => of_kind(StageKind::Decompress).next_back(),
+                Focus::Triaxial => of_kind(StageKind::Triaxial).next(),
+                Focus::Cyclic => of_kind(StageKind::Cyclic).next(),
+            };
+            rows.extend(pick.map(|r| (*r).clone()));
+        }
+        let runs = self
+            .runs
+            .iter()
+            .filter_map(|r| {
+                let row = rows.iter().find(|x| x.run_id == r.run_id)?;
+                Some(RunTransitions {
+                    run_id: r.run_id.clone(),
+                    transitions: r
+                        .transitions
+                        .iter()
+                        .filter(|t| t.stage == row.stage)
+                        .cloned()
+                        .collect(),
+                })
+            })
+            .collect();
+        Summary {
+            detectors: self.detectors.clone(),
+            rows,
+            runs,
+        }
+    }
+}
+
+/// Reads the transition tables of every run folder of an experiment
+/// (`<experiment_dir>/<run_id>/transitions.parquet`), runs sorted by id; folders without a
+/// transition table (runs not finished) are skipped.
+pub fn collect_runs(experiment_dir: impl AsRef<Path>) -> Result<Vec<RunTransitions>, OutputError> {
+    let dir = experiment_dir.as_ref();
+    let mut runs = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| OutputError::at(dir, e))? {
+        let entry = entry.map_err(|e| OutputError::at(dir, e))?;
+        let path = entry.path().join(TRANSITIONS);
+        if entry.path().is_dir() && path.is_file() {
+            runs.push(RunTransitions {
+                run_id: entry.file_name().to_string_lossy().into_owned(),
+                transitions: read_transitions(&path)?,
+            });
+        }
+    }
+    runs.sort_by(|a, b| a.run_id.cmp(&b.run_id));
+    Ok(runs)
 }
 
 /// `v` to `digits` significant digits, without exponent for ordinary magnitudes.

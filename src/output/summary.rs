@@ -22,6 +22,23 @@ use std::sync::Arc;
 /// The placeholder for a detector that did not fire (as in the paper's Table 3).
 pub const NOT_FIRED: &str = "–";
 
+/// The detector columns of the paper's Table 3, in its order, for the terminal table of
+/// `jam run`: C^r = 6, Z_m = Z_iso, W2μ, percolation k = 2.2, 1.5, 1.0 (and the fragile k = 2.2
+/// entry of GIII), the energy approach, and the stress–strain reference (stress; q peak for
+/// static liquefaction).
+pub const TABLE3_DETECTORS: [&str; 10] = [
+    "coord_cr_6",
+    "coord_mech_iso",
+    "w2_micro",
+    "percolation_k2p2",
+    "percolation_k2p2_fragile",
+    "percolation_k1p5",
+    "percolation_k1",
+    "energy_ratio",
+    "stress",
+    "q_peak",
+];
+
 /// The transition table of one run.
 #[derive(Clone, Debug)]
 pub struct RunTransitions {

@@ -41,6 +41,64 @@ pub fn first_held_crossing(holds: &[bool], persist: usize) -> Option<HeldCrossin
     })
 }
 
+/// The held-crossing rule applied record by record, for decisions taken during a run (the
+/// `jammed` / `unjammed` stop conditions): it says, at the record that completes the first held
+/// run, that the crossing has happened — the same crossing [`first_held_crossing`] finds
+/// afterwards in the whole sequence.
+#[derive(Clone, Debug)]
+pub struct HeldWatch {
+    persist: usize,
+    seen: usize,
+    previous: Option<bool>,
+    run_start: Option<usize>,
+    run_len: usize,
+    found: Option<usize>,
+}
+
+impl HeldWatch {
+    /// A watch that needs `persist` consecutive records (0 read as 1).
+    pub fn new(persist: usize) -> HeldWatch {
+        HeldWatch {
+            persist: persist.max(1),
+            seen: 0,
+            previous: None,
+            run_start: None,
+            run_len: 0,
+            found: None,
+        }
+    }
+
+    /// Takes the condition at the next record; true once the first held crossing is complete
+    /// (from this record on).
+    pub fn push(&mut self, holds: bool) -> bool {
+        let i = self.seen;
+        self.seen += 1;
+        if self.found.is_none() {
+            if holds {
+                if self.previous == Some(false) {
+                    self.run_start = Some(i);
+                    self.run_len = 0;
+                }
+                if self.run_start.is_some() {
+                    self.run_len += 1;
+                    if self.run_len >= self.persist {
+                        self.found = self.run_start;
+                    }
+                }
+            } else {
+                self.run_start = None;
+            }
+        }
+        self.previous = Some(holds);
+        self.found.is_some()
+    }
+
+    /// Index of the first record of the held run, once found.
+    pub fn crossing_index(&self) -> Option<usize> {
+        self.found
+    }
+}
+
 /// Fraction `t ∈ [0, 1]` of the way from record a to record b at which a linear signal going
 /// from `s_a` to `s_b` meets `threshold`. Without a value at a (or with a flat signal) the
 /// crossing is placed at b (`t = 1`).
@@ -100,6 +158,29 @@ mod tests {
         assert_eq!(first_held_crossing(&[true, true, true], 1), None);
         assert_eq!(first_held_crossing(&[false, false, true, true], 3), None);
         assert_eq!(first_held_crossing(&[], 3), None);
+    }
+
+    #[test]
+    fn the_record_by_record_watch_agrees_with_the_whole_sequence() {
+        let cases: [&[bool]; 4] = [
+            &[false, false, true, false, false, true, true, true, true],
+            &[true, true, false, true, true, true],
+            &[false, true, true],
+            &[
+                false, true, false, true, true, false, true, true, true, true,
+            ],
+        ];
+        for holds in cases {
+            for persist in 1..4 {
+                let mut w = HeldWatch::new(persist);
+                let fired_at: Vec<bool> = holds.iter().map(|&h| w.push(h)).collect();
+                let offline = first_held_crossing(holds, persist).map(|c| c.index);
+                assert_eq!(w.crossing_index(), offline, "{holds:?} persist {persist}");
+                // It says so at the record completing the held run, not before.
+                let first_true = fired_at.iter().position(|&f| f);
+                assert_eq!(first_true, offline.map(|i| i + persist - 1), "{holds:?}");
+            }
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@ use jam::criteria::series::{Percolation, SeriesRow};
 use jam::output::layout::RunFolder;
 use jam::output::manifest::{Manifest, RunStatus};
 use jam::output::sample::write_sample;
-use jam::output::series::SeriesWriter;
+use jam::output::series::{read_series, SeriesWriter};
 use jam::output::summary::{collect_runs, Summary, TABLE3_DETECTORS};
 use jam::output::transitions::{read_transitions, write_transitions};
 use jam::output::Provenance;
@@ -138,6 +138,9 @@ fn a_run_writes_its_tables_and_the_summary_reports_the_known_transitions() {
     let n: usize = reader.map(|b| b.unwrap().num_rows()).sum();
     assert_eq!(n, rows.len());
     assert_eq!(read_transitions(folder.transitions()).unwrap(), transitions);
+    // The detectors re-run on the series read back from disk say the same.
+    let back = read_series(folder.series()).unwrap();
+    assert_eq!(detect_run(&split_stages(&back).unwrap(), &cfg), transitions);
 
     let summary = Summary::from_runs(&collect_runs(root.join("g1")).unwrap());
     summary

@@ -11,7 +11,7 @@ use jam::criteria::series::{Percolation, SeriesRow};
 use jam::output::layout::RunFolder;
 use jam::output::manifest::{Manifest, RunStatus};
 use jam::output::sample::write_sample;
-use jam::output::series::SeriesWriter;
+use jam::output::series::{read_series, SeriesWriter};
 use jam::output::summary::{collect_runs, Focus, RunTransitions, Summary};
 use jam::output::transitions::{read_transitions, write_transitions};
 use jam::output::{Provenance, JAM_VERSION};
@@ -376,6 +376,9 @@ fn series_round_trips_every_column_with_units_nulls_and_provenance() {
             .collect::<Vec<_>>()
     );
 
+    // And back into rows through the library's own reader: equal, field by field.
+    assert_eq!(read_series(&path).unwrap(), rows);
+
     // File layout: ⌈5000/1024⌉ = 5 row groups, zstd, provenance.
     let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
     let meta = reader.metadata();
@@ -469,6 +472,8 @@ fn transitions_round_trip() {
     let path = dir.join("transitions.parquet");
     write_transitions(&path, &ts, &Provenance::new("h", "r")).unwrap();
     assert_eq!(read_transitions(&path).unwrap(), ts);
+    let e = read_series(&path).unwrap_err();
+    assert!(e.message().contains("not a jam series"), "{e}");
     let (_, schema) = read_all(&path);
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
     assert_eq!(

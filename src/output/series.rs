@@ -12,9 +12,13 @@
 use super::parquet_io::{field, TableWriter, DEFAULT_ROW_GROUP_ROWS};
 use super::{OutputError, Provenance};
 use crate::criteria::detect::percolation::k_label;
-use crate::criteria::series::SeriesRow;
-use arrow_array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
+use crate::criteria::series::{Percolation, SeriesRow};
+use arrow_array::{
+    Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 use arrow_schema::{DataType, Field, Schema};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -102,6 +106,17 @@ const TAIL: &[Column] = &[
 ];
 
 const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Key-value metadata key (after the `jam.` prefix) holding the configured k values, so that a
+/// reader can rebuild the percolation networks exactly.
+pub const PERCOLATION_K_KEY: &str = "percolation_k";
+
+fn format_ks(ks: &[f64]) -> String {
+    ks.iter()
+        .map(|k| format!("{k}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
 
 /// The percolation column names for one k: indices x, y, z, then wrap flags x, y, z.
 pub fn percolation_columns(k: f64) -> [String; 6] {
@@ -199,10 +214,14 @@ impl SeriesWriter {
         row_group_rows: usize,
     ) -> Result<SeriesWriter, OutputError> {
         let row_group_rows = row_group_rows.max(1);
+        let mut provenance = provenance.clone();
+        provenance
+            .extra
+            .push((PERCOLATION_K_KEY.to_string(), format_ks(percolation_k)));
         let writer = TableWriter::create(
             path.as_ref(),
             series_schema(percolation_k),
-            provenance,
+            &provenance,
             row_group_rows,
         )?;
         Ok(SeriesWriter {
@@ -272,4 +291,138 @@ impl SeriesWriter {
         self.flush_row_group()?;
         self.writer.finish()
     }
+}
+
+fn typed<'a, T: 'static>(
+    b: &'a RecordBatch,
+    name: &str,
+    path: &Path,
+) -> Result<&'a T, OutputError> {
+    b.column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| {
+            OutputError::at(
+                path,
+                format!("column `{name}` missing or of the wrong type"),
+            )
+        })
+}
+
+/// Reads a `series.parquet` back into rows (to re-run the detectors on a finished run, with
+/// other thresholds). The percolation k values come from the file's `jam.percolation_k`
+/// metadata.
+pub fn read_series(path: impl AsRef<Path>) -> Result<Vec<SeriesRow>, OutputError> {
+    let path = path.as_ref();
+    let file = File::open(path).map_err(|e| OutputError::at(path, e))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::at(path, e))?;
+    let key = format!("jam.{PERCOLATION_K_KEY}");
+    let ks_text = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .and_then(|kv| kv.iter().find(|kv| kv.key == key))
+        .and_then(|kv| kv.value.clone())
+        .ok_or_else(|| OutputError::at(path, format!("no `{key}` metadata: not a jam series")))?;
+    let ks: Vec<f64> = if ks_text.is_empty() {
+        Vec::new()
+    } else {
+        ks_text
+            .split(',')
+            .map(|k| k.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| OutputError::at(path, format!("`{key}` = `{ks_text}`: {e}")))?
+    };
+    let reader = builder.build().map_err(|e| OutputError::at(path, e))?;
+    let mut out = Vec::new();
+    for batch in reader {
+        let b = batch.map_err(|e| OutputError::at(path, e))?;
+        let f = |name: &str| typed::<Float64Array>(&b, name, path);
+        let u64s = |name: &str| typed::<UInt64Array>(&b, name, path);
+        let (step, n_rattlers) = (u64s("step")?, u64s("n_rattlers")?);
+        let stage = typed::<UInt32Array>(&b, "stage", path)?;
+        let kind = typed::<StringArray>(&b, "stage_kind", path)?;
+        let names = |cols: &[Column]| -> Vec<&'static str> { cols.iter().map(|c| c.0).collect() };
+        let mut floats = std::collections::HashMap::new();
+        for name in names(HEAD).into_iter().chain(names(TAIL)) {
+            if let Ok(a) = f(name) {
+                floats.insert(name, a);
+            }
+        }
+        let mut perc = Vec::new();
+        for &k in &ks {
+            let c = percolation_columns(k);
+            let idx = [f(&c[0])?, f(&c[1])?, f(&c[2])?];
+            let b3 = |n: usize| typed::<BooleanArray>(&b, &c[n], path);
+            perc.push((k, idx, [b3(3)?, b3(4)?, b3(5)?]));
+        }
+        let get = |name: &str| -> Result<&Float64Array, OutputError> {
+            floats.get(name).copied().ok_or_else(|| {
+                OutputError::at(
+                    path,
+                    format!("column `{name}` missing or of the wrong type"),
+                )
+            })
+        };
+        for i in 0..b.num_rows() {
+            let v = |name: &str| -> Result<f64, OutputError> { Ok(get(name)?.value(i)) };
+            let o = |name: &str| -> Result<Option<f64>, OutputError> {
+                let a = get(name)?;
+                Ok((!a.is_null(i)).then(|| a.value(i)))
+            };
+            out.push(SeriesRow {
+                step: step.value(i),
+                time: v("time")?,
+                stage: stage.value(i),
+                stage_kind: kind.value(i).to_string(),
+                phi: v("phi")?,
+                p: v("p")?,
+                q: v("q")?,
+                sigma_xx: v("sigma_xx")?,
+                sigma_yy: v("sigma_yy")?,
+                sigma_zz: v("sigma_zz")?,
+                sigma_xy: v("sigma_xy")?,
+                sigma_yz: v("sigma_yz")?,
+                sigma_xz: v("sigma_xz")?,
+                q_target: o("q_target")?,
+                p_target: o("p_target")?,
+                eps_v: v("eps_v")?,
+                eps_a: v("eps_a")?,
+                eps_q: v("eps_q")?,
+                gamma: v("gamma")?,
+                eps_v_stage: v("eps_v_stage")?,
+                eps_a_stage: v("eps_a_stage")?,
+                eps_q_stage: v("eps_q_stage")?,
+                gamma_stage: v("gamma_stage")?,
+                cycle: o("cycle")?,
+                coord_cr: v("coord_cr")?,
+                coord_star: v("coord_star")?,
+                coord_mech: o("coord_mech")?,
+                coord_mech_thornton: o("coord_mech_thornton")?,
+                sliding_fraction: v("sliding_fraction")?,
+                coord_iso: v("coord_iso")?,
+                n_rattlers: n_rattlers.value(i),
+                nonrattler_fraction: v("nonrattler_fraction")?,
+                e_kin: v("e_kin")?,
+                e_pot: v("e_pot")?,
+                energy_ratio: o("energy_ratio")?,
+                percolation: perc
+                    .iter()
+                    .map(|(k, idx, w)| Percolation {
+                        k: *k,
+                        index: [idx[0].value(i), idx[1].value(i), idx[2].value(i)],
+                        wraps: [w[0].value(i), w[1].value(i), w[2].value(i)],
+                    })
+                    .collect(),
+                w2_micro: o("w2_micro")?,
+                w2_micro_norm: o("w2_micro_norm")?,
+                w2_macro: o("w2_macro")?,
+                w2_macro_norm: o("w2_macro_norm")?,
+                inertial_number: o("inertial_number")?,
+                unbalanced_force: o("unbalanced_force")?,
+                order_q6: o("order_q6")?,
+            });
+        }
+    }
+    Ok(out)
 }

@@ -10,6 +10,8 @@
 //! Owns: file formats, column names and units, provenance metadata. May not touch: physics
 //! (every value arrives computed) or the engine.
 
+#![deny(missing_docs)]
+
 pub mod atomic;
 pub mod error;
 pub mod layout;

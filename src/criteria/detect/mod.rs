@@ -14,6 +14,8 @@
 //! | `energy_ratio` | `decompress` |
 //! | `pressure_fit` | `compress`, `decompress`, `consolidate` |
 
+#![deny(missing_docs)]
+
 pub mod coordination;
 pub mod crossing;
 pub mod energy_ratio;

@@ -1,5 +1,6 @@
-//! The peak-deviator detector `q_peak`, the reference for static liquefaction (GV, paper §4):
-//! in a shearing stage, the first held record with `dq/dε_a < 0` after `q > q_tol`.
+//! The peak-deviator detector `q_peak`, the reference for static liquefaction (GV, paper §5.5):
+//! in a shearing stage, the first held record with `dq/dε_a < 0` after `q > q_tol` (GV reaches
+//! its peak at ε_a = 1.718 %, §5.5).
 //!
 //! The shear stress is `|q|` in triaxial stages (extension makes q negative) and `|σ_xz|` in
 //! simple shear, where the spec's q does not measure the applied shear; the slope is taken

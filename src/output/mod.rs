@@ -10,8 +10,11 @@
 //! Owns: file formats, column names and units, provenance metadata. May not touch: physics
 //! (every value arrives computed) or the engine.
 
+#![deny(missing_docs)]
+
 pub mod atomic;
 pub mod error;
+pub mod layout;
 pub mod manifest;
 pub mod parquet_io;
 pub mod sample;

@@ -1,1 +1,243 @@
-//! Placeholder: see the module's issue.
+//! The batch runner: `.jam` files → their run matrix → runs in dependency order, in parallel,
+//! each into its own folder, with a summary per experiment.
+//!
+//! Owns: planning (which runs, in which order, which are already done), parallel execution and
+//! failure isolation. May not touch: physics or file formats ([`runner`] drives the engine,
+//! [`crate::output`] writes the files).
+
+pub mod log;
+pub mod runner;
+
+use crate::output::manifest::{Manifest, RunStatus};
+use crate::output::summary::{RunTransitions, Summary};
+use crate::output::{Provenance, JAM_VERSION};
+use crate::program::{self, compile_file_with_overrides, Overrides, Program, Run};
+use rayon::prelude::*;
+use runner::{execute, experiment_stem, RunTarget};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Options of `jam run`.
+#[derive(Clone, Debug)]
+pub struct BatchOptions {
+    /// Results folder.
+    pub results_dir: PathBuf,
+    /// Command-line overrides (`--set`, `--sweep`).
+    pub overrides: Overrides,
+    /// Rerun runs whose results are up to date.
+    pub force: bool,
+    /// Runs executed at once (`--jobs`); 0 = the number of cores.
+    pub jobs: usize,
+    /// Progress lines on stderr.
+    pub echo: bool,
+}
+
+/// One run of the plan.
+#[derive(Clone, Debug)]
+pub struct PlannedRun {
+    /// The experiment (file stem).
+    pub experiment: String,
+    /// The program the run belongs to.
+    pub program: std::sync::Arc<Program>,
+    /// The run.
+    pub run: Run,
+    /// Hash of the resolved run and jam version: equal hashes mean equal results.
+    pub input_hash: String,
+    /// Dependency level: 0 for runs that start from a generated or read sample.
+    pub level: usize,
+}
+
+/// The outcome of one planned run.
+#[derive(Clone, Debug)]
+pub enum Outcome {
+    /// Ran now.
+    Done(Box<runner::RunReport>),
+    /// Up to date from an earlier `jam run`.
+    Cached,
+    /// Failed, with the message.
+    Failed(String),
+}
+
+/// A problem before anything runs (a file that does not compile).
+#[derive(Clone, Debug)]
+pub struct PlanError {
+    /// The rendered diagnostics.
+    pub message: String,
+}
+
+/// Hash of a run's resolved input: the serialised run and the jam version.
+pub fn input_hash(run: &Run) -> String {
+    let text = serde_json::to_string(run).unwrap_or_default();
+    program::source_hash(&format!("{JAM_VERSION}\n{text}"))
+}
+
+/// Compiles the files (and the experiments their samples come from) into a plan: every run
+/// once, producers before their consumers.
+pub fn plan(files: &[PathBuf], overrides: &Overrides) -> Result<Vec<PlannedRun>, PlanError> {
+    let mut planned: BTreeMap<(String, String), PlannedRun> = BTreeMap::new();
+    let mut order: Vec<(String, String)> = Vec::new();
+    let mut queue: Vec<(PathBuf, bool)> = files.iter().map(|f| (f.clone(), true)).collect();
+    let mut seen_files: Vec<PathBuf> = Vec::new();
+    while let Some((file, user_given)) = queue.pop() {
+        let canonical = file.canonicalize().unwrap_or_else(|_| file.clone());
+        if seen_files.contains(&canonical) {
+            continue;
+        }
+        seen_files.push(canonical);
+        // Overrides apply to the files the user named; producers run as written so that the
+        // saves they share stay the same.
+        let o = if user_given {
+            overrides.clone()
+        } else {
+            Overrides::default()
+        };
+        let program = compile_file_with_overrides(&file, &o).map_err(|ds| PlanError {
+            message: ds.iter().map(|d| d.render()).collect::<String>(),
+        })?;
+        let experiment = experiment_stem(&file.to_string_lossy());
+        let program = std::sync::Arc::new(program);
+        for run in &program.runs {
+            if let Some(dep) = &run.depends_on {
+                queue.push((PathBuf::from(&dep.file), false));
+            }
+            let key = (experiment.clone(), run.id.clone());
+            if !planned.contains_key(&key) {
+                order.push(key.clone());
+            }
+            planned.insert(
+                key,
+                PlannedRun {
+                    experiment: experiment.clone(),
+                    program: program.clone(),
+                    run: run.clone(),
+                    input_hash: input_hash(run),
+                    level: 0,
+                },
+            );
+        }
+    }
+    // Levels: a consumer sits one above its producer.
+    for _ in 0..16 {
+        let mut changed = false;
+        for key in &order {
+            let dep = planned[key].run.depends_on.clone();
+            if let Some(dep) = dep {
+                let pkey = (experiment_stem(&dep.file), dep.run_id.clone());
+                let Some(p) = planned.get(&pkey) else {
+                    return Err(PlanError {
+                        message: format!(
+                            "run {} of {} starts from run {} of {}, which is not in the plan",
+                            key.1, key.0, dep.run_id, dep.file
+                        ),
+                    });
+                };
+                let want = p.level + 1;
+                if planned[key].level < want {
+                    if let Some(r) = planned.get_mut(key) {
+                        r.level = want;
+                    }
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let mut runs: Vec<PlannedRun> = order.iter().map(|k| planned[k].clone()).collect();
+    runs.sort_by_key(|r| r.level);
+    Ok(runs)
+}
+
+/// Whether a run's folder already holds a completed run of the same input.
+pub fn is_up_to_date(results_dir: &Path, r: &PlannedRun) -> bool {
+    let path = results_dir
+        .join(&r.experiment)
+        .join(&r.run.id)
+        .join("run.toml");
+    match Manifest::read(&path) {
+        Ok(m) => {
+            m.status == RunStatus::Completed
+                && m.input_hash == r.input_hash
+                && m.jam_version == JAM_VERSION
+        }
+        Err(_) => false,
+    }
+}
+
+/// Runs the plan level by level, the runs of a level in parallel; a failed run does not stop
+/// the others (its consumers are skipped). Writes each experiment's summary.
+pub fn execute_plan(plan: &[PlannedRun], opts: &BatchOptions) -> Vec<(PlannedRun, Outcome)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs)
+        .build()
+        .ok();
+    let max_level = plan.iter().map(|r| r.level).max().unwrap_or(0);
+    let mut results: Vec<(PlannedRun, Outcome)> = Vec::new();
+    for level in 0..=max_level {
+        let this: Vec<&PlannedRun> = plan.iter().filter(|r| r.level == level).collect();
+        let failed_producers: Vec<(String, String)> = results
+            .iter()
+            .filter(|(_, o)| matches!(o, Outcome::Failed(_)))
+            .map(|(r, _)| (r.experiment.clone(), r.run.id.clone()))
+            .collect();
+        let work = || -> Vec<(PlannedRun, Outcome)> {
+            this.par_iter()
+                .map(|r| {
+                    if let Some(dep) = &r.run.depends_on {
+                        let pkey = (experiment_stem(&dep.file), dep.run_id.clone());
+                        if failed_producers.contains(&pkey) {
+                            return (
+                                (*r).clone(),
+                                Outcome::Failed(format!(
+                                    "its sample comes from run {} of {}, which failed",
+                                    pkey.1, pkey.0
+                                )),
+                            );
+                        }
+                    }
+                    if !opts.force && is_up_to_date(&opts.results_dir, r) {
+                        if opts.echo {
+                            eprintln!(
+                                "[{}] {}/{} is up to date (same input and jam version): not run \
+                                 again; --force reruns it",
+                                r.run.id, r.experiment, r.run.id
+                            );
+                        }
+                        return ((*r).clone(), Outcome::Cached);
+                    }
+                    let target = RunTarget {
+                        results_dir: opts.results_dir.clone(),
+                        experiment: r.experiment.clone(),
+                        input_hash: r.input_hash.clone(),
+                        echo: opts.echo,
+                    };
+                    let outcome = match execute(&r.program, &r.run, &target) {
+                        Ok(rep) => Outcome::Done(Box::new(rep)),
+                        Err(e) => Outcome::Failed(e.message),
+                    };
+                    ((*r).clone(), outcome)
+                })
+                .collect()
+        };
+        let mut out = match &pool {
+            Some(p) => p.install(work),
+            None => work(),
+        };
+        results.append(&mut out);
+    }
+    results
+}
+
+/// Reads the transitions of every completed run of an experiment and writes its summary;
+/// returns the rendered table.
+pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String> {
+    let dir = results_dir.join(experiment);
+    let runs: Vec<RunTransitions> =
+        crate::output::summary::collect_runs(&dir).map_err(|e| e.to_string())?;
+    let summary = Summary::from_runs(&runs);
+    summary
+        .write(&dir, &Provenance::new("", experiment))
+        .map_err(|e| e.to_string())?;
+    Ok(summary.render(None))
+}

@@ -35,6 +35,31 @@ enum Command {
         #[arg(long = "sweep", value_name = "KEY=LIST")]
         sweep: Vec<String>,
     },
+    /// Run experiments: every run of each file's sweep, producers of saved samples first, in
+    /// parallel; results in DIR/<experiment>/<run id>/.
+    Run {
+        /// The .jam files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Results folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Runs at once (default: the number of cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Override a value: --set friction=0.1.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Add a sweep axis: --sweep seed=1..8.
+        #[arg(long = "sweep", value_name = "KEY=LIST")]
+        sweep: Vec<String>,
+        /// Rerun runs whose results are up to date.
+        #[arg(long)]
+        force: bool,
+        /// Print the plan and exit.
+        #[arg(long)]
+        dry_run: bool,
+    },
 }
 
 /// Entry point of the `jam` binary.
@@ -57,6 +82,101 @@ pub fn main() -> ExitCode {
             set,
             sweep,
         } => check(&files, json, &set, &sweep),
+        Command::Run {
+            files,
+            out,
+            jobs,
+            set,
+            sweep,
+            force,
+            dry_run,
+        } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+    }
+}
+
+/// `jam run`: plans, runs, summarises; exit 0 iff every run completed.
+fn run(
+    files: &[PathBuf],
+    out: PathBuf,
+    jobs: usize,
+    set: &[String],
+    sweep: &[String],
+    force: bool,
+    dry_run: bool,
+) -> ExitCode {
+    use crate::batch::{execute_plan, plan, summarise, BatchOptions, Outcome};
+    let o = match overrides(set, sweep) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let planned = match plan(files, &o) {
+        Ok(p) => p,
+        Err(e) => {
+            eprint!("{}", e.message);
+            return ExitCode::FAILURE;
+        }
+    };
+    if dry_run {
+        for r in &planned {
+            let dep = r
+                .run
+                .depends_on
+                .as_ref()
+                .map(|d| format!(" <- {} run {} save \"{}\"", d.file, d.run_id, d.save_label))
+                .unwrap_or_default();
+            println!(
+                "level {} {}/{} ({} stages){dep}",
+                r.level,
+                r.experiment,
+                r.run.id,
+                r.run.stages.len()
+            );
+        }
+        println!("{} runs", planned.len());
+        return ExitCode::SUCCESS;
+    }
+    let opts = BatchOptions {
+        results_dir: out.clone(),
+        overrides: o,
+        force,
+        jobs,
+        echo: true,
+    };
+    let results = execute_plan(&planned, &opts);
+    let mut experiments: Vec<String> = results.iter().map(|(r, _)| r.experiment.clone()).collect();
+    experiments.dedup();
+    for exp in &experiments {
+        match summarise(&out, exp) {
+            Ok(table) => println!("{exp}:\n{table}"),
+            Err(e) => eprintln!("{exp}: no summary: {e}"),
+        }
+    }
+    let failed: Vec<String> = results
+        .iter()
+        .filter_map(|(r, o)| match o {
+            Outcome::Failed(m) => Some(format!("{}/{}: {m}", r.experiment, r.run.id)),
+            _ => None,
+        })
+        .collect();
+    let done = results
+        .iter()
+        .filter(|(_, o)| matches!(o, Outcome::Done(_)))
+        .count();
+    let cached = results.len() - done - failed.len();
+    println!(
+        "{done} runs done, {cached} up to date, {} failed",
+        failed.len()
+    );
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        for f in &failed {
+            eprintln!("failed: {f}");
+        }
+        ExitCode::FAILURE
     }
 }
 

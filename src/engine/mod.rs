@@ -10,6 +10,7 @@
 //! [`Engine::step`], reading [`Engine::observables`] each step for its stop conditions and
 //! [`Engine::record`] at each record. See `docs/engine.md` for the laws and conventions.
 
+mod adjust;
 pub mod cell;
 pub mod checkpoint;
 pub mod contact;

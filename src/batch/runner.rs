@@ -1,0 +1,937 @@
+//! One run: a compiled [`Run`] driven through the engine stage by stage, with the criteria
+//! computed at every record and the tables written as it goes.
+//!
+//! Owns: the mapping from program stages to engine controls, the record rule, the evaluation of
+//! stop conditions and bounds, saves, and the run folder's files. May not touch: physics (the
+//! engine computes it, the criteria read it) or file formats (that is [`crate::output`]).
+
+use super::log::RunLog;
+use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
+use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
+use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
+use crate::criteria::series::SeriesRow;
+use crate::criteria::stress_strain::strains;
+use crate::engine::record::Record;
+use crate::engine::sample::{self, Packing};
+use crate::engine::{self, Engine, EngineError};
+use crate::math::Matrix;
+use crate::output::layout::RunFolder;
+use crate::output::manifest::{Manifest, RunStatus};
+use crate::output::sample::write_sample;
+use crate::output::series::SeriesWriter;
+use crate::output::transitions::write_transitions;
+use crate::output::{atomic::write_atomic, Provenance};
+use crate::program::{
+    self, AxisControl, Compare, MaterialChange, RecordRule, Run, SampleSpec, Stage, StageKind,
+    StopAtom,
+};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Where a run writes and what it is called.
+#[derive(Clone, Debug)]
+pub struct RunTarget {
+    /// The results folder (`results/` by default).
+    pub results_dir: PathBuf,
+    /// The experiment's name in the layout: the `.jam` file's stem.
+    pub experiment: String,
+    /// Hash of the resolved input of this run (program of the run + jam version).
+    pub input_hash: String,
+    /// Print progress lines on stderr as well as into `log.txt`.
+    pub echo: bool,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    /// The run's id.
+    pub run_id: String,
+    /// Records written.
+    pub records: usize,
+    /// Integration steps taken.
+    pub steps: u64,
+    /// Particle-steps per second of wall time, the whole run.
+    pub particle_steps_per_s: f64,
+    /// The transitions detected.
+    pub transitions: Vec<Transition>,
+    /// Warnings the run logged (stages that ended on their bound).
+    pub warnings: Vec<String>,
+}
+
+/// Why a run failed.
+#[derive(Clone, Debug)]
+pub struct RunError {
+    /// The message, naming the stage and the cause.
+    pub message: String,
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for RunError {}
+
+fn err(message: impl Into<String>) -> RunError {
+    RunError {
+        message: message.into(),
+    }
+}
+
+/// The name of a save's checkpoint inside a run folder.
+pub fn save_path(run_dir: &Path, label: &str) -> PathBuf {
+    run_dir.join("saves").join(format!("{label}.ckpt"))
+}
+
+/// Runs `run` of `program` into `<results>/<experiment>/<run id>/`; the manifest (`run.toml`)
+/// is written last, with status `completed` or `failed`.
+pub fn execute(
+    program: &program::Program,
+    run: &Run,
+    target: &RunTarget,
+) -> Result<RunReport, RunError> {
+    let folder = RunFolder::create(&target.results_dir, &target.experiment, &run.id)
+        .map_err(|e| err(e.to_string()))?;
+    // A stale manifest of an earlier attempt must not make this one look finished.
+    let _ = std::fs::remove_file(folder.manifest());
+    let log = RunLog::create(&folder.dir.join("log.txt"), &run.id, target.echo)
+        .map_err(|e| err(e.to_string()))?;
+    let parameters = toml::Value::try_from(run).map_err(|e| err(format!("run.toml: {e}")))?;
+    let seed = match &run.sample {
+        SampleSpec::Generate { seed, .. } => *seed,
+        _ => 0,
+    };
+    let mut manifest = Manifest::new(
+        &run.id,
+        &target.experiment,
+        seed,
+        &target.input_hash,
+        parameters,
+        RunStatus::Completed,
+    );
+    let result = Runner::new(program, run, target, &folder, log).and_then(|mut r| {
+        let out = r.run_all();
+        r.log.line(&match &out {
+            Ok(rep) => format!(
+                "finished: {} records, {} steps, {:.3e} particle-steps/s",
+                rep.records, rep.steps, rep.particle_steps_per_s
+            ),
+            Err(e) => format!("FAILED: {e}"),
+        });
+        out
+    });
+    match &result {
+        Ok(rep) if !rep.warnings.is_empty() => manifest.message = Some(rep.warnings.join("; ")),
+        Ok(_) => {}
+        Err(e) => {
+            manifest.status = RunStatus::Failed;
+            manifest.message = Some(e.message.clone());
+        }
+    }
+    manifest
+        .write(folder.manifest())
+        .map_err(|e| err(e.to_string()))?;
+    result
+}
+
+/// The state of one run in progress.
+struct Runner<'a> {
+    program: &'a program::Program,
+    run: &'a Run,
+    folder: &'a RunFolder,
+    log: RunLog,
+    engine: Engine,
+    provenance: Provenance,
+    writer: Option<SeriesWriter>,
+    rows: Vec<SeriesRow>,
+    d50_m: f64,
+    mean_radius_m: f64,
+    warnings: Vec<String>,
+    started: Instant,
+    steps_at_start: u64,
+}
+
+/// Where a stage started, for stage-relative coordinates.
+#[derive(Clone, Copy, Debug)]
+struct StageClock {
+    index: u32,
+    start_step: u64,
+    start_time_s: f64,
+    start_cell: Matrix,
+    omega_rad_per_s: Option<f64>,
+}
+
+impl StageClock {
+    fn cycle(&self, time_s: f64) -> Option<f64> {
+        self.omega_rad_per_s
+            .map(|w| w * (time_s - self.start_time_s) / (2.0 * std::f64::consts::PI))
+    }
+}
+
+impl<'a> Runner<'a> {
+    fn new(
+        program: &'a program::Program,
+        run: &'a Run,
+        target: &RunTarget,
+        folder: &'a RunFolder,
+        log: RunLog,
+    ) -> Result<Runner<'a>, RunError> {
+        let engine = build_engine(run, target)?;
+        let provenance = Provenance::new(&target.input_hash, &run.id);
+        let rec = engine.record();
+        let d50_m =
+            mass_median_diameter_m(&rec.radii, &rec.masses).map_err(|e| err(e.to_string()))?;
+        let mean_radius_m = rec.radii.iter().sum::<f64>() / rec.radii.len() as f64;
+        write_sample(folder.sample(), &rec.radii, &rec.masses, &provenance)
+            .map_err(|e| err(e.to_string()))?;
+        let writer = SeriesWriter::create(folder.series(), &run.detect.percolation_k, &provenance)
+            .map_err(|e| err(e.to_string()))?;
+        log.line(&format!(
+            "run {} of {}: {} particles, phi = {:.4}, dt = {:.3e} s",
+            run.id,
+            program.source_file,
+            engine.n_particles(),
+            engine.solid_fraction(),
+            engine.dt_s()
+        ));
+        let steps_at_start = engine.step_count();
+        Ok(Runner {
+            program,
+            run,
+            folder,
+            log,
+            engine,
+            provenance,
+            writer: Some(writer),
+            rows: Vec::new(),
+            d50_m,
+            mean_radius_m,
+            warnings: Vec::new(),
+            started: Instant::now(),
+            steps_at_start,
+        })
+    }
+
+    fn run_all(&mut self) -> Result<RunReport, RunError> {
+        for (index, stage) in self.run.stages.iter().enumerate() {
+            if let Err(e) = self.stage(index as u32, stage) {
+                // Keep what was recorded up to the failure: the series is finished, not lost.
+                if let Some(w) = self.writer.take() {
+                    let _ = w.finish();
+                }
+                return Err(err(format!(
+                    "{}:{}:{}: stage {} ({}): {}",
+                    self.program.source_file,
+                    stage.span.line,
+                    stage.span.column,
+                    index,
+                    stage.kind.name(),
+                    e.message
+                )));
+            }
+        }
+        let writer = self
+            .writer
+            .take()
+            .ok_or_else(|| err("series already closed"))?;
+        writer.finish().map_err(|e| err(e.to_string()))?;
+        let transitions = self.detect()?;
+        write_transitions(self.folder.transitions(), &transitions, &self.provenance)
+            .map_err(|e| err(e.to_string()))?;
+        let steps = self.engine.step_count() - self.steps_at_start;
+        let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+        Ok(RunReport {
+            run_id: self.run.id.clone(),
+            records: self.rows.len(),
+            steps,
+            particle_steps_per_s: steps as f64 * self.engine.n_particles() as f64 / wall,
+            transitions,
+            warnings: self.warnings.clone(),
+        })
+    }
+
+    fn detect(&self) -> Result<Vec<Transition>, RunError> {
+        let d = &self.run.detect;
+        let cfg = DetectConfig {
+            p_tol_pa: d.p_tol_pa,
+            q_tol_pa: d.q_tol_pa,
+            w_tol: d.w_tol,
+            persist: d.persist.max(1) as usize,
+            percolation_k: d.percolation_k.clone(),
+            pressure_scale: Some(PressureScale {
+                r0_m: self.mean_radius_m,
+                kn_n_per_m: self.engine.material().kn_n_per_m,
+            }),
+        };
+        let stages = split_stages(&self.rows).map_err(err)?;
+        Ok(detect_run(&stages, &cfg))
+    }
+
+    /// Runs one stage: an instant, or steps until the stop condition or the bound.
+    fn stage(&mut self, index: u32, stage: &Stage) -> Result<(), RunError> {
+        match stage.kind {
+            StageKind::Quench => {
+                self.engine.zero_velocities();
+                self.log.line(&format!("stage {index}: quench"));
+                return Ok(());
+            }
+            StageKind::Set => {
+                if let Some(change) = &stage.material_change {
+                    apply_change(&mut self.engine, change)?;
+                    self.log.line(&format!("stage {index}: set {change:?}"));
+                }
+                return Ok(());
+            }
+            StageKind::Save => {
+                let label = stage.save_label.as_deref().unwrap_or("save");
+                let path = save_path(&self.folder.dir, label);
+                if let Some(dir) = path.parent() {
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| err(format!("{}: {e}", dir.display())))?;
+                }
+                write_atomic(&path, &self.engine.checkpoint()).map_err(|e| err(e.to_string()))?;
+                self.log.line(&format!(
+                    "stage {index}: saved \"{label}\" at phi = {:.5}",
+                    self.engine.solid_fraction()
+                ));
+                return Ok(());
+            }
+            _ => {}
+        }
+        let p0 = self.engine.stress_contact_pa().trace() / 3.0;
+        let control = engine_control(&stage.control, p0)?;
+        self.engine
+            .set_control(control)
+            .map_err(|e| err(e.to_string()))?;
+        let omega = stage.control.axes.iter().find_map(|a| match a {
+            AxisControl::CyclicDeviator {
+                omega_rad_per_s, ..
+            } => Some(*omega_rad_per_s),
+            _ => None,
+        });
+        let clock = StageClock {
+            index,
+            start_step: self.engine.step_count(),
+            start_time_s: self.engine.time_s(),
+            start_cell: *self.engine.cell(),
+            omega_rad_per_s: omega,
+        };
+        let mut watch = JamWatch::new(self.run.detect.p_tol_pa, self.run.detect.persist);
+        let stop = stage.stop.clone().map(|s| s.any).unwrap_or_default();
+        let mut reach_sign: Vec<Option<f64>> = vec![None; stop.len()];
+        let needs_energy = stop.iter().any(|a| match a {
+            StopAtom::Settled { .. } => true,
+            StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
+                matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot")
+            }
+            _ => false,
+        });
+        let rule = RecordSpacing::new(self.run.record, stage.kind);
+        let mut prev: Option<(Record, SeriesRow)> = None;
+        let mut last_coord = f64::NAN;
+        let mut last_record_step = 0u64;
+        let mut last_log = Instant::now();
+        let mut fired: Option<String> = None;
+        let mut first = true;
+        loop {
+            let steps_stage = self.engine.step_count() - clock.start_step;
+            let coord = rule.coordinate(&self.engine, &clock);
+            // Record at the stage start, at the spacing of the record rule (or the fallback
+            // step spacing where the rule's coordinate does not move), and at the stop.
+            let due = first
+                || fired.is_some()
+                || (coord - last_coord).abs() >= rule.spacing * (1.0 - 1e-9)
+                || steps_stage - last_record_step >= rule.fallback_steps;
+            if due {
+                let (rec, row) = self.record(stage, &clock, prev.as_ref().map(|(r, s)| (r, s)))?;
+                last_coord = coord;
+                last_record_step = steps_stage;
+                watch.push(row.p);
+                let row_hits = self.row_atoms(&stop, &row, &watch);
+                prev = Some((rec, row));
+                if fired.is_none() {
+                    fired = row_hits;
+                }
+            }
+            if fired.is_some() && !first {
+                break;
+            }
+            first = false;
+            // Cheap stop atoms, every step (energies every 16 steps).
+            let check_energy = needs_energy && steps_stage.is_multiple_of(16);
+            if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
+                fired = Some(hit);
+                continue; // record this point, then stop
+            }
+            if let Some(b) = &stage.max_bound {
+                let v = self.quantity(&b.quantity, &clock, false).unwrap_or(0.0);
+                if v.abs() > b.value || steps_stage >= b.max_steps {
+                    let w = format!(
+                        "stage {index} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
+                         stop condition; its transitions may be incomplete",
+                        stage.kind.name(),
+                        b.quantity,
+                        v,
+                        steps_stage
+                    );
+                    self.log.line(&format!("WARNING: {w}"));
+                    self.warnings.push(w);
+                    fired = Some("bound".into());
+                    continue;
+                }
+            }
+            self.engine.step().map_err(engine_err)?;
+            if last_log.elapsed().as_secs_f64() > 5.0 {
+                last_log = Instant::now();
+                self.progress(index, stage, &clock);
+            }
+        }
+        self.log.line(&format!(
+            "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
+            stage.kind.name(),
+            fired.unwrap_or_default(),
+            self.engine.solid_fraction(),
+            self.engine.stress_contact_pa().trace() / 3.0,
+            q_of(&self.engine.stress_contact_pa()),
+            self.engine.step_count() - clock.start_step
+        ));
+        Ok(())
+    }
+
+    fn progress(&self, index: u32, stage: &Stage, clock: &StageClock) {
+        let steps = self.engine.step_count() - self.steps_at_start;
+        let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+        let s = self.engine.stress_contact_pa();
+        self.log.line(&format!(
+            "stage {index} {}: phi {:.5}, p {:.3e} Pa, q {:.3e} Pa, eps_a {:.3} %, steps {} ({:.0} steps/s)",
+            stage.kind.name(),
+            self.engine.solid_fraction(),
+            s.trace() / 3.0,
+            q_of(&s),
+            100.0 * self.quantity("eps_a_stage", clock, false).unwrap_or(0.0),
+            self.engine.step_count() - clock.start_step,
+            steps as f64 / wall
+        ));
+    }
+
+    /// Takes a record, computes and writes its row.
+    fn record(
+        &mut self,
+        stage: &Stage,
+        clock: &StageClock,
+        prev: Option<(&Record, &SeriesRow)>,
+    ) -> Result<(Record, SeriesRow), RunError> {
+        let rec = self.engine.record();
+        let q_target = self.engine.observables().q_target_pa;
+        let ctx = RowContext {
+            stage: clock.index,
+            stage_kind: stage.kind.name().to_string(),
+            stage_start_cell: clock.start_cell,
+            q_target,
+            p_target: stage.p_target_pa,
+            cyclic: clock.omega_rad_per_s.map(|w| CyclicClock {
+                omega_rad_per_s: w,
+                stage_start_time_s: clock.start_time_s,
+            }),
+            percolation_k: self.run.detect.percolation_k.clone(),
+            p_tol_pa: self.run.detect.p_tol_pa,
+            d50_m: self.d50_m,
+            rate_measure: RateMeasure::for_stage_kind(stage.kind.name()),
+        };
+        let row = compute_row(&rec, prev, &ctx).map_err(|e| err(e.to_string()))?;
+        if let Some(w) = self.writer.as_mut() {
+            w.push(&row).map_err(|e| err(e.to_string()))?;
+        }
+        self.rows.push(row.clone());
+        Ok((rec, row))
+    }
+
+    /// Stop atoms that need a record's row (any series column, jammed, unjammed).
+    fn row_atoms(&self, stop: &[StopAtom], row: &SeriesRow, watch: &JamWatch) -> Option<String> {
+        for atom in stop {
+            match atom {
+                StopAtom::Jammed if watch.jammed() => return Some(atom_name(atom)),
+                StopAtom::Unjammed if watch.unjammed() => return Some(atom_name(atom)),
+                StopAtom::Compare {
+                    quantity,
+                    op,
+                    value,
+                    abs,
+                } if !is_cheap(quantity) => {
+                    if let Some(v) = row_value(row, quantity) {
+                        let v = if *abs { v.abs() } else { v };
+                        let hit = match op {
+                            Compare::Less => v < *value,
+                            Compare::Greater => v > *value,
+                        };
+                        if hit {
+                            return Some(atom_name(atom));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+
+    /// Stop atoms evaluated every step from the engine's cheap observables.
+    fn cheap_atoms(
+        &self,
+        stop: &[StopAtom],
+        reach_sign: &mut [Option<f64>],
+        clock: &StageClock,
+        check_energy: bool,
+    ) -> Option<String> {
+        for (k, atom) in stop.iter().enumerate() {
+            match atom {
+                StopAtom::Reach { quantity, value } => {
+                    let v = self.quantity(quantity, clock, check_energy)?;
+                    let s = (v - value).signum();
+                    match reach_sign[k] {
+                        None => reach_sign[k] = Some(s),
+                        Some(s0) if s != s0 || v == *value => return Some(atom_name(atom)),
+                        _ => {}
+                    }
+                }
+                StopAtom::Compare {
+                    quantity,
+                    op,
+                    value,
+                    abs,
+                } if is_cheap(quantity) => {
+                    let energy = matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot");
+                    if energy && !check_energy {
+                        continue;
+                    }
+                    if let Some(v) = self.quantity(quantity, clock, check_energy) {
+                        let v = if *abs { v.abs() } else { v };
+                        let hit = match op {
+                            Compare::Less => v < *value,
+                            Compare::Greater => v > *value,
+                        };
+                        if hit {
+                            return Some(atom_name(atom));
+                        }
+                    }
+                }
+                StopAtom::Settled {
+                    p_target_pa,
+                    rel_tol,
+                    energy_ratio_below,
+                } if check_energy => {
+                    let p = self.engine.stress_contact_pa().trace() / 3.0;
+                    let ratio = self.quantity("energy_ratio", clock, true);
+                    if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
+                        && ratio.is_some_and(|r| r < *energy_ratio_below)
+                    {
+                        return Some(atom_name(atom));
+                    }
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+
+    /// A quantity of the stop conditions from the engine's state (no record built): `None`
+    /// when it is not one of the cheap ones (or an energy one with `energy` false).
+    fn quantity(&self, name: &str, clock: &StageClock, energy: bool) -> Option<f64> {
+        let e = &self.engine;
+        let s = e.stress_contact_pa();
+        let stage_strains = || strains(e.cell(), &clock.start_cell).ok();
+        let run_strains = || strains(e.cell(), e.cell_at_run_start()).ok();
+        Some(match name {
+            "phi" => e.solid_fraction(),
+            "p" => s.trace() / 3.0,
+            "q" => q_of(&s),
+            "sigma_xx" => s[(0, 0)],
+            "sigma_yy" => s[(1, 1)],
+            "sigma_zz" => s[(2, 2)],
+            "sigma_xy" => s[(0, 1)],
+            "sigma_yz" => s[(1, 2)],
+            "sigma_xz" => s[(0, 2)],
+            "eps_v_stage" => stage_strains()?.eps_v,
+            "eps_a_stage" => stage_strains()?.eps_a,
+            "eps_q_stage" => stage_strains()?.eps_q,
+            "gamma_stage" => stage_strains()?.gamma,
+            "eps_v" => run_strains()?.eps_v,
+            "eps_a" => run_strains()?.eps_a,
+            "eps_q" => run_strains()?.eps_q,
+            "gamma" => run_strains()?.gamma,
+            "cycle" => clock.cycle(e.time_s())?,
+            "time_stage" => e.time_s() - clock.start_time_s,
+            "steps_stage" => (e.step_count() - clock.start_step) as f64,
+            "time" => e.time_s(),
+            "step" => e.step_count() as f64,
+            "coord_cr" => 2.0 * e.observables().n_contacts as f64 / e.n_particles() as f64,
+            "e_kin" if energy => e.kinetic_energy_j(),
+            "e_pot" if energy => e.potential_energy_j(),
+            "energy_ratio" if energy => {
+                let pot = e.potential_energy_j();
+                if pot > 0.0 {
+                    e.kinetic_energy_j() / pot
+                } else {
+                    return None;
+                }
+            }
+            _ => return None,
+        })
+    }
+}
+
+/// The stress reference as a stop condition: `jammed` once p has stayed at or above `p_tol`
+/// for `persist` consecutive records of the stage, `unjammed` once it has stayed below. (The
+/// `stress` detector reports the crossing itself; a stage that starts jammed is jammed at
+/// once.)
+struct JamWatch {
+    p_tol_pa: f64,
+    persist: u32,
+    above: u32,
+    below: u32,
+}
+
+impl JamWatch {
+    fn new(p_tol_pa: f64, persist: u32) -> JamWatch {
+        JamWatch {
+            p_tol_pa,
+            persist: persist.max(1),
+            above: 0,
+            below: 0,
+        }
+    }
+
+    fn push(&mut self, p_pa: f64) {
+        if p_pa >= self.p_tol_pa {
+            self.above += 1;
+            self.below = 0;
+        } else {
+            self.below += 1;
+            self.above = 0;
+        }
+    }
+
+    fn jammed(&self) -> bool {
+        self.above >= self.persist
+    }
+
+    fn unjammed(&self) -> bool {
+        self.below >= self.persist
+    }
+}
+
+/// Quantities the runner evaluates every step from the engine (the rest wait for a record).
+fn is_cheap(name: &str) -> bool {
+    matches!(
+        name,
+        "phi"
+            | "p"
+            | "q"
+            | "sigma_xx"
+            | "sigma_yy"
+            | "sigma_zz"
+            | "sigma_xy"
+            | "sigma_yz"
+            | "sigma_xz"
+            | "eps_v_stage"
+            | "eps_a_stage"
+            | "eps_q_stage"
+            | "gamma_stage"
+            | "eps_v"
+            | "eps_a"
+            | "eps_q"
+            | "gamma"
+            | "cycle"
+            | "time_stage"
+            | "steps_stage"
+            | "time"
+            | "step"
+            | "e_kin"
+            | "e_pot"
+            | "energy_ratio"
+    )
+}
+
+fn atom_name(atom: &StopAtom) -> String {
+    match atom {
+        StopAtom::Reach { quantity, value } => format!("{quantity} = {value}"),
+        StopAtom::Compare {
+            quantity,
+            op,
+            value,
+            abs,
+        } => {
+            let q = if *abs {
+                format!("abs({quantity})")
+            } else {
+                quantity.clone()
+            };
+            let o = match op {
+                Compare::Less => "<",
+                Compare::Greater => ">",
+            };
+            format!("{q} {o} {value}")
+        }
+        StopAtom::Settled { p_target_pa, .. } => format!("settled at p = {p_target_pa} Pa"),
+        StopAtom::Jammed => "jammed".into(),
+        StopAtom::Unjammed => "unjammed".into(),
+    }
+}
+
+/// A series column by name, for stop conditions on any column.
+fn row_value(row: &SeriesRow, name: &str) -> Option<f64> {
+    let v = match name {
+        "coord_cr" => row.coord_cr,
+        "coord_star" => row.coord_star,
+        "coord_mech" => row.coord_mech?,
+        "coord_mech_thornton" => row.coord_mech_thornton?,
+        "sliding_fraction" => row.sliding_fraction,
+        "coord_iso" => row.coord_iso,
+        "n_rattlers" => row.n_rattlers as f64,
+        "nonrattler_fraction" => row.nonrattler_fraction,
+        "e_kin" => row.e_kin,
+        "e_pot" => row.e_pot,
+        "energy_ratio" => row.energy_ratio?,
+        "w2_micro" => row.w2_micro?,
+        "w2_micro_norm" => row.w2_micro_norm?,
+        "w2_macro" => row.w2_macro?,
+        "w2_macro_norm" => row.w2_macro_norm?,
+        "inertial_number" => row.inertial_number?,
+        "unbalanced_force" => row.unbalanced_force?,
+        "order_q6" => row.order_q6?,
+        "q_target" => row.q_target?,
+        "p_target" => row.p_target?,
+        _ => return None,
+    };
+    Some(v)
+}
+
+fn q_of(s: &Matrix) -> f64 {
+    s[(2, 2)] - 0.5 * (s[(0, 0)] + s[(1, 1)])
+}
+
+fn engine_err(e: EngineError) -> RunError {
+    err(e.to_string())
+}
+
+/// The spacing of records in a stage: the rule's coordinate and step, plus a fallback step
+/// spacing for stages in which that coordinate does not move (a `relax` under `every … phi`).
+struct RecordSpacing {
+    measure: Measure,
+    spacing: f64,
+    fallback_steps: u64,
+}
+
+#[derive(Clone, Copy)]
+enum Measure {
+    Phi,
+    StageStrain,
+    Cycle,
+    Time,
+    Steps,
+}
+
+/// Steps between records where the rule's coordinate does not move.
+const FALLBACK_RECORD_STEPS: u64 = 2000;
+
+impl RecordSpacing {
+    fn new(rule: RecordRule, kind: StageKind) -> RecordSpacing {
+        let (measure, spacing) = match rule {
+            RecordRule::Steps { n } => (Measure::Steps, n.max(1) as f64),
+            RecordRule::Phi { dphi } => (Measure::Phi, dphi),
+            RecordRule::Strain { dstrain } => (Measure::StageStrain, dstrain),
+            RecordRule::Cycles { dcycles } => (Measure::Cycle, dcycles),
+            RecordRule::Time { dt_s } => (Measure::Time, dt_s),
+        };
+        let moves = match (measure, kind) {
+            (Measure::Phi, StageKind::Relax | StageKind::Triaxial | StageKind::Cyclic) => false,
+            (Measure::Phi, StageKind::Shear) => false,
+            (Measure::Cycle, k) => k == StageKind::Cyclic,
+            (Measure::StageStrain, StageKind::Relax) => false,
+            _ => true,
+        };
+        RecordSpacing {
+            measure,
+            spacing,
+            fallback_steps: if moves {
+                u64::MAX
+            } else {
+                FALLBACK_RECORD_STEPS
+            },
+        }
+    }
+
+    /// The current value of the rule's coordinate.
+    fn coordinate(&self, e: &Engine, clock: &StageClock) -> f64 {
+        match self.measure {
+            Measure::Phi => e.solid_fraction(),
+            Measure::StageStrain => match strains(e.cell(), &clock.start_cell) {
+                // The stage's natural strain: the largest of the axial, volumetric and shear
+                // measures, so every kind of stage moves it.
+                Ok(s) => s.eps_a.abs().max(s.eps_v.abs()).max(s.gamma.abs()),
+                Err(_) => 0.0,
+            },
+            Measure::Cycle => clock.cycle(e.time_s()).unwrap_or(0.0),
+            Measure::Time => e.time_s(),
+            Measure::Steps => e.step_count() as f64,
+        }
+    }
+}
+
+/// The engine's control for a program stage; `p0_pa` is the mean stress at the stage start
+/// (the target of `mean p held`).
+fn engine_control(c: &program::CellControl, p0_pa: f64) -> Result<engine::CellControl, RunError> {
+    /// Cap of the axial strain rate of a cyclic stage (1/s).
+    const CYCLIC_MAX_RATE_PER_S: f64 = 1.0;
+    let axis = |a: &AxisControl| match *a {
+        AxisControl::Fixed => engine::AxisControl::StrainRate { rate_per_s: 0.0 },
+        AxisControl::StrainRate { rate_per_s } => engine::AxisControl::StrainRate { rate_per_s },
+        AxisControl::Velocity { velocity_m_per_s } => {
+            engine::AxisControl::BoundaryVelocity { velocity_m_per_s }
+        }
+        AxisControl::StressServo {
+            target_pa,
+            max_rate_per_s,
+        } => engine::AxisControl::Stress {
+            target_pa,
+            max_rate_per_s,
+        },
+        AxisControl::HoldMeanStress { max_rate_per_s } => engine::AxisControl::Stress {
+            target_pa: p0_pa,
+            max_rate_per_s,
+        },
+        AxisControl::ConstantVolume => engine::AxisControl::ConstantVolume,
+        AxisControl::CyclicDeviator {
+            amplitude_pa,
+            omega_rad_per_s,
+        } => engine::AxisControl::CyclicDeviatoric {
+            amplitude_pa,
+            angular_frequency_rad_per_s: omega_rad_per_s,
+            max_rate_per_s: CYCLIC_MAX_RATE_PER_S,
+        },
+    };
+    let control = engine::CellControl {
+        axes: [axis(&c.axes[0]), axis(&c.axes[1]), axis(&c.axes[2])],
+        shear_rate_xz_per_s: c.shear_xz_rate_per_s,
+    };
+    control.validate().map_err(engine_err)?;
+    Ok(control)
+}
+
+fn engine_damping(d: &program::Damping) -> engine::Damping {
+    engine::Damping {
+        local_alpha: d.local,
+        contact_viscous_ratio: d.viscous,
+        background_drag: d.background,
+    }
+}
+
+fn apply_change(e: &mut Engine, change: &MaterialChange) -> Result<(), RunError> {
+    match *change {
+        MaterialChange::Friction { value } => e.set_friction(value),
+        MaterialChange::Kn { n_per_m } => e.set_stiffness(n_per_m, e.material().ks_n_per_m),
+        MaterialChange::Ks { n_per_m } => e.set_stiffness(e.material().kn_n_per_m, n_per_m),
+        MaterialChange::Damping { damping } => e.set_damping(engine_damping(&damping)),
+    }
+    .map_err(engine_err)
+}
+
+/// The engine's size distribution for a program's.
+fn engine_psd(p: &program::Psd) -> sample::psd::Psd {
+    use sample::psd::Psd as E;
+    match p {
+        program::Psd::Mono { d_m } => E::Mono { d_m: *d_m },
+        program::Psd::Uniform { dmin_m, dmax_m } => E::Uniform {
+            dmin_m: *dmin_m,
+            dmax_m: *dmax_m,
+        },
+        program::Psd::Bidisperse {
+            d_small_m,
+            d_large_m,
+            number_fraction_small,
+        } => E::Bidisperse {
+            d_small_m: *d_small_m,
+            d_large_m: *d_large_m,
+            number_fraction_small: *number_fraction_small,
+        },
+        program::Psd::Lognormal { median_m, sigma } => E::Lognormal {
+            median_m: *median_m,
+            sigma: *sigma,
+        },
+        program::Psd::Table { rows, .. } => E::Table {
+            rows: rows
+                .iter()
+                .map(|r| (r.diameter_m, r.percent_passing))
+                .collect(),
+        },
+    }
+}
+
+/// Builds the run's engine: a generated sample, a LAMMPS file, or a producer's save.
+fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
+    let m = &run.material;
+    let material = engine::Material {
+        kn_n_per_m: m.kn_n_per_m,
+        ks_n_per_m: m.ks_n_per_m,
+        friction: m.friction,
+    };
+    let params = engine::EngineParams {
+        time_step: match m.timestep {
+            program::Timestep::Auto { fraction } => engine::TimeStep::Auto(fraction),
+            program::Timestep::Fixed { seconds } => engine::TimeStep::Fixed(seconds),
+        },
+        density_scale: m.density_scale,
+        damping: engine_damping(&m.damping),
+        ..engine::EngineParams::default()
+    };
+    let packing: Packing = match &run.sample {
+        SampleSpec::Generate {
+            particles,
+            psd,
+            density_kg_per_m3,
+            phi0,
+            seed,
+        } => sample::generate::generate(
+            *particles as usize,
+            &engine_psd(psd),
+            *density_kg_per_m3,
+            *phi0,
+            *seed,
+        )
+        .map_err(|e| err(format!("sample: {e}")))?,
+        SampleSpec::FromLammps { path } => sample::lammps::read_lammps_data(Path::new(path))
+            .map_err(|e| err(format!("sample: {e}")))?,
+        SampleSpec::FromSave { file, label } => {
+            let dep = run.depends_on.as_ref();
+            let producer_run = dep.map(|d| d.run_id.as_str()).unwrap_or("base");
+            let stem = experiment_stem(file);
+            let dir = target.results_dir.join(&stem).join(producer_run);
+            let path = save_path(&dir, label);
+            let bytes = std::fs::read(&path).map_err(|e| {
+                err(format!(
+                    "sample from \"{file}\" save \"{label}\": cannot read {} ({e}); run {file} \
+                     first (jam run runs producers before their consumers when given both)",
+                    path.display()
+                ))
+            })?;
+            let mut e = Engine::restore(&bytes).map_err(engine_err)?;
+            e.set_friction(material.friction).map_err(engine_err)?;
+            e.set_stiffness(material.kn_n_per_m, material.ks_n_per_m)
+                .map_err(engine_err)?;
+            e.set_damping(params.damping).map_err(engine_err)?;
+            e.reset_strain_origin();
+            return Ok(e);
+        }
+    };
+    Engine::new(&packing, material, params).map_err(engine_err)
+}
+
+/// The experiment name of a `.jam` file in the results layout: its file stem.
+pub fn experiment_stem(file: &str) -> String {
+    Path::new(file)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "experiment".into())
+}

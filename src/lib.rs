@@ -14,6 +14,7 @@ pub mod batch;
 pub mod cli;
 pub mod criteria;
 pub mod engine;
+pub mod figures;
 pub mod lang;
 pub mod math;
 pub mod output;

@@ -1,0 +1,384 @@
+//! Drawing: a figure is a stack of panels, each a 2-D line chart with its legend to the right,
+//! drawn the same way onto a PNG (1200 px wide, text ≥ 18 px) and an SVG. This file knows
+//! plotters and pixels; it knows nothing of which physical quantity a curve is.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::font::FAMILY;
+use super::FigureError;
+
+/// Width of every figure (px).
+pub const WIDTH_PX: u32 = 1200;
+/// Height of one panel (px); a figure of one panel is 1200 × 900.
+pub const PANEL_HEIGHT_PX: u32 = 900;
+/// Width of the legend column at the right of each panel (px).
+const LEGEND_WIDTH_PX: u32 = 370;
+/// Tick labels and legend text (px).
+const TEXT_PX: u32 = 18;
+/// Axis descriptions (px).
+const AXIS_PX: u32 = 22;
+/// Panel titles (px).
+const TITLE_PX: u32 = 24;
+/// Height of one legend row (px).
+const LEGEND_ROW_PX: i32 = 26;
+
+/// One branch of data: a polyline, broken where a value is null.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// Legend text.
+    pub label: String,
+    /// Line colour.
+    pub colour: RGBColor,
+    /// Dashed instead of solid (used to tell stages apart when colour tells quantities apart).
+    pub dashed: bool,
+    /// Unbroken runs of (x, y) points.
+    pub segments: Vec<Vec<(f64, f64)>>,
+}
+
+impl Curve {
+    /// Whether the curve has at least one point.
+    pub fn is_empty(&self) -> bool {
+        self.segments.iter().all(Vec::is_empty)
+    }
+}
+
+/// A detected transition: a labelled vertical line at `x`.
+#[derive(Clone, Debug)]
+pub struct Marker {
+    /// Short tag written next to the line, in the plot.
+    pub tag: String,
+    /// Legend text (detector, stage, value).
+    pub label: String,
+    /// Position on the x axis.
+    pub x: f64,
+    /// Line colour.
+    pub colour: RGBColor,
+}
+
+/// How the y axis maps values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum YScale {
+    /// Linear.
+    Linear,
+    /// Decades; values ≤ 0 are left out.
+    Log10,
+}
+
+/// One chart.
+#[derive(Clone, Debug)]
+pub struct Panel {
+    /// Title above the chart.
+    pub title: String,
+    /// x-axis description, with units.
+    pub x_label: String,
+    /// y-axis description, with units.
+    pub y_label: String,
+    /// The data.
+    pub curves: Vec<Curve>,
+    /// The detected transitions.
+    pub markers: Vec<Marker>,
+    /// Draw the line y = 0.
+    pub zero_line: bool,
+    /// y mapping.
+    pub y_scale: YScale,
+    /// Fixed y range; `None` fits the data.
+    pub y_range: Option<(f64, f64)>,
+}
+
+/// A figure: written as `<stem>.png` and `<stem>.svg`.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File name without extension.
+    pub stem: String,
+    /// Panels, stacked top to bottom.
+    pub panels: Vec<Panel>,
+}
+
+impl Figure {
+    /// Pixel size (width, height): one [`PANEL_HEIGHT_PX`] per panel up to two, then 450 px each.
+    pub fn size_px(&self) -> (u32, u32) {
+        let n = self.panels.len().max(1) as u32;
+        let height = if n == 1 {
+            PANEL_HEIGHT_PX
+        } else {
+            (450 * n).max(PANEL_HEIGHT_PX)
+        };
+        (WIDTH_PX, height)
+    }
+
+    /// Writes the PNG and the SVG into `dir`, returning their paths.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
+        let size = self.size_px();
+        let png = dir.join(format!("{}.png", self.stem));
+        let svg = dir.join(format!("{}.svg", self.stem));
+        let draw_error = |path: &Path, message: String| FigureError::Draw {
+            path: path.to_path_buf(),
+            message,
+        };
+        {
+            let root = BitMapBackend::new(&png, size).into_drawing_area();
+            self.draw(&root).map_err(|m| draw_error(&png, m))?;
+            root.present()
+                .map_err(|e| draw_error(&png, e.to_string()))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, size).into_drawing_area();
+            self.draw(&root).map_err(|m| draw_error(&svg, m))?;
+            root.present()
+                .map_err(|e| draw_error(&svg, e.to_string()))?;
+        }
+        Ok(vec![png, svg])
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((self.panels.len().max(1), 1));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            draw_panel(panel, area).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}
+
+/// The (lo, hi) of the values, widened by 4 % (or by a unit-ish amount when flat).
+fn padded_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return None;
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        0.04 * span
+    } else if lo != 0.0 {
+        0.1 * lo.abs()
+    } else {
+        1.0
+    };
+    Some((lo - pad, hi + pad))
+}
+
+/// Superscript digits for decade labels (`10⁻³`).
+fn superscript(n: i64) -> String {
+    const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let mut s = String::new();
+    if n < 0 {
+        s.push('⁻');
+    }
+    for c in n.unsigned_abs().to_string().chars() {
+        s.push(DIGITS[c.to_digit(10).unwrap_or(0) as usize]);
+    }
+    s
+}
+
+/// Tick label of a log₁₀ axis position.
+fn decade_label(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-6 {
+        format!("10{}", superscript(v.round() as i64))
+    } else {
+        format!("{:.1e}", 10f64.powf(*v))
+    }
+}
+
+/// Tick label of a linear axis: short, no float noise.
+fn linear_label(v: &f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".to_string()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".to_string()
+        } else {
+            s.to_string()
+        }
+    }
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    panel: &Panel,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (width, _) = area.dim_in_pixel();
+    let (plot_area, legend_area) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH_PX));
+
+    let to_y = |y: f64| match panel.y_scale {
+        YScale::Linear => Some(y),
+        YScale::Log10 => (y > 0.0).then(|| y.log10()),
+    };
+    let curves: Vec<Vec<Vec<(f64, f64)>>> = panel
+        .curves
+        .iter()
+        .map(|c| {
+            c.segments
+                .iter()
+                .map(|s| {
+                    s.iter()
+                        .filter_map(|&(x, y)| to_y(y).map(|y| (x, y)))
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let all_points = || curves.iter().flatten().flatten();
+    let x_range = padded_range(
+        all_points()
+            .map(|p| p.0)
+            .chain(panel.markers.iter().map(|m| m.x)),
+    )
+    .unwrap_or((0.0, 1.0));
+    let y_range = match panel.y_range {
+        Some((lo, hi)) => (lo, hi),
+        None => padded_range(
+            all_points()
+                .map(|p| p.1)
+                .chain(panel.zero_line.then_some(0.0)),
+        )
+        .unwrap_or((0.0, 1.0)),
+    };
+
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(&panel.title, (FAMILY, TITLE_PX))
+        .margin(16)
+        .x_label_area_size(70)
+        .y_label_area_size(100)
+        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
+    let log = panel.y_scale == YScale::Log10;
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style((FAMILY, AXIS_PX))
+        .label_style((FAMILY, TEXT_PX))
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&linear_label)
+        .y_label_formatter(if log { &decade_label } else { &linear_label })
+        .light_line_style(RGBColor(238, 238, 238))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()?;
+
+    if panel.zero_line && y_range.0 < 0.0 && y_range.1 > 0.0 {
+        chart.draw_series(LineSeries::new(
+            vec![(x_range.0, 0.0), (x_range.1, 0.0)],
+            BLACK.stroke_width(1),
+        ))?;
+    }
+
+    for (curve, segments) in panel.curves.iter().zip(&curves) {
+        let style = curve.colour.stroke_width(3);
+        for seg in segments {
+            if seg.len() == 1 {
+                chart.draw_series(std::iter::once(Circle::new(seg[0], 3, style.filled())))?;
+            } else if curve.dashed {
+                chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 14, 8, style))?;
+            } else {
+                chart.draw_series(LineSeries::new(seg.iter().copied(), style))?;
+            }
+        }
+    }
+
+    for (i, m) in panel.markers.iter().enumerate() {
+        let style = m.colour.stroke_width(2);
+        chart.draw_series(DashedLineSeries::new(
+            vec![(m.x, y_range.0), (m.x, y_range.1)],
+            10,
+            6,
+            style,
+        ))?;
+        // NOTE: tags are stacked one row each below the top so that transitions at nearly the
+        // same x (they cluster at φ_c) stay readable; the legend gives the numbers.
+        let tag = EmptyElement::at((m.x, y_range.1))
+            + Text::new(
+                m.tag.clone(),
+                (6, 6 + LEGEND_ROW_PX * i as i32),
+                (FAMILY, TEXT_PX).into_font().color(&m.colour),
+            );
+        chart.plotting_area().draw(&tag)?;
+    }
+
+    draw_legend(panel, &legend_area)
+}
+
+fn draw_legend<DB: DrawingBackend>(
+    panel: &Panel,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (_, height) = area.dim_in_pixel();
+    let rows = (height as i32 - 60) / LEGEND_ROW_PX;
+    let text = (FAMILY, TEXT_PX).into_font().color(&BLACK);
+    let mut y = 50;
+    let entries: Vec<(RGBColor, bool, &str)> = panel
+        .curves
+        .iter()
+        .filter(|c| !c.is_empty())
+        .map(|c| (c.colour, c.dashed, c.label.as_str()))
+        .chain(
+            panel
+                .markers
+                .iter()
+                .map(|m| (m.colour, true, m.label.as_str())),
+        )
+        .collect();
+    for (n, (colour, dashed, label)) in entries.iter().enumerate() {
+        if n as i32 == rows - 1 && entries.len() as i32 > rows {
+            area.draw(&Text::new(
+                format!("… {} more", entries.len() - n),
+                (8, y),
+                text.clone(),
+            ))?;
+            break;
+        }
+        let yc = y + TEXT_PX as i32 / 2;
+        let style = colour.stroke_width(3);
+        if *dashed {
+            area.draw(&PathElement::new(vec![(8, yc), (20, yc)], style))?;
+            area.draw(&PathElement::new(vec![(28, yc), (40, yc)], style))?;
+        } else {
+            area.draw(&PathElement::new(vec![(8, yc), (40, yc)], style))?;
+        }
+        area.draw(&Text::new(label.to_string(), (50, y), text.clone()))?;
+        y += LEGEND_ROW_PX;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decade_labels_use_superscripts() {
+        assert_eq!(decade_label(&-3.0), "10⁻³");
+        assert_eq!(decade_label(&2.0), "10²");
+        assert_eq!(decade_label(&-0.5), "3.2e-1");
+    }
+
+    #[test]
+    fn linear_labels_have_no_float_noise() {
+        assert_eq!(linear_label(&0.30000000000000004), "0.3");
+        assert_eq!(linear_label(&-0.0), "0");
+        assert_eq!(linear_label(&0.64), "0.64");
+        assert_eq!(linear_label(&2.5e-5), "2.5e-5");
+    }
+
+    #[test]
+    fn padded_range_fits_and_pads() {
+        assert_eq!(
+            padded_range([1.0, 3.0, f64::NAN].into_iter()),
+            Some((0.92, 3.08))
+        );
+        assert_eq!(padded_range([0.0].into_iter()), Some((-1.0, 1.0)));
+        assert_eq!(padded_range(std::iter::empty()), None);
+    }
+}

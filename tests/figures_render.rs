@@ -1,0 +1,556 @@
+//! Whole-tool tests of `jam figures`: synthetic run tables written with arrow's Parquet writer
+//! (a compression branch p = K(φ − φ_c)⁺, a decompression with hysteresis, a triaxial stage),
+//! rendered, and the PNG/SVG files checked for size, content and the labels a reader needs.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use jam::figures::{self, FigureError};
+use parquet::arrow::ArrowWriter;
+
+/// Bulk modulus-like stiffness of the synthetic branch p = K(φ − φ_c)⁺ (Pa).
+const K_PA: f64 = 1.0e6;
+/// Jamming point of the compression branch.
+const PHI_C_COMPRESS: f64 = 0.64;
+/// Unjamming point of the decompression branch (hysteresis).
+const PHI_C_DECOMPRESS: f64 = 0.635;
+/// Records per stage.
+const N: usize = 61;
+
+/// A fresh, empty folder under cargo's per-test temp dir.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("figures")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write_parquet(path: &Path, columns: Vec<(&str, ArrayRef)>) {
+    let batch = RecordBatch::try_from_iter(columns).unwrap();
+    let mut writer =
+        ArrowWriter::try_new(File::create(path).unwrap(), batch.schema(), None).unwrap();
+    writer.write(&batch).unwrap();
+    writer.close().unwrap();
+}
+
+fn f64s(v: Vec<f64>) -> ArrayRef {
+    Arc::new(Float64Array::from(v))
+}
+fn opt_f64s(v: Vec<Option<f64>>) -> ArrayRef {
+    Arc::new(Float64Array::from(v))
+}
+
+/// The synthetic series, row by row: (stage, kind, phi, eps_a_stage).
+fn rows() -> Vec<(u32, &'static str, f64, f64)> {
+    let mut out = Vec::new();
+    for i in 0..N {
+        out.push((0, "compress", 0.55 + 0.15 * i as f64 / (N - 1) as f64, 0.0));
+    }
+    for i in 0..N {
+        out.push((
+            1,
+            "decompress",
+            0.70 - 0.15 * i as f64 / (N - 1) as f64,
+            0.0,
+        ));
+    }
+    for i in 0..N {
+        out.push((2, "triaxial", 0.66, 0.10 * i as f64 / (N - 1) as f64));
+    }
+    out
+}
+
+/// Mean stress of the synthetic packing (Pa): p = K(φ − φ_c)⁺, φ_c per branch; the triaxial
+/// stage is held at 50 kPa.
+fn pressure_pa(stage: u32, phi: f64) -> f64 {
+    match stage {
+        0 => K_PA * (phi - PHI_C_COMPRESS).max(0.0),
+        1 => K_PA * (phi - PHI_C_DECOMPRESS).max(0.0),
+        _ => 50.0e3,
+    }
+}
+
+/// Which optional column groups to leave out.
+#[derive(Default, Clone, Copy)]
+struct Omit {
+    energy_ratio: bool,
+    percolation: bool,
+    stage: bool,
+}
+
+fn write_series(dir: &Path, omit: Omit) {
+    let rows = rows();
+    let n = rows.len();
+    let phi_c = |s: u32| {
+        if s == 1 {
+            PHI_C_DECOMPRESS
+        } else {
+            PHI_C_COMPRESS
+        }
+    };
+    let jammed = |s: u32, phi: f64| s == 2 || phi > phi_c(s);
+    let p: Vec<f64> = rows.iter().map(|r| pressure_pa(r.0, r.2)).collect();
+    // Deviator of the triaxial stage: q = 30 kPa tanh(ε_a / 1 %), zero elsewhere.
+    let q: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            if r.0 == 2 {
+                30.0e3 * (r.3 / 0.01).tanh()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let coord_cr: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            if jammed(r.0, r.2) {
+                6.0 + 8.0 * (r.2 - phi_c(r.0)).max(0.0).sqrt()
+            } else {
+                5.0 * (r.2 / phi_c(r.0)).powi(8)
+            }
+        })
+        .collect();
+    let coord_mech: Vec<Option<f64>> = rows
+        .iter()
+        .zip(&coord_cr)
+        .map(|(r, c)| jammed(r.0, r.2).then_some(c + 0.3))
+        .collect();
+    let energy_ratio: Vec<Option<f64>> = rows
+        .iter()
+        .map(|r| {
+            if jammed(r.0, r.2) {
+                Some(1e-6)
+            } else if r.0 == 1 && r.2 < 0.56 {
+                None // e_pot = 0: null by the spec
+            } else {
+                Some(1e2)
+            }
+        })
+        .collect();
+    let w2: Vec<Option<f64>> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            if i % N == 0 {
+                None // an increment never spans a stage boundary
+            } else if r.0 == 0 && jammed(0, r.2) {
+                Some(0.3)
+            } else if r.0 == 1 && (r.2 - PHI_C_DECOMPRESS).abs() < 0.005 {
+                Some(-0.3)
+            } else {
+                Some(0.01)
+            }
+        })
+        .collect();
+    let perc = |scale: f64| -> Vec<f64> {
+        rows.iter()
+            .map(|r| {
+                if jammed(r.0, r.2) {
+                    1.0
+                } else {
+                    scale * (r.2 - 0.5) * 5.0
+                }
+            })
+            .collect()
+    };
+    let mut columns: Vec<(&str, ArrayRef)> = vec![
+        (
+            "step",
+            Arc::new(UInt64Array::from(
+                (0..n as u64).map(|s| 100 * s).collect::<Vec<_>>(),
+            )),
+        ),
+        ("time", f64s((0..n).map(|s| s as f64 * 1e-3).collect())),
+        (
+            "stage_kind",
+            Arc::new(StringArray::from(
+                rows.iter().map(|r| r.1).collect::<Vec<_>>(),
+            )),
+        ),
+        ("phi", f64s(rows.iter().map(|r| r.2).collect())),
+        ("p", f64s(p)),
+        ("q", f64s(q)),
+        ("eps_a_stage", f64s(rows.iter().map(|r| r.3).collect())),
+        ("gamma_stage", f64s(vec![0.0; n])),
+        ("cycle", opt_f64s(vec![None; n])),
+        ("coord_cr", f64s(coord_cr.clone())),
+        (
+            "coord_star",
+            f64s(coord_cr.iter().map(|c| c + 0.5).collect()),
+        ),
+        ("coord_mech", opt_f64s(coord_mech)),
+        ("coord_iso", f64s(vec![6.0; n])),
+        ("w2_micro_norm", opt_f64s(w2)),
+    ];
+    if !omit.stage {
+        columns.push((
+            "stage",
+            Arc::new(UInt32Array::from(
+                rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+            )),
+        ));
+    }
+    if !omit.energy_ratio {
+        columns.push(("energy_ratio", opt_f64s(energy_ratio)));
+    }
+    if !omit.percolation {
+        for (k, scale) in [("1", 1.0), ("1p5", 0.6)] {
+            for (d, ds) in [("x", 1.0), ("y", 0.9), ("z", 0.8)] {
+                let name: &'static str = Box::leak(format!("perc_k{k}_{d}").into_boxed_str());
+                columns.push((name, f64s(perc(scale * ds))));
+                let wrap: &'static str = Box::leak(format!("perc_k{k}_wrap_{d}").into_boxed_str());
+                let w: Vec<bool> = rows.iter().map(|r| jammed(r.0, r.2)).collect();
+                columns.push((wrap, Arc::new(BooleanArray::from(w))));
+            }
+        }
+    }
+    write_parquet(&dir.join("series.parquet"), columns);
+}
+
+/// One fired row per detector the brief names, one not-fired row (null value), one fired
+/// triaxial row located in ε_a of the stage (%).
+fn write_transitions(dir: &Path) {
+    let t: Vec<(u32, &str, bool, &str, Option<f64>)> = vec![
+        (0, "stress", true, "phi", Some(PHI_C_COMPRESS)),
+        (0, "w2_micro", true, "phi", Some(0.6425)),
+        (0, "coord_cr_6", true, "phi", Some(0.6401)),
+        (0, "percolation_k1", true, "phi", Some(0.6395)),
+        (1, "stress", true, "phi", Some(PHI_C_DECOMPRESS)),
+        (1, "energy_ratio", false, "phi", None),
+        (2, "q_peak", true, "eps_a_stage", Some(2.0)),
+    ];
+    write_parquet(
+        &dir.join("transitions.parquet"),
+        vec![
+            (
+                "stage",
+                Arc::new(UInt32Array::from(t.iter().map(|r| r.0).collect::<Vec<_>>())),
+            ),
+            (
+                "detector",
+                Arc::new(StringArray::from(t.iter().map(|r| r.1).collect::<Vec<_>>())),
+            ),
+            (
+                "fired",
+                Arc::new(BooleanArray::from(
+                    t.iter().map(|r| r.2).collect::<Vec<_>>(),
+                )),
+            ),
+            (
+                "ambiguous",
+                Arc::new(BooleanArray::from(vec![false; t.len()])),
+            ),
+            (
+                "coordinate",
+                Arc::new(StringArray::from(t.iter().map(|r| r.3).collect::<Vec<_>>())),
+            ),
+            ("value", opt_f64s(t.iter().map(|r| r.4).collect())),
+            (
+                "step",
+                Arc::new(UInt64Array::from(vec![Some(1u64); t.len()])),
+            ),
+            ("time", opt_f64s(vec![Some(0.1); t.len()])),
+        ],
+    );
+}
+
+fn write_run(dir: &Path, omit: Omit) {
+    std::fs::create_dir_all(dir).unwrap();
+    write_series(dir, omit);
+    write_transitions(dir);
+}
+
+/// Decoded RGB(A) pixels and size of a PNG.
+fn decode_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let decoder = png::Decoder::new(File::open(path).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let pixels = buf[..info.buffer_size()]
+        .chunks(channels)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (info.width, info.height, pixels)
+}
+
+const EXPECTED: [&str; 9] = [
+    "p_phi",
+    "energy_ratio_phi",
+    "coordination_phi",
+    "w2_micro_phi",
+    "percolation_phi",
+    "coordination_eps_a",
+    "w2_micro_eps_a",
+    "percolation_eps_a",
+    "q_eps_a",
+];
+
+#[test]
+fn every_figure_is_written_as_png_and_svg_next_to_the_run() {
+    let run = temp_dir("full").join("run_000");
+    write_run(&run, Omit::default());
+    let files = figures::render(&run, None).unwrap();
+    let mut expected: Vec<PathBuf> = EXPECTED
+        .iter()
+        .flat_map(|s| ["png", "svg"].map(|e| run.join("figures").join(format!("{s}.{e}"))))
+        .collect();
+    let mut got = files.clone();
+    expected.sort();
+    got.sort();
+    assert_eq!(got, expected);
+    for f in &files {
+        assert!(f.is_file(), "{} missing", f.display());
+    }
+    // No cyclic stage: no q-against-cycle figure.
+    assert!(!run.join("figures/q_cycle.png").exists());
+}
+
+#[test]
+fn pngs_have_paper_size_and_carry_the_drawn_curves() {
+    let run = temp_dir("pixels").join("run_000");
+    write_run(&run, Omit::default());
+    figures::render(&run, None).unwrap();
+    for stem in EXPECTED {
+        let (w, h, pixels) = decode_png(&run.join("figures").join(format!("{stem}.png")));
+        assert_eq!((w, h), (1200, 900), "{stem}");
+        let non_white = pixels.iter().filter(|p| p.iter().any(|&c| c < 230)).count();
+        let share = non_white as f64 / pixels.len() as f64;
+        // Axes, ticks, text and 3-px curves cover a few per cent of a 1200×900 figure; a blank
+        // or text-only image covers far less, a flooded one far more.
+        assert!(
+            (0.01..0.5).contains(&share),
+            "{stem}: non-white share {share}"
+        );
+        // The curves themselves: pixels of the first three curve colours left of the legend
+        // column (x < 830 px). A 3-px line across the plot covers ~2000 px; markers, axes and
+        // text use other colours, so a figure whose data were not drawn has none.
+        const CURVE_COLOURS: [[u8; 3]; 3] = [[0, 114, 178], [213, 94, 0], [0, 158, 115]];
+        let curve_pixels = pixels
+            .iter()
+            .enumerate()
+            .filter(|(i, p)| (*i as u32 % w) < 830 && CURVE_COLOURS.contains(p))
+            .count();
+        assert!(
+            curve_pixels > 1000,
+            "{stem}: only {curve_pixels} pixels of curve colours in the plot"
+        );
+    }
+}
+
+#[test]
+fn svgs_carry_axis_labels_legends_and_transition_labels() {
+    let run = temp_dir("svg").join("run_000");
+    write_run(&run, Omit::default());
+    figures::render(&run, None).unwrap();
+    let svg = |stem: &str| {
+        std::fs::read_to_string(run.join("figures").join(format!("{stem}.svg"))).unwrap()
+    };
+    let p_phi = svg("p_phi");
+    for text in [
+        "solid fraction φ",
+        "mean stress p (kPa)",
+        "stage 0: compress",
+        "stage 1: decompress",
+        "stress, stage 0: φ = 0.6400",
+        "stress, stage 1: φ = 0.6350",
+        "w2_micro, stage 0: φ = 0.6425",
+        "coord_cr_6, stage 0: φ = 0.6401",
+        "percolation_k1, stage 0: φ = 0.6395",
+    ] {
+        assert!(p_phi.contains(text), "p_phi.svg lacks `{text}`");
+    }
+    // The not-fired energy_ratio row and the triaxial q_peak (another coordinate) are not on p–φ.
+    assert!(!p_phi.contains("energy_ratio, stage"));
+    assert!(!p_phi.contains("q_peak"));
+    let q = svg("q_eps_a");
+    for text in [
+        "axial strain of the stage ε_a (%)",
+        "deviator stress q (kPa)",
+        "q_peak, stage 2: ε_a = 2.0000 %",
+    ] {
+        assert!(q.contains(text), "q_eps_a.svg lacks `{text}`");
+    }
+    assert!(
+        svg("energy_ratio_phi").contains("10⁻⁶"),
+        "log axis has decade labels"
+    );
+    let perc = svg("percolation_phi");
+    assert!(
+        perc.contains("f ≥ 1·f_avg") && perc.contains("f ≥ 1.5·f_avg"),
+        "one panel per k"
+    );
+    assert!(svg("w2_micro_phi").contains("W2_micro / Σ|δf||δl|"));
+    assert!(svg("coordination_phi").contains("Z_iso, stage 1: decompress"));
+}
+
+#[test]
+fn p_phi_curve_is_the_pressure_in_kpa_at_the_column_phi() {
+    let run_dir = temp_dir("values").join("run_000");
+    write_run(&run_dir, Omit::default());
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    assert!(notes.is_empty(), "{notes:?}");
+    let fig = figures::plots::pressure_phi(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    let compress = &fig.panels[0].curves[0];
+    assert_eq!(compress.label, "stage 0: compress");
+    let pts: Vec<(f64, f64)> = compress.segments.concat();
+    assert_eq!(pts.len(), N);
+    // Last compression record: φ = 0.70, p = K (0.70 − 0.64) = 60 kPa.
+    let (phi, p_kpa) = pts[N - 1];
+    assert!((phi - 0.70).abs() < 1e-12);
+    assert!((p_kpa - 60.0).abs() < 1e-9, "p = {p_kpa} kPa");
+    // Every point below φ_c is unjammed: p = 0.
+    assert!(pts
+        .iter()
+        .filter(|q| q.0 < PHI_C_COMPRESS - 1e-12)
+        .all(|q| q.1 == 0.0));
+    // Markers sit at the fired values, one per fired φ row (5 of 7 rows).
+    let xs: Vec<f64> = fig.panels[0].markers.iter().map(|m| m.x).collect();
+    assert_eq!(xs, vec![0.64, 0.6425, 0.6401, 0.6395, 0.635]);
+    // The triaxial figure's x axis is ε_a in %: the last record is 10 %.
+    let q = figures::plots::deviator(&run, figures::coordinate::Coordinate::EpsAStage, &mut notes)
+        .unwrap()
+        .unwrap();
+    let last = *q.panels[0].curves[0].segments.concat().last().unwrap();
+    assert!((last.0 - 10.0).abs() < 1e-9 && (last.1 - 30.0 * 10f64.tanh()).abs() < 1e-9);
+}
+
+#[test]
+fn missing_optional_columns_skip_their_figures_with_a_note() {
+    let run = temp_dir("partial").join("run_000");
+    write_run(
+        &run,
+        Omit {
+            energy_ratio: true,
+            percolation: true,
+            ..Omit::default()
+        },
+    );
+    let (report, failures) = figures::render_report(&run, None).unwrap();
+    assert!(failures.is_empty());
+    let stems: Vec<String> = report
+        .files
+        .iter()
+        .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert!(!stems
+        .iter()
+        .any(|s| s.starts_with("energy_ratio") || s.starts_with("percolation")));
+    assert!(stems.contains(&"p_phi".to_string()) && stems.contains(&"q_eps_a".to_string()));
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("energy_ratio_phi skipped")),
+        "{:?}",
+        report.notes
+    );
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("percolation_phi skipped")),
+        "{:?}",
+        report.notes
+    );
+}
+
+#[test]
+fn missing_transition_table_draws_without_lines() {
+    let run = temp_dir("no_transitions").join("run_000");
+    std::fs::create_dir_all(&run).unwrap();
+    write_series(&run, Omit::default());
+    let (report, failures) = figures::render_report(&run, None).unwrap();
+    assert!(failures.is_empty());
+    assert_eq!(report.files.len(), 2 * EXPECTED.len());
+    assert!(report
+        .notes
+        .iter()
+        .any(|n| n.contains("transitions.parquet: missing")));
+    let svg = std::fs::read_to_string(run.join("figures/p_phi.svg")).unwrap();
+    assert!(!svg.contains("stress, stage"));
+}
+
+#[test]
+fn bad_input_is_a_clear_error_never_a_panic() {
+    let root = temp_dir("bad");
+    // Nothing there.
+    let e = figures::render(&root.join("nope"), None).unwrap_err();
+    assert!(matches!(e, FigureError::NotFound(_)), "{e}");
+    // A folder with no run.
+    let e = figures::render(&root, None).unwrap_err();
+    assert!(e.to_string().contains("no run found"), "{e}");
+    // A run whose series lacks `stage`, and one whose series is not Parquet.
+    let no_stage = root.join("exp/run_a");
+    std::fs::create_dir_all(&no_stage).unwrap();
+    write_series(
+        &no_stage,
+        Omit {
+            stage: true,
+            ..Omit::default()
+        },
+    );
+    let garbage = root.join("exp/run_b");
+    std::fs::create_dir_all(&garbage).unwrap();
+    std::fs::write(garbage.join("series.parquet"), b"not a parquet file").unwrap();
+    let good = root.join("exp/run_c");
+    write_run(&good, Omit::default());
+    let e = figures::render(&root, None).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("2 run(s) failed"), "{msg}");
+    assert!(msg.contains("column `stage`: missing"), "{msg}");
+    assert!(msg.contains("cannot read Parquet"), "{msg}");
+    // The good run of the same batch was still drawn.
+    assert!(good.join("figures/p_phi.png").is_file());
+}
+
+#[test]
+fn experiment_folder_with_out_dir_keeps_runs_apart() {
+    let exp = temp_dir("experiment").join("quickstart");
+    write_run(&exp.join("run_a"), Omit::default());
+    write_run(
+        &exp.join("run_b"),
+        Omit {
+            percolation: true,
+            ..Omit::default()
+        },
+    );
+    let out = temp_dir("experiment_out");
+    let files = figures::render(&exp, Some(&out)).unwrap();
+    assert!(out.join("run_a/p_phi.png").is_file() && out.join("run_b/p_phi.svg").is_file());
+    assert!(out.join("run_a/percolation_phi.png").is_file());
+    assert!(!out.join("run_b/percolation_phi.png").exists());
+    assert_eq!(files.len(), 2 * EXPECTED.len() + 2 * (EXPECTED.len() - 2));
+    assert!(files.iter().all(|f| f.starts_with(&out)));
+    // Nothing was written next to the runs.
+    assert!(!exp.join("run_a/figures").exists());
+}
+
+#[test]
+fn same_tables_give_the_same_bytes() {
+    let run = temp_dir("determinism").join("run_000");
+    write_run(&run, Omit::default());
+    let out_a = temp_dir("determinism_a");
+    let out_b = temp_dir("determinism_b");
+    let a = figures::render(&run, Some(&out_a)).unwrap();
+    let b = figures::render(&run, Some(&out_b)).unwrap();
+    assert_eq!(a.len(), b.len());
+    for (fa, fb) in a.iter().zip(&b) {
+        assert_eq!(
+            std::fs::read(fa).unwrap(),
+            std::fs::read(fb).unwrap(),
+            "{}",
+            fa.display()
+        );
+    }
+}

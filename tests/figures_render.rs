@@ -338,6 +338,13 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
             .enumerate()
             .filter(|(i, p)| (*i as u32 % w) < 830 && CURVE_COLOURS.contains(p))
             .count();
+        // The title is text drawn with the embedded font: dark pixels in the top 45 rows.
+        let title_ink = pixels
+            .iter()
+            .take(45 * w as usize)
+            .filter(|p| p.iter().all(|&c| c < 100))
+            .count();
+        assert!(title_ink > 300, "{stem}: title has {title_ink} dark pixels");
         assert!(
             curve_pixels > 1000,
             "{stem}: only {curve_pixels} pixels of curve colours in the plot"
@@ -553,4 +560,175 @@ fn same_tables_give_the_same_bytes() {
             fa.display()
         );
     }
+}
+
+/// A consolidation then a cyclic stage, written as the output engineer may write it: zstd
+/// compression, dictionary-encoded `stage_kind`, Int64 `step`, and only some columns.
+fn write_cyclic_run(dir: &Path) {
+    use arrow_array::types::Int32Type;
+    use arrow_array::{DictionaryArray, Int64Array};
+    use parquet::basic::{Compression, ZstdLevel};
+    use parquet::file::properties::WriterProperties;
+
+    std::fs::create_dir_all(dir).unwrap();
+    let n_consolidate = 21;
+    let n_cyclic = 201;
+    let mut stage = Vec::new();
+    let mut kind = Vec::new();
+    let mut phi = Vec::new();
+    let mut q = Vec::new();
+    let mut eps_a = Vec::new();
+    let mut cycle = Vec::new();
+    for i in 0..n_consolidate {
+        stage.push(0u32);
+        kind.push("consolidate");
+        phi.push(0.60 + 0.05 * i as f64 / (n_consolidate - 1) as f64);
+        q.push(0.0);
+        eps_a.push(0.0);
+        cycle.push(None);
+    }
+    for i in 0..n_cyclic {
+        // Five load cycles of amplitude 20 kPa; the strain amplitude grows as the sample
+        // softens (liquefaction), 0.1 % → 1 %.
+        let n = 5.0 * i as f64 / (n_cyclic - 1) as f64;
+        let s = (2.0 * std::f64::consts::PI * n).sin();
+        stage.push(1);
+        kind.push("cyclic");
+        phi.push(0.65);
+        q.push(20.0e3 * s);
+        eps_a.push((0.001 + 0.0018 * n) * s);
+        cycle.push(Some(n));
+    }
+    let rows = stage.len();
+    let kinds: DictionaryArray<Int32Type> = kind.into_iter().collect();
+    let batch = RecordBatch::try_from_iter(vec![
+        (
+            "step",
+            Arc::new(Int64Array::from((0..rows as i64).collect::<Vec<_>>())) as ArrayRef,
+        ),
+        ("stage", Arc::new(UInt32Array::from(stage))),
+        ("stage_kind", Arc::new(kinds)),
+        ("phi", f64s(phi)),
+        ("p", f64s(vec![50.0e3; rows])),
+        ("q", f64s(q)),
+        ("eps_a_stage", f64s(eps_a)),
+        ("cycle", opt_f64s(cycle)),
+        ("coord_cr", f64s(vec![6.5; rows])),
+        ("coord_iso", f64s(vec![4.2; rows])),
+    ])
+    .unwrap();
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).unwrap()))
+        .set_max_row_group_row_count(Some(64)) // several row groups: the reader must concatenate them
+        .build();
+    let file = File::create(dir.join("series.parquet")).unwrap();
+    let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props)).unwrap();
+    writer.write(&batch).unwrap();
+    writer.close().unwrap();
+    write_parquet(
+        &dir.join("transitions.parquet"),
+        vec![
+            ("stage", Arc::new(UInt32Array::from(vec![1u32, 1]))),
+            (
+                "detector",
+                Arc::new(StringArray::from(vec!["stress", "w2_micro"])),
+            ),
+            ("fired", Arc::new(BooleanArray::from(vec![true, false]))),
+            ("ambiguous", Arc::new(BooleanArray::from(vec![true, false]))),
+            (
+                "coordinate",
+                Arc::new(StringArray::from(vec!["cycle", "cycle"])),
+            ),
+            ("value", opt_f64s(vec![Some(3.25), None])),
+        ],
+    );
+}
+
+#[test]
+fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
+    let run_dir = temp_dir("cyclic").join("run_000");
+    write_cyclic_run(&run_dir);
+    let (report, failures) = figures::render_report(&run_dir, None).unwrap();
+    assert!(failures.is_empty(), "{failures:?}");
+    let stems: Vec<String> = report
+        .files
+        .iter()
+        .filter(|f| f.extension().unwrap() == "png")
+        .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        stems,
+        [
+            "p_phi",
+            "coordination_phi",
+            "coordination_cycle",
+            "q_eps_a",
+            "q_cycle"
+        ]
+    );
+    // energy_ratio, w2_micro_norm and perc_* are absent: those figures are skipped, each noted.
+    for skipped in [
+        "energy_ratio_phi",
+        "w2_micro_phi",
+        "w2_micro_cycle",
+        "percolation_phi",
+        "percolation_cycle",
+    ] {
+        assert!(
+            report
+                .notes
+                .iter()
+                .any(|n| n.contains(&format!("{skipped} skipped"))),
+            "{skipped}: {:?}",
+            report.notes
+        );
+    }
+    let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
+    assert!(q_cycle.contains("cycle N = ωt/2π"));
+    assert!(
+        q_cycle.contains("stress, stage 1: N = 3.2500") && q_cycle.contains("(ambiguous)"),
+        "fired row drawn, flagged"
+    );
+    assert!(
+        !q_cycle.contains("w2_micro, stage"),
+        "not-fired row not drawn"
+    );
+    // The q–ε_a loops: ε_a in %, the last cycle reaching ±1 %, q within ±20 kPa.
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    assert_eq!(run.series.rows, 222);
+    let fig =
+        figures::plots::deviator(&run, figures::coordinate::Coordinate::EpsAStage, &mut notes)
+            .unwrap()
+            .unwrap();
+    let pts = fig.panels[0].curves[0].segments.concat();
+    let max_eps = pts.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
+    let max_q = pts.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    assert!((0.95..=1.0).contains(&max_eps), "max |ε_a| = {max_eps} %");
+    assert!((19.9..=20.0).contains(&max_q), "max |q| = {max_q} kPa");
+    let (w, h, _) = decode_png(&run_dir.join("figures/q_cycle.png"));
+    assert_eq!((w, h), (1200, 900));
+}
+
+#[test]
+fn a_column_of_the_wrong_type_is_named_in_the_error() {
+    let run = temp_dir("wrong_type").join("run_000");
+    std::fs::create_dir_all(&run).unwrap();
+    write_parquet(
+        &run.join("series.parquet"),
+        vec![
+            ("stage", Arc::new(UInt32Array::from(vec![0u32, 0]))),
+            (
+                "stage_kind",
+                Arc::new(StringArray::from(vec!["compress", "compress"])),
+            ),
+            ("phi", Arc::new(StringArray::from(vec!["0.6", "0.7"]))),
+            ("p", f64s(vec![0.0, 1.0])),
+        ],
+    );
+    let msg = figures::render(&run, None).unwrap_err().to_string();
+    assert!(
+        msg.contains("column `phi`: expected a number, found a string"),
+        "{msg}"
+    );
 }

@@ -186,10 +186,11 @@ fn decade_label(v: &f64) -> String {
     }
 }
 
-/// Tick label of a linear axis: short, no float noise.
-fn linear_label(v: &f64) -> String {
+/// Tick label of a linear axis spanning `span`: short, no float noise (a tick within 1e-9 of
+/// the span from zero is zero).
+fn linear_label(v: &f64, span: f64) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    if a <= 1e-9 * span.abs() {
         "0".to_string()
     } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.1e}")
@@ -254,6 +255,8 @@ fn draw_panel<DB: DrawingBackend>(
         .y_label_area_size(100)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
     let log = panel.y_scale == YScale::Log10;
+    let x_label = |v: &f64| linear_label(v, x_range.1 - x_range.0);
+    let y_label = |v: &f64| linear_label(v, y_range.1 - y_range.0);
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
@@ -262,8 +265,8 @@ fn draw_panel<DB: DrawingBackend>(
         .label_style((FAMILY, TEXT_PX))
         .x_labels(8)
         .y_labels(8)
-        .x_label_formatter(&linear_label)
-        .y_label_formatter(if log { &decade_label } else { &linear_label })
+        .x_label_formatter(&x_label)
+        .y_label_formatter(if log { &decade_label } else { &y_label })
         .light_line_style(RGBColor(238, 238, 238))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()?;
@@ -298,12 +301,19 @@ fn draw_panel<DB: DrawingBackend>(
         ))?;
         // NOTE: tags are stacked one row each below the top so that transitions at nearly the
         // same x (they cluster at φ_c) stay readable; the legend gives the numbers.
+        let font = (FAMILY, TEXT_PX).into_font().color(&m.colour);
+        let (w, h) = chart
+            .plotting_area()
+            .estimate_text_size(&m.tag, &font)
+            .unwrap_or((0, 0));
+        let top = 6 + LEGEND_ROW_PX * i as i32;
+        // A light backing keeps the tag readable where it crosses the neighbouring lines.
         let tag = EmptyElement::at((m.x, y_range.1))
-            + Text::new(
-                m.tag.clone(),
-                (6, 6 + LEGEND_ROW_PX * i as i32),
-                (FAMILY, TEXT_PX).into_font().color(&m.colour),
-            );
+            + Rectangle::new(
+                [(4, top - 2), (8 + w as i32, top + h as i32 + 3)],
+                WHITE.mix(0.85).filled(),
+            )
+            + Text::new(m.tag.clone(), (6, top), font);
         chart.plotting_area().draw(&tag)?;
     }
 
@@ -347,10 +357,37 @@ fn draw_legend<DB: DrawingBackend>(
         } else {
             area.draw(&PathElement::new(vec![(8, yc), (40, yc)], style))?;
         }
-        area.draw(&Text::new(label.to_string(), (50, y), text.clone()))?;
-        y += LEGEND_ROW_PX;
+        for line in wrap_to_width(
+            label,
+            |t| area.estimate_text_size(t, &text).map_or(0, |(w, _)| w),
+            LEGEND_WIDTH_PX - 60,
+        ) {
+            area.draw(&Text::new(line, (50, y), text.clone()))?;
+            y += LEGEND_ROW_PX;
+        }
     }
     Ok(())
+}
+
+/// Splits `label` at spaces into lines no wider than `max_px` (as `width_px` measures them);
+/// a single word wider than that stays whole.
+fn wrap_to_width(label: &str, width_px: impl Fn(&str) -> u32, max_px: u32) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut current = String::new();
+    for word in label.split(' ') {
+        let candidate = if current.is_empty() {
+            word.to_string()
+        } else {
+            format!("{current} {word}")
+        };
+        if width_px(&candidate) <= max_px || current.is_empty() {
+            current = candidate;
+        } else {
+            lines.push(std::mem::replace(&mut current, format!("  {word}")));
+        }
+    }
+    lines.push(current);
+    lines
 }
 
 #[cfg(test)]
@@ -366,10 +403,21 @@ mod tests {
 
     #[test]
     fn linear_labels_have_no_float_noise() {
-        assert_eq!(linear_label(&0.30000000000000004), "0.3");
-        assert_eq!(linear_label(&-0.0), "0");
-        assert_eq!(linear_label(&0.64), "0.64");
-        assert_eq!(linear_label(&2.5e-5), "2.5e-5");
+        assert_eq!(linear_label(&0.30000000000000004, 1.0), "0.3");
+        assert_eq!(linear_label(&-0.0, 1.0), "0");
+        assert_eq!(linear_label(&-5.6e-17, 0.6), "0");
+        assert_eq!(linear_label(&0.64, 1.0), "0.64");
+        assert_eq!(linear_label(&2.5e-5, 1e-4), "2.5e-5");
+    }
+
+    #[test]
+    fn long_legend_labels_wrap_at_spaces() {
+        let width = |t: &str| 10 * t.chars().count() as u32;
+        assert_eq!(
+            wrap_to_width("stress, stage 1: N = 3.2500 (ambiguous)", width, 280),
+            vec!["stress, stage 1: N = 3.2500", "  (ambiguous)"]
+        );
+        assert_eq!(wrap_to_width("short", width, 280), vec!["short"]);
     }
 
     #[test]

@@ -352,6 +352,16 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
     }
 }
 
+/// Whether a legend entry `detector, where_` is in the SVG, on one line or wrapped after the
+/// comma.
+fn legend_has(svg: &str, detector: &str, where_: &str) -> bool {
+    let lines: Vec<&str> = svg.lines().map(str::trim).collect();
+    lines.contains(&format!("{detector}, {where_}").as_str())
+        || lines
+            .windows(4)
+            .any(|w| w[0] == format!("{detector},") && w.iter().any(|l| l.starts_with(where_)))
+}
+
 #[test]
 fn svgs_carry_axis_labels_legends_and_transition_labels() {
     let run = temp_dir("svg").join("run_000");
@@ -366,13 +376,25 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
         "mean stress p (kPa)",
         "stage 0: compress",
         "stage 1: decompress",
-        "stress, stage 0: φ = 0.6400",
-        "stress, stage 1: φ = 0.6350",
-        "w2_micro, stage 0: φ = 0.6425",
-        "coord_cr_6, stage 0: φ = 0.6401",
-        "percolation_k1, stage 0: φ = 0.6395",
     ] {
         assert!(p_phi.contains(text), "p_phi.svg lacks `{text}`");
+    }
+    for (detector, where_) in [
+        ("stress", "stage 0: φ = 0.6400"),
+        ("stress", "stage 1: φ = 0.6350"),
+        ("w2_micro", "stage 0: φ = 0.6425"),
+        ("coord_cr_6", "stage 0: φ = 0.6401"),
+        ("percolation_k1", "stage 0: φ = 0.6395"),
+    ] {
+        assert!(
+            legend_has(&p_phi, detector, where_),
+            "p_phi.svg lacks the legend entry `{detector}, {where_}`"
+        );
+        // The tag beside the line.
+        assert!(
+            p_phi.contains(&format!("{detector} (s")),
+            "p_phi.svg lacks the tag of {detector}"
+        );
     }
     // The not-fired energy_ratio row and the triaxial q_peak (another coordinate) are not on p–φ.
     assert!(!p_phi.contains("energy_ratio, stage"));
@@ -381,10 +403,10 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     for text in [
         "axial strain of the stage ε_a (%)",
         "deviator stress q (kPa)",
-        "q_peak, stage 2: ε_a = 2.0000 %",
     ] {
         assert!(q.contains(text), "q_eps_a.svg lacks `{text}`");
     }
+    assert!(legend_has(&q, "q_peak", "stage 2: ε_a = 2.0000 %"));
     assert!(
         svg("energy_ratio_phi").contains("10⁻⁶"),
         "log axis has decade labels"
@@ -395,6 +417,22 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
         "one panel per k"
     );
     assert!(svg("w2_micro_phi").contains("W2_micro / Σ|δf||δl|"));
+    // Readable at paper size: every text of every figure has a font size of at least 18 px.
+    for stem in EXPECTED {
+        let text = svg(stem);
+        let sizes: Vec<f64> = text
+            .split("font-size=\"")
+            .skip(1)
+            .map(|rest| rest[..rest.find('"').unwrap()].parse().unwrap())
+            .collect();
+        assert!(sizes.len() > 10, "{stem}: only {} texts", sizes.len());
+        let smallest = sizes.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(smallest >= 18.0, "{stem}: a text of {smallest} px");
+        assert!(
+            text.contains("font-family=\"DejaVu Sans, sans-serif\""),
+            "{stem}"
+        );
+    }
     assert!(svg("coordination_phi").contains("Z_iso, stage 1: decompress"));
 }
 
@@ -686,7 +724,7 @@ fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
     let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
     assert!(q_cycle.contains("cycle N = ωt/2π"));
     assert!(
-        q_cycle.contains("stress, stage 1: N = 3.2500") && q_cycle.contains("(ambiguous)"),
+        legend_has(&q_cycle, "stress", "stage 1: N = 3.2500") && q_cycle.contains("(ambiguous)"),
         "fired row drawn, flagged"
     );
     assert!(

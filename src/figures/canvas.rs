@@ -15,15 +15,21 @@ pub const WIDTH_PX: u32 = 1200;
 /// Height of one panel (px); a figure of one panel is 1200 × 900.
 pub const PANEL_HEIGHT_PX: u32 = 900;
 /// Width of the legend column at the right of each panel (px).
-const LEGEND_WIDTH_PX: u32 = 370;
-/// Tick labels and legend text (px).
-const TEXT_PX: u32 = 18;
-/// Axis descriptions (px).
-const AXIS_PX: u32 = 22;
-/// Panel titles (px).
-const TITLE_PX: u32 = 24;
+const LEGEND_WIDTH_PX: u32 = 400;
+/// plotters' text size is the line height: the em (the CSS font size its SVG writes) is the
+/// size / 1.24, and its ab_glyph PNG text is slightly larger still.
+const LINE_PER_EM: f64 = 1.24;
+/// Tick labels, tags and legend text: an 18.5 px em.
+const TEXT_PX: f64 = 23.0;
+/// Axis descriptions: a 21 px em.
+const AXIS_PX: f64 = 26.0;
+/// Panel titles: a 22.6 px em.
+const TITLE_PX: f64 = 28.0;
 /// Height of one legend row (px).
-const LEGEND_ROW_PX: i32 = 26;
+const LEGEND_ROW_PX: i32 = 29;
+
+/// The smallest font size (em, px) any text of a figure has.
+pub const MIN_FONT_EM_PX: f64 = TEXT_PX / LINE_PER_EM;
 
 /// One branch of data: a polyline, broken where a value is null.
 #[derive(Clone, Debug)]
@@ -251,8 +257,8 @@ fn draw_panel<DB: DrawingBackend>(
     let mut chart = ChartBuilder::on(&plot_area)
         .caption(&panel.title, (FAMILY, TITLE_PX))
         .margin(16)
-        .x_label_area_size(70)
-        .y_label_area_size(100)
+        .x_label_area_size(80)
+        .y_label_area_size(115)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
     let log = panel.y_scale == YScale::Log10;
     let x_label = |v: &f64| linear_label(v, x_range.1 - x_range.0);
@@ -349,7 +355,7 @@ fn draw_legend<DB: DrawingBackend>(
             ))?;
             break;
         }
-        let yc = y + TEXT_PX as i32 / 2;
+        let yc = y + (TEXT_PX / LINE_PER_EM) as i32 / 2 + 2;
         let style = colour.stroke_width(3);
         if *dashed {
             area.draw(&PathElement::new(vec![(8, yc), (20, yc)], style))?;
@@ -369,21 +375,31 @@ fn draw_legend<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Splits `label` at spaces into lines no wider than `max_px` (as `width_px` measures them);
-/// a single word wider than that stays whole.
+/// Splits `label` into lines no wider than `max_px` (as `width_px` measures them), breaking
+/// only after a comma or before a parenthesis so that `φ = 0.6395` stays whole; a unit wider
+/// than `max_px` stays whole.
 fn wrap_to_width(label: &str, width_px: impl Fn(&str) -> u32, max_px: u32) -> Vec<String> {
+    let mut units: Vec<String> = Vec::new();
+    for part in label.split_inclusive(", ") {
+        let mut rest = part.trim_end();
+        while let Some(i) = rest[1..].find(" (").map(|i| i + 1) {
+            units.push(rest[..i].to_string());
+            rest = &rest[i + 1..];
+        }
+        units.push(rest.to_string());
+    }
     let mut lines: Vec<String> = Vec::new();
     let mut current = String::new();
-    for word in label.split(' ') {
+    for unit in units {
         let candidate = if current.is_empty() {
-            word.to_string()
+            unit.clone()
         } else {
-            format!("{current} {word}")
+            format!("{current} {unit}")
         };
         if width_px(&candidate) <= max_px || current.is_empty() {
             current = candidate;
         } else {
-            lines.push(std::mem::replace(&mut current, format!("  {word}")));
+            lines.push(std::mem::replace(&mut current, format!("  {unit}")));
         }
     }
     lines.push(current);
@@ -416,6 +432,14 @@ mod tests {
         assert_eq!(
             wrap_to_width("stress, stage 1: N = 3.2500 (ambiguous)", width, 280),
             vec!["stress, stage 1: N = 3.2500", "  (ambiguous)"]
+        );
+        assert_eq!(
+            wrap_to_width("percolation_k1, stage 0: φ = 0.6395", width, 280),
+            vec!["percolation_k1,", "  stage 0: φ = 0.6395"]
+        );
+        assert_eq!(
+            wrap_to_width("x, stage 0: compress", width, 280),
+            vec!["x, stage 0: compress"]
         );
         assert_eq!(wrap_to_width("short", width, 280), vec!["short"]);
     }

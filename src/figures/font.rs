@@ -8,8 +8,10 @@ use plotters::style::FontStyle;
 
 use super::FigureError;
 
-/// The family name every figure asks for; it resolves to the embedded font only.
-pub const FAMILY: &str = "jam-sans";
+/// The family name every figure asks for. plotters resolves it to the embedded font only (for
+/// PNGs); SVGs carry it as their CSS `font-family`, so a viewer uses DejaVu Sans or falls back
+/// to its sans-serif font.
+pub const FAMILY: &str = "DejaVu Sans, sans-serif";
 
 /// The bytes of `assets/fonts/DejaVuSans.ttf`.
 static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");

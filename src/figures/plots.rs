@@ -177,7 +177,7 @@ pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>
     Ok(Some(Figure {
         stem: "p_phi".to_string(),
         panels: vec![Panel {
-            title: "Mean stress against solid fraction (paper Figs 5, 7)".to_string(),
+            title: "Mean stress p against φ (paper Figs 5, 7)".to_string(),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "mean stress p (kPa)".to_string(),
             curves,
@@ -213,8 +213,7 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
     Ok(Some(Figure {
         stem: "energy_ratio_phi".to_string(),
         panels: vec![Panel {
-            title: "Energy ratio E_kin/E_pot against solid fraction (paper Figs 8, 10, 12, 13)"
-                .to_string(),
+            title: "Energy ratio against φ (paper Figs 8, 10, 12, 13)".to_string(),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "energy ratio E_kin / E_pot".to_string(),
             curves,
@@ -330,7 +329,7 @@ pub fn second_order_work(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Micro second-order work, normalised (paper Figs 9, 14, 17, 21)".to_string(),
+            title: "Second-order work (paper Figs 9, 14, 17, 21)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "W2_micro / Σ|δf||δl|".to_string(),
             markers: markers(run, c, &stages, &wanted),
@@ -415,7 +414,7 @@ pub fn percolation(
             markers.retain(|m| !m.tag.starts_with("percolation_k1 ") && m.tag != "percolation_k1");
         }
         panels.push(Panel {
-            title: format!("Percolation of the strong network, f ≥ {k_text}·f_avg (paper Figs 6, 11, 16, 20, 23)"),
+            title: format!("Strong network f ≥ {k_text}·f_avg (paper Figs 6, 11, 16, 20, 23)"),
             x_label: c.axis_label().to_string(),
             y_label: "percolation index min(1, ξ_i/L_i)".to_string(),
             curves,
@@ -469,7 +468,7 @@ pub fn deviator(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Deviator stress (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
+            title: "Deviator stress q (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "deviator stress q (kPa)".to_string(),
             markers: markers(run, c, &stages, &wanted),

@@ -770,3 +770,53 @@ fn a_column_of_the_wrong_type_is_named_in_the_error() {
         "{msg}"
     );
 }
+
+#[test]
+fn shear_and_unknown_stages_and_a_file_path() {
+    let run = temp_dir("shear").join("run_000");
+    std::fs::create_dir_all(&run).unwrap();
+    let n = 41;
+    let gamma: Vec<f64> = (0..n).map(|i| 0.2 * i as f64 / (n - 1) as f64).collect();
+    let mut stage = vec![0u32; n];
+    let mut kind = vec!["shear"; n];
+    stage.push(1);
+    kind.push("stir"); // not a kind of the spec
+    let mut g = gamma.clone();
+    g.push(0.0);
+    let rows = n + 1;
+    write_parquet(
+        &run.join("series.parquet"),
+        vec![
+            ("stage", Arc::new(UInt32Array::from(stage)) as ArrayRef),
+            ("stage_kind", Arc::new(StringArray::from(kind))),
+            ("phi", f64s(vec![0.64; rows])),
+            ("p", f64s(vec![1.0e3; rows])),
+            ("gamma_stage", f64s(g)),
+            (
+                "coord_cr",
+                f64s((0..rows).map(|i| 6.0 - 0.01 * i as f64).collect()),
+            ),
+        ],
+    );
+    // The path may name the run's series.parquet itself.
+    let (report, failures) = figures::render_report(&run.join("series.parquet"), None).unwrap();
+    assert!(failures.is_empty());
+    let stems: Vec<String> = report
+        .files
+        .iter()
+        .filter(|f| f.extension().unwrap() == "svg")
+        .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    // Simple shear: coordination against γ; no deviator figure (only triaxial/cyclic have one).
+    assert_eq!(stems, ["p_phi", "coordination_gamma"]);
+    let svg = std::fs::read_to_string(run.join("figures/coordination_gamma.svg")).unwrap();
+    assert!(svg.contains("shear strain of the stage γ"));
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("stage 1 has unknown kind `stir`")),
+        "{:?}",
+        report.notes
+    );
+}

@@ -382,7 +382,7 @@ fn wrap_to_width(label: &str, width_px: impl Fn(&str) -> u32, max_px: u32) -> Ve
     let mut units: Vec<String> = Vec::new();
     for part in label.split_inclusive(", ") {
         let mut rest = part.trim_end();
-        while let Some(i) = rest[1..].find(" (").map(|i| i + 1) {
+        while let Some(i) = rest.match_indices(" (").map(|(i, _)| i).find(|&i| i > 0) {
             units.push(rest[..i].to_string());
             rest = &rest[i + 1..];
         }
@@ -442,6 +442,10 @@ mod tests {
             vec!["x, stage 0: compress"]
         );
         assert_eq!(wrap_to_width("short", width, 280), vec!["short"]);
+        // Odd labels never panic: empty, blank parts, a multi-byte first character.
+        assert_eq!(wrap_to_width("", width, 280), vec![""]);
+        assert_eq!(wrap_to_width("x,  ", width, 280), vec!["x, "]);
+        assert_eq!(wrap_to_width("φ (a)", width, 280), vec!["φ (a)"]);
     }
 
     #[test]

@@ -287,8 +287,11 @@ fn draw_panel<DB: DrawingBackend>(
     for (curve, segments) in panel.curves.iter().zip(&curves) {
         let style = curve.colour.stroke_width(3);
         for seg in segments {
-            if seg.len() == 1 {
-                chart.draw_series(std::iter::once(Circle::new(seg[0], 3, style.filled())))?;
+            // NOTE: a stage held at one point of this plane (a triaxial stage at constant φ and p
+            // on p–φ) would be an invisible zero-length line: draw it as a dot.
+            let one_point = seg.iter().all(|p| *p == seg[0]);
+            if one_point {
+                chart.draw_series(std::iter::once(Circle::new(seg[0], 6, style.filled())))?;
             } else if curve.dashed {
                 chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 14, 8, style))?;
             } else {

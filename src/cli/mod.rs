@@ -35,6 +35,16 @@ enum Command {
         #[arg(long = "sweep", value_name = "KEY=LIST")]
         sweep: Vec<String>,
     },
+    /// Draw the figures of finished runs (PNG and SVG): a run folder, an experiment folder or
+    /// a results folder.
+    Figures {
+        /// Run, experiment or results folders.
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// Write the figures here instead of `<run>/figures/`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Run experiments: every run of each file's sweep, producers of saved samples first, in
     /// parallel; results in DIR/<experiment>/<run id>/.
     Run {
@@ -82,6 +92,7 @@ pub fn main() -> ExitCode {
             set,
             sweep,
         } => check(&files, json, &set, &sweep),
+        Command::Figures { paths, out } => figures(&paths, out.as_deref()),
         Command::Run {
             files,
             out,
@@ -91,6 +102,25 @@ pub fn main() -> ExitCode {
             force,
             dry_run,
         } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+    }
+}
+
+/// `jam figures`: draws every run found under the paths; exit 0 iff all were drawn.
+fn figures(paths: &[PathBuf], out: Option<&std::path::Path>) -> ExitCode {
+    let mut ok = true;
+    for p in paths {
+        match crate::figures::render(p, out) {
+            Ok(files) => println!("{}: {} figure files", p.display(), files.len()),
+            Err(e) => {
+                eprintln!("error: {}: {e}", p.display());
+                ok = false;
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     }
 }
 

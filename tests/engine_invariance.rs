@@ -140,7 +140,9 @@ fn contact_free_gas_deforms_affinely_with_zero_fluctuations() {
     }
     println!("affine error {err:.2e}, gamma {}", e.observables().gamma);
     assert!(err < 1e-12, "{err:e}");
-    assert!((e.observables().gamma - 0.3).abs() < 1e-12);
+    // Each step adds Δt γ̇ H_zz,old to H_xz while H_zz shrinks by f = 1 − 2e-5, so
+    // γ = H_xz/H_zz grows by Δt γ̇ / f per step: γ = 3000 · 1e-4 / f.
+    assert!((e.observables().gamma - 0.3 / (1.0 - 2e-5)).abs() < 1e-12);
 }
 
 #[test]

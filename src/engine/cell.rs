@@ -65,7 +65,7 @@ impl Cell {
     pub fn check_size(&self, d_max_m: f64) -> Result<(), EngineError> {
         let min = MIN_WIDTH_IN_DIAMETERS * d_max_m;
         for (a, w) in self.widths_m().iter().enumerate() {
-            if !(*w >= min) {
+            if w.is_nan() || *w < min {
                 return Err(EngineError::CellTooSmall {
                     axis: ['x', 'y', 'z'][a],
                     width_m: *w,
@@ -82,9 +82,9 @@ impl Cell {
     /// Also records `L` (diagonal `(f_a − 1)/Δt`, and `L_xz`).
     pub fn deform(&mut self, factors: [f64; 3], l_xz_per_s: f64, dt_s: f64) {
         let old = self.h;
-        for a in 0..3 {
+        for (a, fa) in factors.iter().enumerate() {
             for k in 0..3 {
-                self.h[(a, k)] = factors[a] * old[(a, k)];
+                self.h[(a, k)] = fa * old[(a, k)];
             }
         }
         if l_xz_per_s != 0.0 {
@@ -93,8 +93,8 @@ impl Cell {
             }
         }
         self.l = Matrix::zeros();
-        for a in 0..3 {
-            self.l[(a, a)] = (factors[a] - 1.0) / dt_s;
+        for (a, fa) in factors.iter().enumerate() {
+            self.l[(a, a)] = (fa - 1.0) / dt_s;
         }
         self.l[(0, 2)] = l_xz_per_s;
     }

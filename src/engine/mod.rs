@@ -127,7 +127,7 @@ impl Engine {
         }
         for k in 0..n {
             let (r, rho) = (packing.radii[k], packing.density_kg_per_m3[k]);
-            if !(r.is_finite() && r > 0.0) || !(rho.is_finite() && rho > 0.0) {
+            if !(r.is_finite() && r > 0.0 && rho.is_finite() && rho > 0.0) {
                 return Err(EngineError::InvalidInput(format!(
                     "particle {k}: radius {r} m and density {rho} kg/m3 must be positive"
                 )));

@@ -97,3 +97,32 @@ fn viscous_damping_gives_the_analytical_restitution() {
         );
     }
 }
+
+#[test]
+fn runaway_overlap_stops_the_run_with_cause_and_fix() {
+    let r = 0.5e-3;
+    let side = 40.0 * r;
+    let x1 = Vector::new(0.3 * side, 0.5 * side, 0.5 * side);
+    let packing = Packing {
+        cell: Matrix::identity() * side,
+        positions: vec![x1, x1 + Vector::new(2.02 * r, 0.0, 0.0)],
+        radii: vec![r, r],
+        density_kg_per_m3: vec![RHO; 2],
+        // δ_max = v sqrt(m_eff/k_n) ≈ 100 m/s · 2.6e-6 s = 0.26 mm, half a radius.
+        velocities: Some(vec![
+            Vector::new(50.0, 0.0, 0.0),
+            Vector::new(-50.0, 0.0, 0.0),
+        ]),
+    };
+    let material = Material {
+        kn_n_per_m: KN,
+        ks_n_per_m: 0.0,
+        friction: 0.0,
+    };
+    let mut e = Engine::new(&packing, material, EngineParams::default()).unwrap();
+    let err = e.run(10_000).unwrap_err().to_string();
+    assert!(
+        err.contains("runaway overlap") && err.contains("fix:"),
+        "{err}"
+    );
+}

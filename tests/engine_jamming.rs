@@ -20,52 +20,65 @@ fn phi_j(n: usize, mu: f64, relax_steps: u64, seed: u64) -> f64 {
         ks_n_per_m: if mu > 0.0 { KN } else { 0.0 },
         friction: mu,
     };
-    let drag = Damping {
-        background_drag: 0.5,
-        contact_viscous_ratio: 0.5,
-        ..Damping::default()
-    };
+    // Light drag so that soft modes relax in a few thousand steps; dashpots for the fast ones.
     let params = EngineParams {
         time_step: TimeStep::Auto(0.1),
-        damping: drag,
+        damping: Damping {
+            background_drag: 0.05,
+            contact_viscous_ratio: 0.5,
+            ..Damping::default()
+        },
         ..EngineParams::default()
     };
     let mut e = Engine::new(&gas, material, params).unwrap();
     let dt = e.dt_s();
     let p_unit = KN / D; // p d / kn is the dimensionless pressure
-                         // Fast compression until the packing carries p = 1e-3 kn/d after relaxation.
-    loop {
-        e.set_control(CellControl::isotropic_strain_rate(5e-5 / dt))
-            .unwrap();
-        while e.observables().p_pa < 1e-3 * p_unit {
-            e.step().unwrap();
+    let p_cap = 1e-3 * p_unit;
+    // Fast compression (Δε = 3e-5 per step) that pauses whenever the pressure exceeds p_cap,
+    // until the packing holds p_cap without compressing for 3000 steps: jammed.
+    let compress = CellControl::isotropic_strain_rate(3e-5 / dt);
+    let mut held = 0;
+    while held < 3000 {
+        if e.observables().p_pa < p_cap {
+            e.set_control(compress).unwrap();
+            held = 0;
+        } else {
+            e.set_control(CellControl::hold()).unwrap();
+            held += 1;
         }
-        e.set_control(CellControl::hold()).unwrap();
-        e.run(relax_steps).unwrap();
-        if e.observables().p_pa > 1e-4 * p_unit {
-            break;
-        }
+        e.step().unwrap();
     }
-    // Decompression in steps of Δφ/φ = 1e-3, each followed by a relaxation.
+    e.set_control(CellControl::hold()).unwrap();
+    e.run(relax_steps).unwrap();
+    // Decompression in relaxed steps of Δφ/φ = 4e-4 or less.
     let mut series: Vec<(f64, f64)> = Vec::new();
-    let per_step = 1e-3 / 3.0 / 200.0;
+    let mut dphi_rel = 4e-4;
     loop {
         let o = e.observables();
-        series.push((o.phi, o.p_pa / p_unit));
-        if o.p_pa < 1e-7 * p_unit || series.len() > 200 {
+        let p = o.p_pa / p_unit;
+        series.push((o.phi, p));
+        if p < 1e-7 || series.len() > 200 {
             break;
         }
+        // Halve the step while one step drops p by more than 15 % of p_cap (stiff frictional
+        // packings), so that the fit sees several jammed states.
+        if let [.., a, b] = series[..] {
+            if a.1 - b.1 > 1.5e-4 && dphi_rel > 2.5e-5 {
+                dphi_rel *= 0.5;
+            }
+        }
+        let per_step = dphi_rel / 3.0 / 200.0;
         e.set_control(CellControl::isotropic_strain_rate(-per_step / dt))
             .unwrap();
         e.run(200).unwrap();
         e.set_control(CellControl::hold()).unwrap();
         e.run(relax_steps).unwrap();
     }
-    // Fit p = C (φ − φ_J) on the jammed states below p = 2e-4 kn/d.
+    // Fit p = C (φ − φ_J) on the jammed states below p = 6e-4 kn/d.
     let pts: Vec<(f64, f64)> = series
         .iter()
         .cloned()
-        .filter(|&(_, p)| p > 1e-6 && p < 2e-4)
+        .filter(|&(_, p)| p > 1e-7 && p < 6e-4)
         .collect();
     assert!(pts.len() >= 3, "too few jammed states: {series:?}");
     let m = pts.len() as f64;
@@ -87,12 +100,12 @@ fn phi_j(n: usize, mu: f64, relax_steps: u64, seed: u64) -> f64 {
 
 #[test]
 fn frictionless_and_frictional_jamming_points_short() {
-    let phi0 = phi_j(1000, 0.0, 1500, 1);
+    let phi0 = phi_j(1000, 0.0, 2000, 1);
     assert!(
         (0.635..=0.650).contains(&phi0),
         "frictionless phi_J = {phi0}"
     );
-    let phi3 = phi_j(1000, 0.3, 1500, 1);
+    let phi3 = phi_j(1000, 0.3, 2000, 1);
     assert!(phi3 < phi0 - 0.02, "mu = 0.3: phi_J = {phi3} vs {phi0}");
     assert!((0.57..=0.625).contains(&phi3), "mu = 0.3: phi_J = {phi3}");
 }

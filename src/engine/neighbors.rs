@@ -102,10 +102,13 @@ impl Neighbors {
                 let fl = p.s[k][a].floor();
                 if fl != 0.0 {
                     p.s[k][a] -= fl;
+                    let mut wrapped = fl as i32;
+                    // s = −1e-17 gives s − ⌊s⌋ = 1.0 after rounding: that is s = 0 one wrap on.
                     if p.s[k][a] >= 1.0 {
-                        p.s[k][a] = 0.0;
+                        p.s[k][a] -= 1.0;
+                        wrapped += 1;
                     }
-                    p.wraps[k][a] += fl as i32;
+                    p.wraps[k][a] += wrapped;
                 }
             }
         }

@@ -4,7 +4,7 @@
 //! `cargo run --release --example engine_throughput`
 
 use jam::engine::testing::{compress_frictionless, random_gas};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+use jam::engine::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -36,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()?;
-        let rate = pool.install(|| -> Result<f64, Box<dyn std::error::Error>> {
+        let rate = pool.install(|| -> Result<f64, EngineError> {
             let mut e = Engine::new(&dense, material, params)?;
             // Slow drained-like shear so that contacts slide and the list is rebuilt.
             e.set_control(CellControl::simple_shear(1e-6 / e.dt_s()))?;

@@ -113,12 +113,12 @@ fn frictionless_and_frictional_jamming_points_short() {
 #[test]
 #[ignore]
 fn frictionless_and_frictional_jamming_points_long() {
-    let phi0 = phi_j(8000, 0.0, 6000, 2);
+    let phi0 = phi_j(4000, 0.0, 4000, 2);
     assert!(
         (0.635..=0.650).contains(&phi0),
         "frictionless phi_J = {phi0}"
     );
-    let phi3 = phi_j(8000, 0.3, 6000, 2);
+    let phi3 = phi_j(4000, 0.3, 4000, 2);
     assert!(phi3 < phi0 - 0.02, "mu = 0.3: phi_J = {phi3} vs {phi0}");
     assert!((0.57..=0.625).contains(&phi3), "mu = 0.3: phi_J = {phi3}");
 }

@@ -74,12 +74,13 @@ pub fn random_gas(
     })
 }
 
-/// Compresses `packing` frictionlessly (μ = 0, background drag 0.3, viscous contact damping
-/// ζ = 0.5, Δt = 0.1 sqrt(m/k_n)) at the compressive strain `strain_per_step` per step until the
-/// contact pressure reaches `p_dimless k_n / d_mean`, relaxes at fixed cell, and repeats until
-/// the relaxed packing carries at least half that pressure: a jammed packing at rest, just
-/// above its jamming point. (Compressing at a fixed rate to a fixed φ instead builds a large
-/// dynamic pressure: the rate-dependent stress of a dense granular flow.)
+/// Compresses `packing` frictionlessly (μ = 0, background drag 0.05, viscous contact damping
+/// ζ = 0.5, Δt = 0.1 sqrt(m/k_n)) at the compressive strain `strain_per_step` per step,
+/// pausing whenever the contact pressure exceeds `p_dimless k_n / d_mean`, until the packing
+/// holds that pressure for 3000 steps without being compressed: a jammed packing just above
+/// its jamming point. Then relaxes 2000 steps and returns it at rest. (Compressing at a fixed
+/// rate to a fixed φ instead builds a large dynamic pressure: the rate-dependent stress of a
+/// dense granular flow.)
 pub fn compress_frictionless(
     packing: &Packing,
     kn_n_per_m: f64,
@@ -94,7 +95,7 @@ pub fn compress_frictionless(
     let params = EngineParams {
         time_step: TimeStep::Auto(0.1),
         damping: Damping {
-            background_drag: 0.3,
+            background_drag: 0.05,
             contact_viscous_ratio: 0.5,
             ..Damping::default()
         },
@@ -104,23 +105,21 @@ pub fn compress_frictionless(
     let dt = e.dt_s();
     let n = packing.radii.len() as f64;
     let d_mean = 2.0 * packing.radii.iter().sum::<f64>() / n;
-    let p_target = p_dimless * kn_n_per_m / d_mean;
-    for _ in 0..1000 {
-        e.set_control(CellControl::isotropic_strain_rate(strain_per_step / dt))?;
-        while e.observables().p_pa < p_target {
-            e.step()?;
+    let p_cap = p_dimless * kn_n_per_m / d_mean;
+    let compress = CellControl::isotropic_strain_rate(strain_per_step / dt);
+    let mut held = 0;
+    while held < 3000 {
+        if e.observables().p_pa < p_cap {
+            e.set_control(compress)?;
+            held = 0;
+        } else {
+            e.set_control(CellControl::hold())?;
+            held += 1;
         }
-        e.set_control(CellControl::hold())?;
-        for _ in 0..100 {
-            e.run(200)?;
-            if e.kinetic_energy_j() / n < 1e-8 * p_target * d_mean.powi(3) {
-                break;
-            }
-        }
-        if e.observables().p_pa >= 0.5 * p_target {
-            break;
-        }
+        e.step()?;
     }
+    e.set_control(CellControl::hold())?;
+    e.run(2000)?;
     let mut out = e.to_packing();
     out.velocities = None;
     Ok(out)

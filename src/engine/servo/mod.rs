@@ -87,3 +87,37 @@ pub fn deformation(control: &CellControl, inp: &ServoInputs) -> Deformation {
         q_target_pa,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs(stress: Matrix) -> ServoInputs {
+        ServoInputs {
+            stress_pa: stress,
+            stiffness_pa: 1e6,
+            h: Matrix::from_diagonal(&crate::math::Vector::new(2.0, 4.0, 5.0)),
+            dt_s: 1e-3,
+            control_time_s: 0.25,
+            gain: 0.1,
+        }
+    }
+
+    #[test]
+    fn boundary_velocity_rate_is_v_over_length() {
+        let c = CellControl::isotropic_boundary_velocity(0.01);
+        let d = deformation(&c, &inputs(Matrix::zeros()));
+        // ε̇ = v / H_aa: 0.005, 0.0025, 0.002 1/s; f = 1 − Δt ε̇.
+        assert_eq!(d.factors, [1.0 - 5e-6, 1.0 - 2.5e-6, 1.0 - 2e-6]);
+    }
+
+    #[test]
+    fn cyclic_target_is_q_sin_omega_t_and_volume_is_kept() {
+        let c = CellControl::cyclic_deviatoric(100.0, std::f64::consts::PI * 2.0, 1.0);
+        let d = deformation(&c, &inputs(Matrix::zeros()));
+        // ω t = π/2: target Q; error 100 Pa on K = 1e6: ε̇ = 0.1 · 1e-4 / 1e-3 = 0.01 1/s.
+        assert!((d.q_target_pa.unwrap() - 100.0).abs() < 1e-12);
+        assert!((d.factors[2] - (1.0 - 1e-5)).abs() < 1e-16);
+        assert!((d.factors.iter().product::<f64>() - 1.0).abs() < 1e-15);
+    }
+}

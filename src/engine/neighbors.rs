@@ -114,7 +114,12 @@ impl Neighbors {
         }
         let cutoff = self.d_max_m + self.skin_m;
         let widths = cell.widths_m();
-        let nb: [usize; 3] = widths.map(|w| ((w / cutoff).floor() as usize).clamp(1, 1 << 10));
+        let mut nb: [usize; 3] = widths.map(|w| ((w / cutoff).floor() as usize).clamp(1, 1 << 10));
+        // A dilute gas needs no more bins than a few per particle: coarser bins stay correct.
+        while nb[0] * nb[1] * nb[2] > 8 * n.max(4) {
+            let a = (0..3).max_by_key(|&a| nb[a]).unwrap_or(0);
+            nb[a] = (nb[a] / 2).max(1);
+        }
         let n_bins = nb[0] * nb[1] * nb[2];
         let bin_index = |s: &Vector| -> [usize; 3] {
             [0, 1, 2].map(|a| ((s[a] * nb[a] as f64) as usize).min(nb[a] - 1))
@@ -200,11 +205,22 @@ mod tests {
     /// Brute force over all pairs and all 27 images, in a tilted cell with size ratio 4.
     #[test]
     fn finds_exactly_the_brute_force_pairs_in_a_tilted_polydisperse_cell() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let mut h = Matrix::from_diagonal(&Vector::new(9.0, 8.5, 10.0));
         h[(0, 2)] = 3.7; // tilted by simple shear
+        assert!(compare_with_brute_force(h, 300) > 100);
+    }
+
+    /// A dilute cell, where the bin count is capped at 8 per particle (coarser bins).
+    #[test]
+    fn finds_exactly_the_brute_force_pairs_in_a_dilute_cell() {
+        let h = Matrix::from_diagonal(&Vector::new(30.0, 25.0, 28.0));
+        // 30·25·28 / 2.1³ gives 2002 bins > 8 · 200: the cap halves them.
+        assert!(compare_with_brute_force(h, 200) > 0);
+    }
+
+    fn compare_with_brute_force(h: Matrix, n: usize) -> usize {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let cell = Cell::new(h).unwrap();
-        let n = 300;
         let mut p = Particles::default();
         for k in 0..n {
             p.s.push(Vector::new(rng.gen(), rng.gen(), rng.gen()));
@@ -232,11 +248,7 @@ mod tests {
             }
         }
         let listed: Vec<_> = store.contacts.iter().map(|c| (c.i, c.j, c.image)).collect();
-        assert!(
-            brute.len() > 100,
-            "test configuration too sparse: {}",
-            brute.len()
-        );
         assert_eq!(listed, brute);
+        brute.len()
     }
 }

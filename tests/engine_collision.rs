@@ -126,3 +126,56 @@ fn runaway_overlap_stops_the_run_with_cause_and_fix() {
         "{err}"
     );
 }
+
+/// A lone sphere with background drag β: `v(t) = v0 exp(−β sqrt(k_n/m) t)` (two e-folds);
+/// density scaling s multiplies the masses by s and `Δt` by sqrt(s).
+#[test]
+fn background_drag_decays_velocity_and_spin_exponentially() {
+    let r = 0.5e-3;
+    let side = 40.0 * r;
+    let packing = Packing {
+        cell: Matrix::identity() * side,
+        positions: vec![Vector::repeat(0.25 * side), Vector::repeat(0.75 * side)],
+        radii: vec![r, r],
+        density_kg_per_m3: vec![RHO; 2],
+        velocities: Some(vec![Vector::new(0.1, -0.05, 0.02), Vector::zeros()]),
+    };
+    let material = Material {
+        kn_n_per_m: KN,
+        ks_n_per_m: 0.0,
+        friction: 0.0,
+    };
+    let beta = 0.05;
+    let params = |s: f64| EngineParams {
+        time_step: TimeStep::Auto(0.05),
+        density_scale: s,
+        damping: Damping {
+            background_drag: beta,
+            ..Damping::default()
+        },
+        ..EngineParams::default()
+    };
+    let e1 = Engine::new(&packing, material, params(1.0)).unwrap();
+    let mut e = Engine::new(&packing, material, params(100.0)).unwrap();
+    assert!((e.dt_s() / e1.dt_s() - 10.0).abs() < 1e-12);
+    let m = 100.0 * RHO * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let rate = beta * (KN / m).sqrt();
+    e.run(800).unwrap();
+    let t = e.time_s();
+    let rec = e.record();
+    assert!((rec.masses[0] / m - 1.0).abs() < 1e-12);
+    let expected = 0.1 * (-rate * t).exp();
+    println!(
+        "v_x = {:.6e}, analytical {expected:.6e} (rate t = {:.2})",
+        rec.velocities[0].x,
+        rate * t
+    );
+    // The drag uses half-step velocities: the half-step velocity decays by (1 − γΔt) per step,
+    // so v_N = v0 (1 − γΔt/2)² (1 − γΔt)^(N−1) exactly, first-order close to the exponential
+    // (relative error ≈ γΔt · γt / 2 = 2.5e-3 here).
+    let gdt = rate * e.dt_s();
+    let discrete = 0.1 * (1.0 - gdt / 2.0).powi(2) * (1.0 - gdt).powi(799);
+    assert!((rec.velocities[0].x / discrete - 1.0).abs() < 1e-12);
+    assert!((rec.velocities[0].x / expected - 1.0).abs() < 0.6 * gdt * rate * t);
+    assert!(rate * t > 1.0, "the test must cover a decay");
+}

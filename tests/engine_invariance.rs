@@ -92,6 +92,40 @@ fn translation_and_relabelling_leave_forces_and_stress_unchanged() {
     assert!(df < 1e-9 && ds < 1e-10, "relabel: {df:e} {ds:e}");
 }
 
+/// The record's contacts are what the criteria recompute from: compressive, branch vectors
+/// consistent with wrapped positions and images, and their Love–Weber sum equal to the stress.
+#[test]
+fn record_contacts_reproduce_the_stress_and_the_geometry() {
+    let p = dense(300, 4);
+    let r = sheared(&p, 300).record();
+    let v = r.volume_m3();
+    let mut s = Matrix::zeros();
+    for c in &r.contacts {
+        assert!(c.force.dot(&c.branch) > 0.0 && c.i < c.j);
+        let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
+        let l = r.positions[c.j as usize] + r.cell * img - r.positions[c.i as usize];
+        assert!((l - c.branch).norm() < 1e-12 * D);
+        let overlap = r.radii[c.i as usize] + r.radii[c.j as usize] - l.norm();
+        assert!((overlap - c.overlap_m).abs() < 1e-12 * D);
+        assert!(c.tangential_force.dot(&c.branch).abs() < 1e-9 * c.force.norm() * D);
+        s += c.force * c.branch.transpose() / v;
+    }
+    let s = (s + s.transpose()) * 0.5;
+    let err = (s - r.stress_contact).norm() / r.stress_contact.norm();
+    println!("Love-Weber from record contacts vs engine stress: {err:.2e}");
+    assert!(err < 1e-12, "{err:e}");
+    // Particle resultants are the sums of the contact forces (j receives +f, i receives −f).
+    let mut fsum = vec![Vector::zeros(); r.positions.len()];
+    for c in &r.contacts {
+        fsum[c.j as usize] += c.force;
+        fsum[c.i as usize] -= c.force;
+    }
+    let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    for (a, b) in fsum.iter().zip(&r.contact_force) {
+        assert!((a - b).norm() < 1e-12 * scale);
+    }
+}
+
 #[test]
 fn stress_is_symmetric_in_rotational_equilibrium() {
     let p = dense(400, 2);

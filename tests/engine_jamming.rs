@@ -1,6 +1,7 @@
 //! The jamming point of frictionless and frictional sphere packings: compressed fast past
 //! jamming, relaxed, then decompressed in small relaxed steps; the mean stress vanishes at φ_J,
-//! found by a linear fit `p = C (φ − φ_J)` of the last jammed states (linear springs).
+//! found by a linear fit `p = C (φ − φ_J)` of the last jammed states (linear springs), or
+//! from the bracket last jammed / first unjammed state when a frictional packing unjams abruptly.
 //!
 //! References: O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003): φ_J ≈ 0.639 for fast
 //! quenches of frictionless spheres; Agnolin & Roux, PRE 76, 061302 (2007): ≈ 0.593 for μ = 0.3
@@ -80,14 +81,34 @@ fn phi_j(n: usize, mu: f64, relax_steps: u64, seed: u64) -> f64 {
         .cloned()
         .filter(|&(_, p)| p > 1e-7 && p < 6e-4)
         .collect();
-    assert!(pts.len() >= 3, "too few jammed states: {series:?}");
-    let m = pts.len() as f64;
-    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
-    let (mx, my) = (sx / m, sy / m);
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
-    let c = sxy / sxx;
-    let phi_j = mx - my / c;
+    // The last jammed state and the first unjammed one bracket φ_J.
+    let k = series
+        .iter()
+        .position(|&(_, p)| p <= 1e-7)
+        .unwrap_or(series.len() - 1);
+    assert!(
+        k >= 1,
+        "the packing was not jammed after compression: {series:?}"
+    );
+    let bracket = (series[k].0, series[k - 1].0);
+    let (phi_j, c) = if pts.len() >= 3 {
+        let m = pts.len() as f64;
+        let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+        let (mx, my) = (sx / m, sy / m);
+        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+        let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+        let c = sxy / sxx;
+        (mx - my / c, c)
+    } else {
+        // Frictional packings can unjam within one or two decompression steps: then φ_J is
+        // the middle of the bracket, which is narrower than 4e-4 φ.
+        (0.5 * (bracket.0 + bracket.1), f64::NAN)
+    };
+    println!("  phi_J bracketed by [{:.5}, {:.5}]", bracket.0, bracket.1);
+    assert!(
+        phi_j > bracket.0 - 2e-3 && phi_j < bracket.1 + 2e-3,
+        "fit outside its bracket"
+    );
     println!(
         "N = {n}, mu = {mu}: phi_J = {phi_j:.4} (fit on {} states, C = {c:.3e})",
         pts.len()

@@ -6,16 +6,20 @@
 //! [`crate::output`] writes the files).
 
 pub mod log;
+pub mod progress;
 pub mod runner;
+pub mod status;
 
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::summary::{RunTransitions, Summary};
 use crate::output::{Provenance, JAM_VERSION};
 use crate::program::{self, compile_file_with_overrides, Overrides, Program, Run};
+use progress::{NoProgress, Progress};
 use rayon::prelude::*;
-use runner::{execute, experiment_stem, RunTarget};
+use runner::{execute, experiment_stem, RunHooks, RunTarget};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Options of `jam run`.
 #[derive(Clone, Debug)]
@@ -56,6 +60,21 @@ pub enum Outcome {
     Cached,
     /// Failed, with the message.
     Failed(String),
+    /// Stopped by the stop flag (Ctrl-C) before it finished, or not started because of it:
+    /// no `run.toml`, so the next `jam run` runs it.
+    Interrupted(String),
+}
+
+impl Outcome {
+    /// One word for the display: `done`, `up to date`, `FAILED: …`, `interrupted`.
+    pub fn describe(&self) -> String {
+        match self {
+            Outcome::Done(_) => "done".into(),
+            Outcome::Cached => "up to date (not run again)".into(),
+            Outcome::Failed(m) => format!("FAILED: {m}"),
+            Outcome::Interrupted(m) => format!("interrupted: {m}"),
+        }
+    }
 }
 
 /// A problem before anything runs (a file that does not compile).
@@ -166,8 +185,21 @@ pub fn is_up_to_date(results_dir: &Path, r: &PlannedRun) -> bool {
 }
 
 /// Runs the plan level by level, the runs of a level in parallel; a failed run does not stop
-/// the others (its consumers are skipped). Writes each experiment's summary.
+/// the others (its consumers are skipped). No progress display, no stop flag.
 pub fn execute_plan(plan: &[PlannedRun], opts: &BatchOptions) -> Vec<(PlannedRun, Outcome)> {
+    execute_plan_with(plan, opts, &NoProgress, &AtomicBool::new(false))
+}
+
+/// [`execute_plan`] reporting to `progress` and listening to `stop`: once `stop` is set, the
+/// runs in flight stop within [`runner::RunHooks`]'s check interval and the runs not started
+/// are not started; all of them come back as [`Outcome::Interrupted`].
+pub fn execute_plan_with(
+    plan: &[PlannedRun],
+    opts: &BatchOptions,
+    progress: &dyn Progress,
+    stop: &AtomicBool,
+) -> Vec<(PlannedRun, Outcome)> {
+    progress.batch_started(plan.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
         .build()
@@ -184,38 +216,9 @@ pub fn execute_plan(plan: &[PlannedRun], opts: &BatchOptions) -> Vec<(PlannedRun
         let work = || -> Vec<(PlannedRun, Outcome)> {
             this.par_iter()
                 .map(|r| {
-                    if let Some(dep) = &r.run.depends_on {
-                        let pkey = (experiment_stem(&dep.file), dep.run_id.clone());
-                        if failed_producers.contains(&pkey) {
-                            return (
-                                (*r).clone(),
-                                Outcome::Failed(format!(
-                                    "its sample comes from run {} of {}, which failed",
-                                    pkey.1, pkey.0
-                                )),
-                            );
-                        }
-                    }
-                    if !opts.force && is_up_to_date(&opts.results_dir, r) {
-                        if opts.echo {
-                            eprintln!(
-                                "[{}] {}/{} is up to date (same input and jam version): not run \
-                                 again; --force reruns it",
-                                r.run.id, r.experiment, r.run.id
-                            );
-                        }
-                        return ((*r).clone(), Outcome::Cached);
-                    }
-                    let target = RunTarget {
-                        results_dir: opts.results_dir.clone(),
-                        experiment: r.experiment.clone(),
-                        input_hash: r.input_hash.clone(),
-                        echo: opts.echo,
-                    };
-                    let outcome = match execute(&r.program, &r.run, &target) {
-                        Ok(rep) => Outcome::Done(Box::new(rep)),
-                        Err(e) => Outcome::Failed(e.message),
-                    };
+                    let key = format!("{}/{}", r.experiment, r.run.id);
+                    let outcome = one_run(r, opts, &failed_producers, progress, stop, &key);
+                    progress.run_finished(&key, &outcome.describe());
                     ((*r).clone(), outcome)
                 })
                 .collect()
@@ -227,6 +230,56 @@ pub fn execute_plan(plan: &[PlannedRun], opts: &BatchOptions) -> Vec<(PlannedRun
         results.append(&mut out);
     }
     results
+}
+
+/// One run of the plan: skipped (failed producer, stop flag), cached, or executed.
+fn one_run(
+    r: &PlannedRun,
+    opts: &BatchOptions,
+    failed_producers: &[(String, String)],
+    progress: &dyn Progress,
+    stop: &AtomicBool,
+    key: &str,
+) -> Outcome {
+    if let Some(dep) = &r.run.depends_on {
+        let pkey = (experiment_stem(&dep.file), dep.run_id.clone());
+        if failed_producers.contains(&pkey) {
+            return Outcome::Failed(format!(
+                "its sample comes from run {} of {}, which failed",
+                pkey.1, pkey.0
+            ));
+        }
+    }
+    if !opts.force && is_up_to_date(&opts.results_dir, r) {
+        if opts.echo {
+            eprintln!(
+                "[{}] {}/{} is up to date (same input and jam version): not run \
+                 again; --force reruns it",
+                r.run.id, r.experiment, r.run.id
+            );
+        }
+        return Outcome::Cached;
+    }
+    if stop.load(Ordering::Relaxed) {
+        return Outcome::Interrupted("not started".into());
+    }
+    progress.run_started(key);
+    let target = RunTarget {
+        results_dir: opts.results_dir.clone(),
+        experiment: r.experiment.clone(),
+        input_hash: r.input_hash.clone(),
+        echo: opts.echo,
+    };
+    let hooks = RunHooks {
+        progress,
+        stop,
+        key,
+    };
+    match execute(&r.program, &r.run, &target, hooks) {
+        Ok(rep) => Outcome::Done(Box::new(rep)),
+        Err(e) if e.interrupted => Outcome::Interrupted(e.message),
+        Err(e) => Outcome::Failed(e.message),
+    }
 }
 
 /// Reads the transitions of every completed run of an experiment and writes its summary;

@@ -6,6 +6,7 @@
 //! engine computes it, the criteria read it) or file formats (that is [`crate::output`]).
 
 use super::log::RunLog;
+use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -27,7 +28,37 @@ use crate::program::{
 };
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+/// Steps between two looks at the stop flag (a relaxed atomic load).
+const STOP_CHECK_STEPS: u64 = 1000;
+
+/// What a run reports to and listens to while it runs: the progress display and the stop flag
+/// (set by the Ctrl-C handler).
+#[derive(Clone, Copy)]
+pub struct RunHooks<'a> {
+    /// Where progress goes (at most every [`UPDATE_INTERVAL_S`]).
+    pub progress: &'a dyn Progress,
+    /// The run stops, interrupted, soon after this becomes true (checked every
+    /// [`STOP_CHECK_STEPS`] steps).
+    pub stop: &'a AtomicBool,
+    /// The run's name on the display: `<experiment>/<run id>`.
+    pub key: &'a str,
+}
+
+static NEVER_STOP: AtomicBool = AtomicBool::new(false);
+
+impl RunHooks<'static> {
+    /// No display, no stop flag.
+    pub fn none() -> RunHooks<'static> {
+        RunHooks {
+            progress: &NoProgress,
+            stop: &NEVER_STOP,
+            key: "",
+        }
+    }
+}
 
 /// Where a run writes and what it is called.
 #[derive(Clone, Debug)]
@@ -64,6 +95,9 @@ pub struct RunReport {
 pub struct RunError {
     /// The message, naming the stage and the cause.
     pub message: String,
+    /// The run was stopped by the stop flag (Ctrl-C), not by a fault: it left no `run.toml`
+    /// and reruns next time.
+    pub interrupted: bool,
 }
 
 impl fmt::Display for RunError {
@@ -77,6 +111,7 @@ impl std::error::Error for RunError {}
 fn err(message: impl Into<String>) -> RunError {
     RunError {
         message: message.into(),
+        interrupted: false,
     }
 }
 
@@ -86,11 +121,14 @@ pub fn save_path(run_dir: &Path, label: &str) -> PathBuf {
 }
 
 /// Runs `run` of `program` into `<results>/<experiment>/<run id>/`; the manifest (`run.toml`)
-/// is written last, with status `completed` or `failed`.
+/// is written last, with status `completed` or `failed`. A run stopped by `hooks.stop` returns
+/// an error with `interrupted` set and writes no manifest (its folder is then recognisably
+/// incomplete and the next `jam run` reruns it).
 pub fn execute(
     program: &program::Program,
     run: &Run,
     target: &RunTarget,
+    hooks: RunHooks<'_>,
 ) -> Result<RunReport, RunError> {
     let folder = RunFolder::create(&target.results_dir, &target.experiment, &run.id)
         .map_err(|e| err(e.to_string()))?;
@@ -111,17 +149,23 @@ pub fn execute(
         parameters,
         RunStatus::Completed,
     );
-    let result = Runner::new(program, run, target, &folder, log).and_then(|mut r| {
+    let result = Runner::new(program, run, target, &folder, log, hooks).and_then(|mut r| {
         let out = r.run_all();
         r.log.line(&match &out {
             Ok(rep) => format!(
                 "finished: {} records, {} steps, {:.3e} particle-steps/s",
                 rep.records, rep.steps, rep.particle_steps_per_s
             ),
+            Err(e) if e.interrupted => format!("INTERRUPTED: {e}; no run.toml, reruns next time"),
             Err(e) => format!("FAILED: {e}"),
         });
         out
     });
+    if let Err(e) = &result {
+        if e.interrupted {
+            return result;
+        }
+    }
     match &result {
         Ok(rep) if !rep.warnings.is_empty() => manifest.message = Some(rep.warnings.join("; ")),
         Ok(_) => {}
@@ -151,6 +195,7 @@ struct Runner<'a> {
     warnings: Vec<String>,
     started: Instant,
     steps_at_start: u64,
+    hooks: RunHooks<'a>,
 }
 
 /// Where a stage started, for stage-relative coordinates.
@@ -177,6 +222,7 @@ impl<'a> Runner<'a> {
         target: &RunTarget,
         folder: &'a RunFolder,
         log: RunLog,
+        hooks: RunHooks<'a>,
     ) -> Result<Runner<'a>, RunError> {
         let engine = build_engine(run, target)?;
         let provenance = Provenance::new(&target.input_hash, &run.id);
@@ -211,6 +257,7 @@ impl<'a> Runner<'a> {
             warnings: Vec::new(),
             started: Instant::now(),
             steps_at_start,
+            hooks,
         })
     }
 
@@ -221,15 +268,18 @@ impl<'a> Runner<'a> {
                 if let Some(w) = self.writer.take() {
                     let _ = w.finish();
                 }
-                return Err(err(format!(
-                    "{}:{}:{}: stage {} ({}): {}",
-                    self.program.source_file,
-                    stage.span.line,
-                    stage.span.column,
-                    index,
-                    stage.kind.name(),
-                    e.message
-                )));
+                return Err(RunError {
+                    message: format!(
+                        "{}:{}:{}: stage {} ({}): {}",
+                        self.program.source_file,
+                        stage.span.line,
+                        stage.span.column,
+                        index,
+                        stage.kind.name(),
+                        e.message
+                    ),
+                    interrupted: e.interrupted,
+                });
             }
         }
         let writer = self
@@ -333,6 +383,16 @@ impl<'a> Runner<'a> {
         let mut last_coord = f64::NAN;
         let mut last_record_step = 0u64;
         let mut last_log = Instant::now();
+        let mut last_progress = Instant::now();
+        let stop_start: Vec<Option<f64>> = stop
+            .iter()
+            .map(|a| {
+                stop_target(a).and_then(|(q, _, abs)| {
+                    self.quantity(q, &clock, false)
+                        .map(|v| if abs { v.abs() } else { v })
+                })
+            })
+            .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
         loop {
@@ -383,6 +443,20 @@ impl<'a> Runner<'a> {
                 }
             }
             self.engine.step().map_err(engine_err)?;
+            let steps_now = self.engine.step_count() - clock.start_step;
+            if steps_now.is_multiple_of(STOP_CHECK_STEPS) && self.hooks.stop.load(Ordering::Relaxed)
+            {
+                return Err(RunError {
+                    message: format!("interrupted after {steps_now} steps of the stage"),
+                    interrupted: true,
+                });
+            }
+            if steps_now.is_multiple_of(64)
+                && last_progress.elapsed().as_secs_f64() >= UPDATE_INTERVAL_S
+            {
+                last_progress = Instant::now();
+                self.report_progress(index, stage, &clock, &stop, &stop_start);
+            }
             if last_log.elapsed().as_secs_f64() > 5.0 {
                 last_log = Instant::now();
                 self.progress(index, stage, &clock);
@@ -398,6 +472,45 @@ impl<'a> Runner<'a> {
             self.engine.step_count() - clock.start_step
         ));
         Ok(())
+    }
+
+    /// Sends the run's state to the progress display: the first stop atom with a target value
+    /// gives the text (`phi 0.6120 → 0.6300`) and the fraction of the way.
+    fn report_progress(
+        &self,
+        index: u32,
+        stage: &Stage,
+        clock: &StageClock,
+        stop: &[StopAtom],
+        stop_start: &[Option<f64>],
+    ) {
+        let mut stop_text = String::new();
+        let mut stop_fraction = None;
+        for (atom, start) in stop.iter().zip(stop_start) {
+            let Some((q, target, abs)) = stop_target(atom) else {
+                continue;
+            };
+            let Some(v) = self.quantity(q, clock, false) else {
+                continue;
+            };
+            let v = if abs { v.abs() } else { v };
+            stop_text = format!("{q} {} → {}", show(q, v), show(q, target));
+            stop_fraction = start.and_then(|s| fraction_towards(s, v, target));
+            break;
+        }
+        let steps = self.engine.step_count() - self.steps_at_start;
+        let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+        self.hooks.progress.update(
+            self.hooks.key,
+            &RunProgress {
+                stage: index,
+                stage_kind: stage.kind.name().to_string(),
+                n_stages: self.run.stages.len(),
+                stop_text,
+                stop_fraction,
+                steps_per_s: steps as f64 / wall,
+            },
+        );
     }
 
     fn progress(&self, index: u32, stage: &Stage, clock: &StageClock) {
@@ -652,6 +765,35 @@ fn is_cheap(name: &str) -> bool {
             | "e_pot"
             | "energy_ratio"
     )
+}
+
+/// The quantity and target value of a stop atom that has one (and whether it is an absolute
+/// value); only quantities the runner evaluates from the engine.
+fn stop_target(atom: &StopAtom) -> Option<(&str, f64, bool)> {
+    match atom {
+        StopAtom::Reach { quantity, value } if is_cheap(quantity) => {
+            Some((quantity.as_str(), *value, false))
+        }
+        StopAtom::Compare {
+            quantity,
+            value,
+            abs,
+            ..
+        } if is_cheap(quantity) => Some((quantity.as_str(), *value, *abs)),
+        StopAtom::Settled { p_target_pa, .. } => Some(("p", *p_target_pa, false)),
+        _ => None,
+    }
+}
+
+/// A stop quantity's value for the progress display: strains in percent, stresses in Pa.
+fn show(quantity: &str, v: f64) -> String {
+    if quantity.starts_with("eps_") || quantity.starts_with("gamma") {
+        format!("{:.3} %", 100.0 * v)
+    } else if quantity.starts_with("sigma_") || matches!(quantity, "p" | "q") {
+        format!("{v:.3e} Pa")
+    } else {
+        format!("{v:.4}")
+    }
 }
 
 fn atom_name(atom: &StopAtom) -> String {

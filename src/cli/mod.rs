@@ -70,6 +70,20 @@ enum Command {
         #[arg(long)]
         dry_run: bool,
     },
+    /// List the runs under a results folder as done / failed / incomplete; with .jam files,
+    /// also which planned runs are missing and why a run would rerun (exit 0).
+    Status {
+        /// The results folder.
+        dir: PathBuf,
+        /// The .jam files whose plan to compare with the folder.
+        files: Vec<PathBuf>,
+        /// Override a value, as for `jam run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Add a sweep axis, as for `jam run`.
+        #[arg(long = "sweep", value_name = "KEY=LIST")]
+        sweep: Vec<String>,
+    },
 }
 
 /// Entry point of the `jam` binary.
@@ -102,8 +116,51 @@ pub fn main() -> ExitCode {
             force,
             dry_run,
         } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+        Command::Status {
+            dir,
+            files,
+            set,
+            sweep,
+        } => status(&dir, &files, &set, &sweep),
     }
 }
+
+/// `jam status`: the runs under `dir`, and against the files' plan what would run and why.
+fn status(dir: &std::path::Path, files: &[PathBuf], set: &[String], sweep: &[String]) -> ExitCode {
+    let o = match overrides(set, sweep) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let planned = if files.is_empty() {
+        None
+    } else {
+        match crate::batch::plan(files, &o) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                eprint!("{}", e.message);
+                return ExitCode::FAILURE;
+            }
+        }
+    };
+    match crate::batch::status::report(dir, planned.as_deref()) {
+        Ok(lines) => {
+            for l in lines {
+                println!("{l}");
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The exit code of a batch stopped by Ctrl-C (128 + SIGINT).
+const EXIT_INTERRUPTED: u8 = 130;
 
 /// `jam figures`: draws every run found under the paths; exit 0 iff all were drawn.
 fn figures(paths: &[PathBuf], out: Option<&std::path::Path>) -> ExitCode {
@@ -134,7 +191,11 @@ fn run(
     force: bool,
     dry_run: bool,
 ) -> ExitCode {
-    use crate::batch::{execute_plan, plan, summarise, BatchOptions, Outcome};
+    use crate::batch::progress::{Bars, NoProgress, Progress};
+    use crate::batch::{execute_plan_with, plan, summarise, BatchOptions, Outcome};
+    use std::io::IsTerminal;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
     let o = match overrides(set, sweep) {
         Ok(o) => o,
         Err(e) => {
@@ -168,14 +229,35 @@ fn run(
         println!("{} runs", planned.len());
         return ExitCode::SUCCESS;
     }
+    // Ctrl-C sets the flag; the runs stop at their next check and leave no run.toml.
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        if let Err(e) = ctrlc::set_handler(move || {
+            if !stop.swap(true, Ordering::Relaxed) {
+                eprintln!("\nCtrl-C: stopping the runs in flight (they will rerun next time)");
+            }
+        }) {
+            eprintln!("warning: no Ctrl-C handler ({e}); Ctrl-C will kill the runs");
+        }
+    }
+    // Bars on a terminal; plain periodic log lines otherwise.
+    let terminal = std::io::stderr().is_terminal();
+    let bars;
+    let progress: &dyn Progress = if terminal {
+        bars = Bars::new();
+        &bars
+    } else {
+        &NoProgress
+    };
     let opts = BatchOptions {
         results_dir: out.clone(),
         overrides: o,
         force,
         jobs,
-        echo: true,
+        echo: !terminal,
     };
-    let results = execute_plan(&planned, &opts);
+    let results = execute_plan_with(&planned, &opts, progress, &stop);
     let mut experiments: Vec<String> = results.iter().map(|(r, _)| r.experiment.clone()).collect();
     experiments.dedup();
     for exp in &experiments {
@@ -191,21 +273,36 @@ fn run(
             _ => None,
         })
         .collect();
+    let interrupted: Vec<String> = results
+        .iter()
+        .filter_map(|(r, o)| match o {
+            Outcome::Interrupted(m) => Some(format!("{}/{}: {m}", r.experiment, r.run.id)),
+            _ => None,
+        })
+        .collect();
     let done = results
         .iter()
         .filter(|(_, o)| matches!(o, Outcome::Done(_)))
         .count();
-    let cached = results.len() - done - failed.len();
+    let cached = results.len() - done - failed.len() - interrupted.len();
     println!(
-        "{done} runs done, {cached} up to date, {} failed",
-        failed.len()
+        "{done} runs done, {cached} up to date, {} failed, {} interrupted",
+        failed.len(),
+        interrupted.len()
     );
+    for f in &failed {
+        eprintln!("failed: {f}");
+    }
+    if !interrupted.is_empty() {
+        for i in &interrupted {
+            eprintln!("interrupted: {i}");
+        }
+        eprintln!("the same `jam run` finishes them without redoing the completed runs");
+        return ExitCode::from(EXIT_INTERRUPTED);
+    }
     if failed.is_empty() {
         ExitCode::SUCCESS
     } else {
-        for f in &failed {
-            eprintln!("failed: {f}");
-        }
         ExitCode::FAILURE
     }
 }

@@ -80,6 +80,8 @@ impl Bars {
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
         );
+        // Redraw once a second so that elapsed time and ETA move between run ends.
+        overall.enable_steady_tick(std::time::Duration::from_secs(1));
         Bars {
             multi,
             overall,

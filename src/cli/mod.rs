@@ -235,7 +235,14 @@ fn run(
         let stop = stop.clone();
         if let Err(e) = ctrlc::set_handler(move || {
             if !stop.swap(true, Ordering::Relaxed) {
-                eprintln!("\nCtrl-C: stopping the runs in flight (they will rerun next time)");
+                eprintln!(
+                    "\nCtrl-C: stopping the runs in flight (they will rerun next time); \
+                     Ctrl-C again quits at once"
+                );
+            } else {
+                // A second Ctrl-C: quit now. The runs in flight have no run.toml yet (it is
+                // written last), so they are recognisably incomplete and rerun next time.
+                std::process::exit(i32::from(EXIT_INTERRUPTED));
             }
         }) {
             eprintln!("warning: no Ctrl-C handler ({e}); Ctrl-C will kill the runs");

@@ -537,7 +537,8 @@ impl Compiler {
                 }
                 for (axis, &i) in axes.iter().zip(point) {
                     let (val, text) = &axis.values[i];
-                    id_parts.push(format!("{}={}", axis.key, text));
+                    // A run id names a folder: the `/` of a unit (`N/m`, `m/s`) is written `_`.
+                    id_parts.push(format!("{}={}", axis.key, text.replace('/', "_")));
                     env.vars.insert(axis.key.clone(), val.clone());
                     if !let_names.contains(&axis.key) {
                         env.keys.insert(axis.key.clone(), val.clone());

@@ -1,0 +1,148 @@
+//! `jam run` over a run matrix: a 2 × 2 sweep whose results do not depend on `--jobs`, a save
+//! shared by two consumers, and a sweep in which one run is unstable.
+
+use jam::batch::{execute_plan, plan, BatchOptions, Outcome, PlannedRun};
+use jam::output::series::read_series;
+use jam::program::Overrides;
+use std::path::{Path, PathBuf};
+
+fn results_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jam-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(files: &[&str], out: &Path, jobs: usize) -> Vec<(PlannedRun, Outcome)> {
+    let files: Vec<PathBuf> = files.iter().map(PathBuf::from).collect();
+    let planned = plan(&files, &Overrides::default()).expect("plan");
+    let opts = BatchOptions {
+        results_dir: out.to_path_buf(),
+        overrides: Overrides::default(),
+        force: false,
+        jobs,
+        echo: false,
+    };
+    execute_plan(&planned, &opts)
+}
+
+/// Every float of a series as bits, row by row.
+fn series_bits(path: &Path) -> Vec<Vec<u64>> {
+    read_series(path)
+        .expect("series")
+        .iter()
+        .map(|r| {
+            let mut v = vec![r.step, r.phi.to_bits(), r.p.to_bits(), r.q.to_bits()];
+            v.extend([r.coord_cr, r.coord_star, r.e_kin, r.e_pot].map(f64::to_bits));
+            v.extend(r.w2_micro.map(f64::to_bits));
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn sweep_results_do_not_depend_on_jobs() {
+    let (a, b) = (results_dir("jobs1"), results_dir("jobs2"));
+    let r1 = run(&["tests/batch/sweep.jam"], &a, 1);
+    let r2 = run(&["tests/batch/sweep.jam"], &b, 2);
+    let ids: Vec<&str> = r1.iter().map(|(r, _)| r.run.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "friction=0,seed=1",
+            "friction=0,seed=2",
+            "friction=0.2,seed=1",
+            "friction=0.2,seed=2"
+        ]
+    );
+    for (r, o) in r1.iter().chain(&r2) {
+        assert!(matches!(o, Outcome::Done(_)), "{}: {o:?}", r.run.id);
+    }
+    for id in ids {
+        let s1 = series_bits(&a.join("sweep").join(id).join("series.parquet"));
+        let s2 = series_bits(&b.join("sweep").join(id).join("series.parquet"));
+        assert!(s1.len() > 20, "{id}: {} records", s1.len());
+        assert_eq!(s1, s2, "{id}: --jobs 1 and --jobs 2 differ");
+    }
+    // The summary: one row per run and stage (2 stages).
+    jam::batch::summarise(&a, "sweep").unwrap();
+    let csv = std::fs::read_to_string(a.join("sweep").join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 * 2, "{csv}");
+    // Friction lowers the unjamming point (both seeds): μ = 0.2 unjams below μ = 0.
+    let t = |id: &str| {
+        jam::output::transitions::read_transitions(
+            a.join("sweep").join(id).join("transitions.parquet"),
+        )
+        .unwrap()
+        .into_iter()
+        .find(|t| t.stage == 1 && t.detector == "stress")
+        .and_then(|t| t.value)
+        .unwrap()
+    };
+    for seed in [1, 2] {
+        let (f0, f2) = (
+            t(&format!("friction=0,seed={seed}")),
+            t(&format!("friction=0.2,seed={seed}")),
+        );
+        assert!(
+            f2 < f0 - 0.01,
+            "seed {seed}: phi_J {f2} (mu 0.2) vs {f0} (mu 0)"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn a_save_is_produced_once_for_two_consumers() {
+    let out = results_dir("deps");
+    let r = run(
+        &["tests/batch/consumer_a.jam", "tests/batch/consumer_b.jam"],
+        &out,
+        2,
+    );
+    let names: Vec<String> = r
+        .iter()
+        .map(|(p, _)| format!("{}/{}", p.experiment, p.run.id))
+        .collect();
+    assert_eq!(names.iter().filter(|n| *n == "producer/base").count(), 1);
+    assert_eq!(
+        names[0], "producer/base",
+        "the producer runs first: {names:?}"
+    );
+    for (p, o) in &r {
+        assert!(matches!(o, Outcome::Done(_)), "{}: {o:?}", p.experiment);
+    }
+    assert!(out.join("producer/base/saves/dense.ckpt").exists());
+    // Both consumers start from the producer's final solid fraction.
+    let last_phi = read_series(out.join("producer/base/series.parquet"))
+        .unwrap()
+        .last()
+        .unwrap()
+        .phi;
+    for c in ["consumer_a", "consumer_b"] {
+        let first = read_series(out.join(c).join("base/series.parquet")).unwrap()[0].phi;
+        assert!(
+            (first - last_phi).abs() < 1e-12,
+            "{c}: {first} vs {last_phi}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn an_unstable_run_fails_alone() {
+    let out = results_dir("unstable");
+    let r = run(&["tests/batch/unstable.jam"], &out, 2);
+    assert_eq!(r.len(), 2);
+    let (ok, bad) = (&r[0], &r[1]);
+    assert_eq!(ok.0.run.id, "kn=1e5N_m");
+    assert!(matches!(ok.1, Outcome::Done(_)), "{:?}", ok.1);
+    assert_eq!(bad.0.run.id, "kn=1e9N_m");
+    match &bad.1 {
+        Outcome::Failed(m) => {
+            assert!(m.contains("time step"), "{m}");
+        }
+        other => panic!("the stiff run should fail: {other:?}"),
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -146,3 +146,66 @@ fn an_unstable_run_fails_alone() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Files anywhere under `dir` whose names mark them as partial (atomic writes not finished).
+fn partial_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().contains(".tmp-") {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_killed_sweep_resumes_without_redoing_finished_runs() {
+    let out = results_dir("kill");
+    let jam = env!("CARGO_BIN_EXE_jam");
+    let args = |o: &Path| {
+        vec![
+            "run".to_string(),
+            "tests/batch/sweep.jam".into(),
+            "--jobs".into(),
+            "1".into(),
+            "--out".into(),
+            o.display().to_string(),
+        ]
+    };
+    let mut child = std::process::Command::new(jam)
+        .args(args(&out))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn jam run");
+    // Wait for the first run to finish, then SIGKILL the sweep.
+    let first = out.join("sweep").join("friction=0,seed=1").join("run.toml");
+    let t0 = std::time::Instant::now();
+    while !first.exists() {
+        assert!(t0.elapsed().as_secs() < 120, "the first run never finished");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().expect("kill");
+    child.wait().unwrap();
+    let second = out.join("sweep").join("friction=0,seed=2").join("run.toml");
+    assert!(!second.exists(), "the kill came too late to test a resume");
+
+    let rerun = std::process::Command::new(jam)
+        .args(args(&out))
+        .output()
+        .expect("rerun");
+    let stdout = String::from_utf8_lossy(&rerun.stdout);
+    assert!(rerun.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("3 runs done, 1 up to date, 0 failed"),
+        "{stdout}"
+    );
+    assert!(partial_files(&out).is_empty(), "{:?}", partial_files(&out));
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -132,8 +132,10 @@ pub fn execute(
 ) -> Result<RunReport, RunError> {
     let folder = RunFolder::create(&target.results_dir, &target.experiment, &run.id)
         .map_err(|e| err(e.to_string()))?;
-    // A stale manifest of an earlier attempt must not make this one look finished.
+    // A stale manifest of an earlier attempt must not make this one look finished, and the
+    // temporary files of an attempt that was killed are partial: both go.
     let _ = std::fs::remove_file(folder.manifest());
+    remove_partial_files(&folder.dir);
     let log = RunLog::create(&folder.dir.join("log.txt"), &run.id, target.echo)
         .map_err(|e| err(e.to_string()))?;
     let parameters = toml::Value::try_from(run).map_err(|e| err(format!("run.toml: {e}")))?;
@@ -178,6 +180,22 @@ pub fn execute(
         .write(folder.manifest())
         .map_err(|e| err(e.to_string()))?;
     result
+}
+
+/// Removes the temporary files (`.<name>.tmp-<pid>-<n>`, see [`crate::output::atomic`]) that
+/// a killed attempt left in a run folder and its `saves/`.
+fn remove_partial_files(dir: &Path) {
+    for d in [dir.to_path_buf(), dir.join("saves")] {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') && name.contains(".tmp-") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }
 
 /// The state of one run in progress.

@@ -583,8 +583,8 @@ impl<'a> Runner<'a> {
     fn row_atoms(&self, stop: &[StopAtom], row: &SeriesRow, watch: &JamWatch) -> Option<String> {
         for atom in stop {
             match atom {
-                StopAtom::Jammed if watch.jammed() => return Some(atom_name(atom)),
-                StopAtom::Unjammed if watch.unjammed() => return Some(atom_name(atom)),
+                StopAtom::Jammed if watch.jammed() => return Some(atom.to_string()),
+                StopAtom::Unjammed if watch.unjammed() => return Some(atom.to_string()),
                 StopAtom::Compare {
                     quantity,
                     op,
@@ -598,7 +598,7 @@ impl<'a> Runner<'a> {
                             Compare::Greater => v > *value,
                         };
                         if hit {
-                            return Some(atom_name(atom));
+                            return Some(atom.to_string());
                         }
                     }
                 }
@@ -623,7 +623,7 @@ impl<'a> Runner<'a> {
                     let s = (v - value).signum();
                     match reach_sign[k] {
                         None => reach_sign[k] = Some(s),
-                        Some(s0) if s != s0 || v == *value => return Some(atom_name(atom)),
+                        Some(s0) if s != s0 || v == *value => return Some(atom.to_string()),
                         _ => {}
                     }
                 }
@@ -644,7 +644,7 @@ impl<'a> Runner<'a> {
                             Compare::Greater => v > *value,
                         };
                         if hit {
-                            return Some(atom_name(atom));
+                            return Some(atom.to_string());
                         }
                     }
                 }
@@ -658,7 +658,7 @@ impl<'a> Runner<'a> {
                     if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
                         && ratio.is_some_and(|r| r < *energy_ratio_below)
                     {
-                        return Some(atom_name(atom));
+                        return Some(atom.to_string());
                     }
                 }
                 _ => {}
@@ -811,32 +811,6 @@ fn show(quantity: &str, v: f64) -> String {
         format!("{v:.3e} Pa")
     } else {
         format!("{v:.4}")
-    }
-}
-
-fn atom_name(atom: &StopAtom) -> String {
-    match atom {
-        StopAtom::Reach { quantity, value } => format!("{quantity} = {value}"),
-        StopAtom::Compare {
-            quantity,
-            op,
-            value,
-            abs,
-        } => {
-            let q = if *abs {
-                format!("abs({quantity})")
-            } else {
-                quantity.clone()
-            };
-            let o = match op {
-                Compare::Less => "<",
-                Compare::Greater => ">",
-            };
-            format!("{q} {o} {value}")
-        }
-        StopAtom::Settled { p_target_pa, .. } => format!("settled at p = {p_target_pa} Pa"),
-        StopAtom::Jammed => "jammed".into(),
-        StopAtom::Unjammed => "unjammed".into(),
     }
 }
 

@@ -1,8 +1,7 @@
 //! The short human summary `jam check` prints for a compiled program.
 
 use crate::program::{
-    AxisControl, CellControl, Compare, MaterialChange, Program, RecordRule, SampleSpec, Stage,
-    StageKind, StopAtom,
+    AxisControl, CellControl, MaterialChange, Program, RecordRule, SampleSpec, Stage, StageKind,
 };
 use std::fmt::Write;
 
@@ -69,7 +68,7 @@ fn stage_line(st: &Stage) -> String {
     }
     let _ = write!(line, " [{}]", control_text(&st.control));
     if let Some(stop) = &st.stop {
-        let atoms: Vec<String> = stop.any.iter().map(atom_text).collect();
+        let atoms: Vec<String> = stop.any.iter().map(|a| a.to_string()).collect();
         let _ = write!(line, " until {}", atoms.join(" or "));
     }
     if let Some(m) = &st.max_bound {
@@ -114,36 +113,6 @@ fn control_text(c: &CellControl) -> String {
         let _ = write!(t, "; shear xz {} /s", c.shear_xz_rate_per_s);
     }
     t
-}
-
-fn atom_text(a: &StopAtom) -> String {
-    match a {
-        StopAtom::Reach { quantity, value } => format!("{quantity} = {value}"),
-        StopAtom::Compare {
-            quantity,
-            op,
-            value,
-            abs,
-        } => {
-            let q = if *abs {
-                format!("|{quantity}|")
-            } else {
-                quantity.clone()
-            };
-            let o = if *op == Compare::Less { "<" } else { ">" };
-            format!("{q} {o} {value}")
-        }
-        StopAtom::Settled {
-            p_target_pa,
-            rel_tol,
-            energy_ratio_below,
-        } => format!(
-            "p within {}% of {p_target_pa} Pa and energy_ratio < {energy_ratio_below}",
-            rel_tol * 100.0
-        ),
-        StopAtom::Jammed => "jammed".into(),
-        StopAtom::Unjammed => "unjammed".into(),
-    }
 }
 
 fn record_text(r: &RecordRule) -> String {

@@ -262,3 +262,37 @@ pub struct Stage {
     /// Where the statement was written.
     pub span: SourceSpan,
 }
+
+impl std::fmt::Display for StopAtom {
+    /// The condition as a user writes it (`phi = 0.63`, `|eps_a| > 0.05`, `jammed`), SI values.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let text = match self {
+            StopAtom::Reach { quantity, value } => format!("{quantity} = {value}"),
+            StopAtom::Compare {
+                quantity,
+                op,
+                value,
+                abs,
+            } => {
+                let q = if *abs {
+                    format!("|{quantity}|")
+                } else {
+                    quantity.clone()
+                };
+                let o = if *op == Compare::Less { "<" } else { ">" };
+                format!("{q} {o} {value}")
+            }
+            StopAtom::Settled {
+                p_target_pa,
+                rel_tol,
+                energy_ratio_below,
+            } => format!(
+                "p within {}% of {p_target_pa} Pa and energy_ratio < {energy_ratio_below}",
+                rel_tol * 100.0
+            ),
+            StopAtom::Jammed => "jammed".into(),
+            StopAtom::Unjammed => "unjammed".into(),
+        };
+        f.write_str(&text)
+    }
+}

@@ -6,51 +6,16 @@ use jam::criteria::detect::{detect_run, split_stages, DetectConfig, Direction};
 use jam::criteria::series::SeriesRow;
 use proptest::prelude::*;
 
+mod common;
+use common::quiet_row;
+
 fn row(stage: u32, kind: &str, step: u64, phi: f64, p: f64) -> SeriesRow {
     SeriesRow {
-        step,
-        time: step as f64 * 1e-6,
-        stage,
-        stage_kind: kind.into(),
-        phi,
         p,
-        q: 0.0,
         sigma_xx: p,
         sigma_yy: p,
         sigma_zz: p,
-        sigma_xy: 0.0,
-        sigma_yz: 0.0,
-        sigma_xz: 0.0,
-        q_target: None,
-        p_target: None,
-        eps_v: 0.0,
-        eps_a: 0.0,
-        eps_q: 0.0,
-        gamma: 0.0,
-        eps_v_stage: 0.0,
-        eps_a_stage: 0.0,
-        eps_q_stage: 0.0,
-        gamma_stage: 0.0,
-        cycle: None,
-        coord_cr: 0.0,
-        coord_star: 0.0,
-        coord_mech: None,
-        coord_mech_thornton: None,
-        sliding_fraction: 0.0,
-        coord_iso: 4.0,
-        n_rattlers: 0,
-        nonrattler_fraction: 0.0,
-        e_kin: 0.0,
-        e_pot: 0.0,
-        energy_ratio: None,
-        percolation: Vec::new(),
-        w2_micro: None,
-        w2_micro_norm: None,
-        w2_macro: None,
-        w2_macro_norm: None,
-        inertial_number: None,
-        unbalanced_force: None,
-        order_q6: None,
+        ..quiet_row(stage, kind, step, step as f64 * 1e-6, phi)
     }
 }
 

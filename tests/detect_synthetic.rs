@@ -9,45 +9,14 @@ use jam::criteria::detect::{
 };
 use jam::criteria::series::{Percolation, SeriesRow};
 
+mod common;
+use common::quiet_row;
+
 /// A stress-free row of `stage` at step `step`; fields a test does not set are physically
 /// neutral (no contacts, no stress).
 fn row(stage: u32, kind: &str, step: u64, phi: f64) -> SeriesRow {
     SeriesRow {
-        step,
-        time: step as f64 * 1e-6,
-        stage,
-        stage_kind: kind.to_string(),
-        phi,
-        p: 0.0,
-        q: 0.0,
-        sigma_xx: 0.0,
-        sigma_yy: 0.0,
-        sigma_zz: 0.0,
-        sigma_xy: 0.0,
-        sigma_yz: 0.0,
-        sigma_xz: 0.0,
-        q_target: None,
-        p_target: None,
-        eps_v: 0.0,
-        eps_a: 0.0,
-        eps_q: 0.0,
-        gamma: 0.0,
-        eps_v_stage: 0.0,
-        eps_a_stage: 0.0,
-        eps_q_stage: 0.0,
-        gamma_stage: 0.0,
-        cycle: None,
-        coord_cr: 0.0,
-        coord_star: 0.0,
-        coord_mech: None,
-        coord_mech_thornton: None,
-        sliding_fraction: 0.0,
-        coord_iso: 4.0,
         n_rattlers: 100,
-        nonrattler_fraction: 0.0,
-        e_kin: 0.0,
-        e_pot: 0.0,
-        energy_ratio: None,
         percolation: vec![1.0, 1.5, 2.2]
             .into_iter()
             .map(|k| Percolation {
@@ -56,13 +25,7 @@ fn row(stage: u32, kind: &str, step: u64, phi: f64) -> SeriesRow {
                 wraps: [false; 3],
             })
             .collect(),
-        w2_micro: None,
-        w2_micro_norm: None,
-        w2_macro: None,
-        w2_macro_norm: None,
-        inertial_number: None,
-        unbalanced_force: None,
-        order_q6: None,
+        ..quiet_row(stage, kind, step, step as f64 * 1e-6, phi)
     }
 }
 

@@ -14,6 +14,9 @@ use jam::output::Provenance;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::fs::{self, File};
 
+mod common;
+use common::quiet_row;
+
 /// A frictionless compression → decompression with the stress law `p = K (φ − φ_j)` on both
 /// branches (φ_j = 0.6531 up, 0.6213 down) and C^r reaching 6 exactly at φ_j on the way up.
 fn rows(k: &[f64]) -> Vec<SeriesRow> {
@@ -23,30 +26,10 @@ fn rows(k: &[f64]) -> Vec<SeriesRow> {
         let p = (1e3 + 1e6 * (phi - phi_j)).max(0.0);
         step += 200;
         out.push(SeriesRow {
-            step,
-            time: step as f64 * 1e-8,
-            stage,
-            stage_kind: kind.into(),
-            phi,
             p,
-            q: 0.0,
             sigma_xx: p,
             sigma_yy: p,
             sigma_zz: p,
-            sigma_xy: 0.0,
-            sigma_yz: 0.0,
-            sigma_xz: 0.0,
-            q_target: None,
-            p_target: None,
-            eps_v: 0.0,
-            eps_a: 0.0,
-            eps_q: 0.0,
-            gamma: 0.0,
-            eps_v_stage: 0.0,
-            eps_a_stage: 0.0,
-            eps_q_stage: 0.0,
-            gamma_stage: 0.0,
-            cycle: None,
             coord_cr: 6.0 + 40.0 * (phi - phi_j),
             coord_star: 6.0,
             coord_mech: Some(6.0),
@@ -66,13 +49,9 @@ fn rows(k: &[f64]) -> Vec<SeriesRow> {
                     wraps: [false; 3],
                 })
                 .collect(),
-            w2_micro: None,
-            w2_micro_norm: None,
-            w2_macro: None,
-            w2_macro_norm: None,
-            inertial_number: None,
             unbalanced_force: Some(1e-3),
             order_q6: Some(0.02),
+            ..quiet_row(stage, kind, step, step as f64 * 1e-8, phi)
         });
     };
     for i in 0..=200 {

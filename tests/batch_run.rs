@@ -166,3 +166,26 @@ fn frictionless_unjamming_point_and_files() {
     assert!(matches!(again[0], Outcome::Cached), "{:?}", again[0]);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_step_count_stops_a_stage_exactly_beside_an_energy_condition() {
+    let out = results_dir("steps");
+    let planned = plan(
+        &[PathBuf::from("tests/batch/steps_stop.jam")],
+        &Overrides::default(),
+    )
+    .unwrap();
+    let opts = BatchOptions {
+        results_dir: out.clone(),
+        overrides: Overrides::default(),
+        force: false,
+        jobs: 1,
+        echo: false,
+    };
+    let r = execute_plan(&planned, &opts);
+    assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);
+    let rows = read_series(out.join("steps_stop/base/series.parquet")).unwrap();
+    let (first, last) = (rows.first().unwrap().step, rows.last().unwrap().step);
+    assert_eq!(last - first, 1001);
+    let _ = std::fs::remove_dir_all(&out);
+}

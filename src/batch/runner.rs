@@ -619,7 +619,11 @@ impl<'a> Runner<'a> {
         for (k, atom) in stop.iter().enumerate() {
             match atom {
                 StopAtom::Reach { quantity, value } => {
-                    let v = self.quantity(quantity, clock, check_energy)?;
+                    // Not available this step (an energy between its checks): the other atoms
+                    // still count.
+                    let Some(v) = self.quantity(quantity, clock, check_energy) else {
+                        continue;
+                    };
                     let s = (v - value).signum();
                     match reach_sign[k] {
                         None => reach_sign[k] = Some(s),

@@ -211,22 +211,41 @@ fn run(
         }
     };
     if dry_run {
-        for r in &planned {
+        let estimates = crate::batch::estimate::plan_estimates(&planned);
+        let (mut known, mut bounded) = (0.0, 0.0);
+        for (r, est) in planned.iter().zip(&estimates) {
             let dep = r
                 .run
                 .depends_on
                 .as_ref()
                 .map(|d| format!(" <- {} run {} save \"{}\"", d.file, d.run_id, d.save_label))
                 .unwrap_or_default();
+            let cost = match est {
+                Some(e) => {
+                    known += e.known_particle_steps;
+                    bounded += e.bounded_particle_steps;
+                    e.describe()
+                }
+                None => "particle-steps unknown (sample size read at run time)".into(),
+            };
             println!(
-                "level {} {}/{} ({} stages){dep}",
+                "level {} {}/{} ({} stage{}){dep}: {cost}",
                 r.level,
                 r.experiment,
                 r.run.id,
-                r.run.stages.len()
+                r.run.stages.len(),
+                if r.run.stages.len() == 1 { "" } else { "s" }
             );
         }
-        println!("{} runs", planned.len());
+        println!(
+            "{} runs, ~{known:.1e} particle-steps{}",
+            planned.len(),
+            if bounded > 0.0 {
+                format!(" + at most {bounded:.1e} in stages that end on a state")
+            } else {
+                String::new()
+            }
+        );
         return ExitCode::SUCCESS;
     }
     // Ctrl-C sets the flag; the runs stop at their next check and leave no run.toml.

@@ -48,8 +48,8 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// A manifest of this build (`jam_version` = the crate version, git commit from the
-    /// `JAM_GIT_COMMIT` variable at build time, if set).
+    /// A manifest of this build (`jam_version` = the crate version, git commit the build script
+    /// read from the checkout, `-dirty` when tracked files differed; none outside a checkout).
     pub fn new(
         run_id: impl Into<String>,
         experiment: impl Into<String>,
@@ -113,5 +113,32 @@ mod tests {
             back.parameters["material"]["friction"].as_float(),
             Some(0.25)
         );
+    }
+
+    /// Built from a git checkout (as in CI and a user's clone), the manifest names the commit
+    /// HEAD points to.
+    #[test]
+    fn records_the_commit_of_the_checkout_it_was_built_from() {
+        let head = std::process::Command::new("git")
+            .args(["rev-parse", "HEAD"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .ok()
+            .filter(|o| o.status.success());
+        let Some(head) = head else {
+            eprintln!("not a git checkout: nothing to compare");
+            return;
+        };
+        let head = String::from_utf8_lossy(&head.stdout).trim().to_string();
+        let m = Manifest::new(
+            "r",
+            "e",
+            1,
+            "h",
+            toml::Value::Integer(0),
+            RunStatus::Completed,
+        );
+        let commit = m.git_commit.expect("a checkout build records its commit");
+        assert_eq!(commit.trim_end_matches("-dirty"), head);
     }
 }

@@ -88,6 +88,52 @@ fn sweep_results_do_not_depend_on_jobs() {
             "seed {seed}: phi_J {f2} (mu 0.2) vs {f0} (mu 0)"
         );
     }
+    // The jamming diagram: summarise wrote it; `jam diagram` redraws it. Its unjamming point
+    // at each friction is the mean of the two seeds' (by hand here), the range their min and
+    // max, and it falls with friction.
+    let exp = a.join("sweep");
+    assert!(exp.join("diagram.csv").is_file() && exp.join("diagram.parquet").is_file());
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_jam"))
+        .args(["diagram", "tests/batch/sweep.jam", "--out"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["diagram.png", "diagram.svg"] {
+        assert!(
+            std::fs::metadata(exp.join(f)).unwrap().len() > 10_000,
+            "{f}"
+        );
+    }
+    let csv = std::fs::read_to_string(exp.join("diagram.csv")).unwrap();
+    let row = |mu: &str| -> Vec<String> {
+        csv.lines()
+            .map(|l| l.split(',').map(String::from).collect::<Vec<_>>())
+            .find(|c| c[1] == mu && c[2] == "1" && c[6] == "stress")
+            .unwrap_or_else(|| panic!("no stress row at friction {mu}: {csv}"))
+    };
+    let mut means = Vec::new();
+    for mu in ["0", "0.2"] {
+        let r = row(mu);
+        let (s1, s2) = (
+            t(&format!("friction={mu},seed=1")),
+            t(&format!("friction={mu},seed=2")),
+        );
+        let num = |i: usize| r[i].parse::<f64>().unwrap();
+        assert_eq!(
+            (r[7].as_str(), r[8].as_str()),
+            ("2", "2"),
+            "runs, fired: {r:?}"
+        );
+        assert!((num(9) - 0.5 * (s1 + s2)).abs() < 1e-12, "{r:?}");
+        assert!(
+            (num(10) - (s1 - s2).abs() / 2f64.sqrt()).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert_eq!((num(11), num(12)), (s1.min(s2), s1.max(s2)));
+        means.push(num(9));
+    }
+    assert!(means[1] < means[0] - 0.01, "{means:?}");
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }

@@ -11,6 +11,7 @@ pub mod progress;
 pub mod runner;
 pub mod status;
 
+use crate::output::diagram::Diagram;
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::summary::{RunTransitions, Summary};
 use crate::output::{Provenance, JAM_VERSION};
@@ -283,15 +284,60 @@ fn one_run(
     }
 }
 
-/// Reads the transitions of every completed run of an experiment and writes its summary;
-/// returns the rendered table.
+/// Reads the transitions of every completed run of an experiment and writes its summary, and,
+/// when the experiment is swept, its jamming diagram table (`diagram.{parquet,csv}`); returns
+/// the rendered summary.
 pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String> {
     let dir = results_dir.join(experiment);
     let runs: Vec<RunTransitions> =
         crate::output::summary::collect_runs(&dir).map_err(|e| e.to_string())?;
     let summary = Summary::from_runs(&runs);
+    let provenance = Provenance::new("", experiment);
     summary
-        .write(&dir, &Provenance::new("", experiment))
+        .write(&dir, &provenance)
         .map_err(|e| e.to_string())?;
+    if let Some(diagram) = Diagram::from_runs(&runs) {
+        diagram
+            .write(&dir, &provenance)
+            .map_err(|e| e.to_string())?;
+    }
     Ok(summary.render(None))
+}
+
+/// `jam diagram`: rebuilds the jamming diagram of the experiment in `experiment_dir` from its
+/// finished runs, writes `diagram.{parquet,csv}` and draws `diagram.{png,svg}` beside them
+/// (or into `figures_dir`); returns the diagram and the figure files.
+pub fn diagram(
+    experiment_dir: &Path,
+    figures_dir: Option<&Path>,
+) -> Result<(Diagram, Vec<PathBuf>), String> {
+    let runs: Vec<RunTransitions> =
+        crate::output::summary::collect_runs(experiment_dir).map_err(|e| e.to_string())?;
+    if runs.is_empty() {
+        return Err(format!(
+            "{} holds no finished run (no <run>/transitions.parquet): run the experiment first",
+            experiment_dir.display()
+        ));
+    }
+    let Some(diagram) = Diagram::from_runs(&runs) else {
+        return Err(format!(
+            "{} is not swept (its only run is `base`): a diagram needs a sweep, for example \
+             `jam run FILE --sweep friction=[0,0.1,0.25] --sweep seed=1..4`",
+            experiment_dir.display()
+        ));
+    };
+    let experiment = experiment_dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    diagram
+        .write(experiment_dir, &Provenance::new("", experiment))
+        .map_err(|e| e.to_string())?;
+    let mut files = Vec::new();
+    if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram) {
+        let dir = figures_dir.unwrap_or(experiment_dir);
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        files = figure.write(dir).map_err(|e| e.to_string())?;
+    }
+    Ok((diagram, files))
 }

@@ -70,6 +70,19 @@ enum Command {
         #[arg(long)]
         dry_run: bool,
     },
+    /// The jamming diagram of a swept experiment: each detector's transition against the swept
+    /// keys, mean and spread over seeds, as diagram.{parquet,csv} and a PNG/SVG plot.
+    Diagram {
+        /// .jam files (their results under --out) or experiment folders.
+        #[arg(required = true)]
+        targets: Vec<PathBuf>,
+        /// Results folder the .jam files' runs are in.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Write the plot here instead of beside diagram.csv.
+        #[arg(long)]
+        figures: Option<PathBuf>,
+    },
     /// List the runs under a results folder as done / failed / incomplete; with .jam files,
     /// also which planned runs are missing and why a run would rerun (exit 0).
     Status {
@@ -116,12 +129,74 @@ pub fn main() -> ExitCode {
             force,
             dry_run,
         } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+        Command::Diagram {
+            targets,
+            out,
+            figures,
+        } => diagram(&targets, &out, figures.as_deref()),
         Command::Status {
             dir,
             files,
             set,
             sweep,
         } => status(&dir, &files, &set, &sweep),
+    }
+}
+
+/// `jam diagram`: for each target (a .jam file, read from `out/<stem>`, or an experiment
+/// folder) rebuild and print the diagram and draw it.
+fn diagram(
+    targets: &[PathBuf],
+    out: &std::path::Path,
+    figures: Option<&std::path::Path>,
+) -> ExitCode {
+    use crate::output::summary::TABLE3_DETECTORS;
+    let mut failed = false;
+    for t in targets {
+        let dir = if t.is_dir() {
+            t.clone()
+        } else if t.extension().is_some_and(|e| e == "jam") {
+            out.join(crate::batch::runner::experiment_stem(&t.to_string_lossy()))
+        } else {
+            eprintln!(
+                "error: {}: neither a .jam file nor an experiment folder",
+                t.display()
+            );
+            failed = true;
+            continue;
+        };
+        let sub = figures.map(|f| {
+            if targets.len() > 1 {
+                f.join(dir.file_name().unwrap_or_default())
+            } else {
+                f.to_path_buf()
+            }
+        });
+        match crate::batch::diagram(&dir, sub.as_deref()) {
+            Ok((d, files)) => {
+                let mut shown: Vec<&str> = TABLE3_DETECTORS.to_vec();
+                shown.push("pressure_fit");
+                println!("{}:", dir.display());
+                print!("{}", d.render(Some(&shown)));
+                println!(
+                    "wrote {} and {}",
+                    dir.join(crate::output::layout::DIAGRAM_PARQUET).display(),
+                    dir.join(crate::output::layout::DIAGRAM_CSV).display()
+                );
+                for f in files {
+                    println!("wrote {}", f.display());
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                failed = true;
+            }
+        }
+    }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
     }
 }
 

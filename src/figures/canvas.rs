@@ -117,6 +117,7 @@ impl Figure {
 
     /// Writes the PNG and the SVG into `dir`, returning their paths.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
+        super::font::ensure_registered()?;
         let size = self.size_px();
         let png = dir.join(format!("{}.png", self.stem));
         let svg = dir.join(format!("{}.svg", self.stem));

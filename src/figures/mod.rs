@@ -21,6 +21,7 @@
 
 pub mod canvas;
 pub mod coordinate;
+pub mod diagram;
 mod error;
 pub mod font;
 pub mod plots;

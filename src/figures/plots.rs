@@ -30,7 +30,7 @@ const STAGE_COLOURS: [RGBColor; 10] = [
 const COMMON_DETECTORS: [&str; 4] = ["stress", "w2_micro", "coord_cr_6", "percolation_k1"];
 
 /// A fixed colour per detector so that a transition looks the same on every figure.
-fn detector_colour(detector: &str) -> RGBColor {
+pub(crate) fn detector_colour(detector: &str) -> RGBColor {
     match detector {
         "stress" => RGBColor(0, 0, 0),
         "q_peak" | "yield_stress" => RGBColor(90, 90, 90),

@@ -21,6 +21,10 @@ pub const SUMMARY_PARQUET: &str = "summary.parquet";
 pub const SUMMARY_CSV: &str = "summary.csv";
 /// Long experiment summary.
 pub const SUMMARY_LONG: &str = "summary_long.parquet";
+/// Jamming diagram of a swept experiment (Parquet).
+pub const DIAGRAM_PARQUET: &str = "diagram.parquet";
+/// Jamming diagram of a swept experiment (CSV).
+pub const DIAGRAM_CSV: &str = "diagram.csv";
 
 /// A name that can be one path component: not empty, not `.`/`..`, no separators.
 fn check_component(what: &str, name: &str) -> Result<(), OutputError> {

@@ -13,6 +13,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod diagram;
 pub mod error;
 pub mod layout;
 pub mod manifest;

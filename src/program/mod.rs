@@ -13,7 +13,7 @@ pub mod sweep;
 
 pub use compile::{compile, compile_file, compile_file_with_overrides, compile_with_overrides};
 pub use stage::*;
-pub use sweep::Overrides;
+pub use sweep::{swept_values, Overrides, SweptValue};
 
 use serde::{Deserialize, Serialize};
 

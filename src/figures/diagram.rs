@@ -1,0 +1,148 @@
+//! The jamming diagram as a figure: each detector's transition (mean over seeds, bars from the
+//! smallest to the largest seed) against the first swept key, one panel per stage that has a
+//! transition — for example φ_J of every criterion against the friction coefficient.
+//!
+//! Other swept keys split the curves (one per detector and value of the other keys). Only the
+//! detectors of the paper's Table 3 and the pressure fit are drawn, so that the legend stays
+//! readable; the table `diagram.csv` has them all. Owns: this drawing. May not touch: the
+//! table's numbers (it draws [`Diagram`] as read).
+
+use super::canvas::{Curve, Figure, Panel, YScale};
+use super::coordinate::Coordinate;
+use super::plots::detector_colour;
+use crate::output::diagram::{Diagram, DiagramRow};
+use crate::output::summary::TABLE3_DETECTORS;
+
+/// Detectors drawn on the diagram.
+fn drawn(detector: &str) -> bool {
+    TABLE3_DETECTORS.contains(&detector) || matches!(detector, "pressure_fit" | "coord_star_6")
+}
+
+/// The x value of a row: the first key as written (in its unit, π included) when every run
+/// wrote it in the same unit, else in SI.
+fn x_of(d: &Diagram, r: &DiagramRow) -> Option<f64> {
+    let v = r.point.first()?;
+    if d.keys[0].unit.is_some() {
+        v.number
+    } else {
+        v.si
+    }
+}
+
+/// The diagram's figure `diagram.{png,svg}`; `None` when no key is swept besides the seed, or
+/// when the first key is not numeric, or when no drawn detector fired.
+pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
+    let key = d.keys.first()?;
+    let unitless = d
+        .rows
+        .iter()
+        .all(|r| r.point.first().is_none_or(|v| v.unit.is_none()));
+    let x_label = match &key.unit {
+        Some(u) => format!("{} ({u})", key.name),
+        None if unitless => key.name.clone(),
+        None => format!("{} (SI units)", key.name),
+    };
+    // Stages in order, each its own panel.
+    let mut stages: Vec<u32> = d.rows.iter().map(|r| r.stage).collect();
+    stages.sort_unstable();
+    stages.dedup();
+    let mut panels = Vec::new();
+    for stage in stages {
+        let rows: Vec<&DiagramRow> = d
+            .rows
+            .iter()
+            .filter(|r| r.stage == stage && drawn(&r.detector) && r.mean.is_some())
+            .collect();
+        let Some(first) = rows.first() else {
+            continue;
+        };
+        let xs: Vec<f64> = rows.iter().filter_map(|r| x_of(d, r)).collect();
+        let (lo, hi) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        if !lo.is_finite() {
+            continue;
+        }
+        let tick = if hi > lo {
+            0.012 * (hi - lo)
+        } else {
+            0.02 * lo.abs().max(1.0)
+        };
+        // One curve per detector and combination of the other keys.
+        let mut series: Vec<(String, String, Vec<&DiagramRow>)> = Vec::new();
+        for r in &rows {
+            let others: Vec<String> = r.point[1..]
+                .iter()
+                .map(|v| format!("{}={}", v.key, v.text))
+                .collect();
+            let label = if others.is_empty() {
+                r.detector.clone()
+            } else {
+                format!("{}, {}", r.detector, others.join(", "))
+            };
+            match series.iter_mut().find(|s| s.0 == label) {
+                Some(s) => s.2.push(r),
+                None => series.push((label, r.detector.clone(), vec![r])),
+            }
+        }
+        series.sort_by_key(|s| {
+            TABLE3_DETECTORS
+                .iter()
+                .position(|d| *d == s.1)
+                .unwrap_or(TABLE3_DETECTORS.len())
+        });
+        let coordinate = Coordinate::from_transition_name(&first.coordinate);
+        let y_label = coordinate.map_or(first.coordinate.clone(), |c| {
+            format!("transition at {}", c.axis_label())
+        });
+        let mut curves = Vec::new();
+        for (n, (label, detector, mut pts)) in series.into_iter().enumerate() {
+            pts.sort_by(|a, b| {
+                x_of(d, a)
+                    .partial_cmp(&x_of(d, b))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
+            let line: Vec<(f64, f64)> = pts
+                .iter()
+                .filter_map(|r| Some((x_of(d, r)?, r.mean?)))
+                .collect();
+            let mut segments = vec![line.clone()];
+            for (r, (x, y)) in pts.iter().zip(&line) {
+                // A short horizontal tick at the mean, and a bar over the seeds' range.
+                segments.push(vec![(x - tick, *y), (x + tick, *y)]);
+                if let (Some(a), Some(b)) = (r.min, r.max) {
+                    if b > a {
+                        segments.push(vec![(*x, a), (*x, b)]);
+                    }
+                }
+            }
+            curves.push(Curve {
+                label,
+                colour: detector_colour(&detector),
+                // Detectors sharing a colour (the percolation family) are told apart by dashes.
+                dashed: n % 2 == 1 && detector.starts_with("percolation"),
+                segments,
+            });
+        }
+        panels.push(Panel {
+            title: format!(
+                "Stage {stage}, {} ({}): mean over seeds, bars: range",
+                first.stage_kind.name(),
+                first.direction.name(),
+            ),
+            x_label: x_label.clone(),
+            y_label,
+            curves,
+            markers: Vec::new(),
+            zero_line: false,
+            y_scale: YScale::Linear,
+            y_range: None,
+        });
+    }
+    (!panels.is_empty()).then(|| Figure {
+        stem: "diagram".to_string(),
+        panels,
+    })
+}

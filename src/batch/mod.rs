@@ -306,10 +306,12 @@ pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String>
 
 /// `jam diagram`: rebuilds the jamming diagram of the experiment in `experiment_dir` from its
 /// finished runs, writes `diagram.{parquet,csv}` and draws `diagram.{png,svg}` beside them
-/// (or into `figures_dir`); returns the diagram and the figure files.
+/// (or into `figures_dir`), one panel per stage (only `stages` when given); returns the diagram
+/// and the figure files.
 pub fn diagram(
     experiment_dir: &Path,
     figures_dir: Option<&Path>,
+    stages: Option<&[u32]>,
 ) -> Result<(Diagram, Vec<PathBuf>), String> {
     let runs: Vec<RunTransitions> =
         crate::output::summary::collect_runs(experiment_dir).map_err(|e| e.to_string())?;
@@ -334,7 +336,7 @@ pub fn diagram(
         .write(experiment_dir, &Provenance::new("", experiment))
         .map_err(|e| e.to_string())?;
     let mut files = Vec::new();
-    if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram) {
+    if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram, stages) {
         let dir = figures_dir.unwrap_or(experiment_dir);
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         files = figure.write(dir).map_err(|e| e.to_string())?;

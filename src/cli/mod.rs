@@ -82,6 +82,9 @@ enum Command {
         /// Write the plot here instead of beside diagram.csv.
         #[arg(long)]
         figures: Option<PathBuf>,
+        /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
+        #[arg(long = "stage", value_name = "N")]
+        stages: Vec<u32>,
     },
     /// List the runs under a results folder as done / failed / incomplete; with .jam files,
     /// also which planned runs are missing and why a run would rerun (exit 0).
@@ -133,7 +136,8 @@ pub fn main() -> ExitCode {
             targets,
             out,
             figures,
-        } => diagram(&targets, &out, figures.as_deref()),
+            stages,
+        } => diagram(&targets, &out, figures.as_deref(), &stages),
         Command::Status {
             dir,
             files,
@@ -149,6 +153,7 @@ fn diagram(
     targets: &[PathBuf],
     out: &std::path::Path,
     figures: Option<&std::path::Path>,
+    stages: &[u32],
 ) -> ExitCode {
     use crate::output::summary::TABLE3_DETECTORS;
     let mut failed = false;
@@ -172,8 +177,12 @@ fn diagram(
                 f.to_path_buf()
             }
         });
-        match crate::batch::diagram(&dir, sub.as_deref()) {
-            Ok((d, files)) => {
+        let only = (!stages.is_empty()).then_some(stages);
+        match crate::batch::diagram(&dir, sub.as_deref(), only) {
+            Ok((mut d, files)) => {
+                if let Some(st) = only {
+                    d.rows.retain(|r| st.contains(&r.stage));
+                }
                 let mut shown: Vec<&str> = TABLE3_DETECTORS.to_vec();
                 shown.push("pressure_fit");
                 println!("{}:", dir.display());

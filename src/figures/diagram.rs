@@ -29,9 +29,10 @@ fn x_of(d: &Diagram, r: &DiagramRow) -> Option<f64> {
     }
 }
 
-/// The diagram's figure `diagram.{png,svg}`; `None` when no key is swept besides the seed, or
-/// when the first key is not numeric, or when no drawn detector fired.
-pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
+/// The diagram's figure `diagram.{png,svg}`, one panel per stage (only `stages` when given);
+/// `None` when no key is swept besides the seed, or when the first key is not numeric, or when
+/// no drawn detector fired.
+pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
     let key = d.keys.first()?;
     let unitless = d
         .rows
@@ -43,11 +44,13 @@ pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
         None => format!("{} (SI units)", key.name),
     };
     // Stages in order, each its own panel.
+    let wanted_stages = stages;
     let mut stages: Vec<u32> = d.rows.iter().map(|r| r.stage).collect();
     stages.sort_unstable();
     stages.dedup();
+    let chosen = stages_filter(stages, wanted_stages);
     let mut panels = Vec::new();
-    for stage in stages {
+    for stage in chosen {
         let rows: Vec<&DiagramRow> = d
             .rows
             .iter()
@@ -57,6 +60,13 @@ pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
             continue;
         };
         let xs: Vec<f64> = rows.iter().filter_map(|r| x_of(d, r)).collect();
+        // Every x of the stage, fired or not.
+        let all_x: Vec<f64> = d
+            .rows
+            .iter()
+            .filter(|r| r.stage == stage)
+            .filter_map(|r| x_of(d, r))
+            .collect();
         let (lo, hi) = xs
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
@@ -108,10 +118,23 @@ pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
                 .iter()
                 .filter_map(|r| Some((x_of(d, r)?, r.mean?)))
                 .collect();
-            let mut segments = vec![line.clone()];
+            // The line breaks where the detector did not fire at a point between two that did.
+            let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
+            for (i, &p) in line.iter().enumerate() {
+                let adjacent = i > 0 && {
+                    let prev = line[i - 1].0;
+                    !all_x.iter().any(|&x| x > prev && x < p.0)
+                };
+                match segments.last_mut() {
+                    Some(seg) if adjacent => seg.push(p),
+                    _ => segments.push(vec![p]),
+                }
+            }
             for (r, (x, y)) in pts.iter().zip(&line) {
                 // A short horizontal tick at the mean, and a bar over the seeds' range.
-                segments.push(vec![(x - tick, *y), (x + tick, *y)]);
+                if tick > 0.0 {
+                    segments.push(vec![(x - tick, *y), (x + tick, *y)]);
+                }
                 if let (Some(a), Some(b)) = (r.min, r.max) {
                     if b > a {
                         segments.push(vec![(*x, a), (*x, b)]);
@@ -145,4 +168,12 @@ pub fn diagram_figure(d: &Diagram) -> Option<Figure> {
         stem: "diagram".to_string(),
         panels,
     })
+}
+
+/// The stages to draw: all, or those asked for.
+fn stages_filter(all: Vec<u32>, wanted: Option<&[u32]>) -> Vec<u32> {
+    match wanted {
+        Some(w) => all.into_iter().filter(|s| w.contains(s)).collect(),
+        None => all,
+    }
 }

@@ -5,9 +5,13 @@
 //! failure isolation. May not touch: physics or file formats ([`runner`] drives the engine,
 //! [`crate::output`] writes the files).
 
+pub mod collect;
 pub mod log;
+pub mod plan_file;
 pub mod progress;
 pub mod runner;
+pub mod running;
+pub mod slurm;
 pub mod status;
 
 use crate::output::manifest::{Manifest, RunStatus};

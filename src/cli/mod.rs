@@ -3,6 +3,7 @@
 //! Owns: the `jam` subcommands and what they print. May not touch: compilation or simulation
 //! logic (it calls [`crate::program`]).
 
+mod cluster;
 mod summary;
 
 use crate::program::{compile_file_with_overrides, Overrides};
@@ -66,9 +67,36 @@ enum Command {
         /// Rerun runs whose results are up to date.
         #[arg(long)]
         force: bool,
-        /// Print the plan and exit.
+        /// Print the plan and exit (with --executor slurm: the sbatch scripts and command
+        /// lines; nothing is submitted).
         #[arg(long)]
         dry_run: bool,
+        /// Where the runs execute: here, or as Slurm job arrays (docs/cluster.md).
+        #[arg(long, value_enum, default_value_t = Executor::Local)]
+        executor: Executor,
+        /// Slurm partition of the jobs (--executor slurm).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit of each array task, in Slurm's syntax, e.g. 2:00:00 (--executor slurm).
+        #[arg(long)]
+        time: Option<String>,
+        /// Runs one array task executes one after the other (--executor slurm).
+        #[arg(long, default_value_t = 1)]
+        runs_per_task: usize,
+        /// A further sbatch option for every job, e.g. --sbatch-arg=--cpus-per-task=4
+        /// (--executor slurm).
+        #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+        sbatch_arg: Vec<String>,
+        /// Execute only one array task of a submitted plan: PLAN_FILE:LEVEL:TASK (what the
+        /// sbatch scripts run).
+        #[arg(long, value_name = "PLAN:LEVEL:TASK")]
+        only_task: Option<String>,
+    },
+    /// Rebuild every experiment's summary from the finished run folders of a results folder
+    /// (what the last job of a Slurm submission runs).
+    Collect {
+        /// The results folder.
+        dir: PathBuf,
     },
     /// List the runs under a results folder as done / failed / incomplete; with .jam files,
     /// also which planned runs are missing and why a run would rerun (exit 0).
@@ -84,6 +112,15 @@ enum Command {
         #[arg(long = "sweep", value_name = "KEY=LIST")]
         sweep: Vec<String>,
     },
+}
+
+/// Where `jam run` executes the runs.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Executor {
+    /// On this machine, in parallel.
+    Local,
+    /// As one Slurm job array per dependency level.
+    Slurm,
 }
 
 /// Entry point of the `jam` binary.
@@ -115,7 +152,58 @@ pub fn main() -> ExitCode {
             sweep,
             force,
             dry_run,
-        } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+            executor,
+            partition,
+            time,
+            runs_per_task,
+            sbatch_arg,
+            only_task,
+        } => {
+            let slurm_flags = partition.is_some()
+                || time.is_some()
+                || runs_per_task != 1
+                || !sbatch_arg.is_empty();
+            if executor == Executor::Local && only_task.is_none() {
+                if slurm_flags {
+                    eprintln!(
+                        "error: --partition, --time, --runs-per-task and --sbatch-arg need \
+                         --executor slurm"
+                    );
+                    return ExitCode::from(2);
+                }
+                return run(&files, out, jobs, &set, &sweep, force, dry_run);
+            }
+            let o = match overrides(&set, &sweep) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let args = cluster::RunArgs {
+                files: &files,
+                out: &out,
+                set: &set,
+                sweep: &sweep,
+                overrides: &o,
+                force,
+                dry_run,
+            };
+            match only_task {
+                Some(t) if executor == Executor::Local && !slurm_flags && !dry_run => {
+                    cluster::task(&args, &t, jobs)
+                }
+                Some(_) => {
+                    eprintln!(
+                        "error: --only-task runs one task of a submitted plan: it takes no \
+                         --executor slurm, --dry-run or Slurm options"
+                    );
+                    ExitCode::from(2)
+                }
+                None => cluster::submit(&args, partition, time, runs_per_task, sbatch_arg),
+            }
+        }
+        Command::Collect { dir } => cluster::collect(&dir),
         Command::Status {
             dir,
             files,

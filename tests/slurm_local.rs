@@ -293,6 +293,16 @@ fn a_sweep_with_a_dependency_on_a_real_slurm_equals_a_local_run_and_resumes_afte
     }
     assert!(!b.join("consumers/friction=0.1/run.toml").exists());
     assert!(b.join("consumers/friction=0.2/run.toml").exists());
+    let st = cluster.jam(&["status", b.to_str().unwrap()]);
+    let st = String::from_utf8_lossy(&st.stdout).into_owned();
+    assert!(
+        st.contains("consumers/friction=0.1: missing: not started")
+            && st.contains("4 runs: 3 done, 0 running, 0 failed, 0 incomplete, 1 missing"),
+        "{st}"
+    );
+    say(&format!(
+        "slurm_local: jam status after scancel {victim}:\n{st}"
+    ));
     let o = cluster.jam(&[
         "run",
         CONSUMERS,

@@ -423,3 +423,130 @@ fn a_malformed_only_task_is_a_usage_error() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("need --executor slurm"));
 }
+
+#[test]
+fn status_of_a_campaign_shows_done_running_stale_and_missing_runs() {
+    use jam::batch::running::{hostname, RunningMarker};
+    use jam::output::manifest::{Manifest, RunStatus};
+    let out = temp("status");
+    let planned = plan(&[PathBuf::from(CONSUMERS)], &Overrides::default()).unwrap();
+    let p = PlanFile::new(&planned, &out, false, PathBuf::from("."), &[], &[], &[], 1);
+    let plan_path = p.write(&out).unwrap();
+    // producer/base done; consumers/friction=0 running in this (live) process; friction=0.1
+    // marked by a process of this host that is gone; friction=0.2 never started.
+    let base = out.join("producer/base");
+    std::fs::create_dir_all(&base).unwrap();
+    Manifest::new(
+        "base",
+        "producer",
+        3,
+        &planned[0].input_hash,
+        toml::Value::Table(Default::default()),
+        RunStatus::Completed,
+    )
+    .write(base.join("run.toml"))
+    .unwrap();
+    let live = RunningMarker {
+        job: "41_0".into(),
+        host: hostname(),
+        pid: std::process::id(),
+        started_unix_s: jam::batch::plan_file::now_unix_s(),
+    };
+    live.write(&out.join("consumers/friction=0")).unwrap();
+    let dead = RunningMarker {
+        job: "41_1".into(),
+        pid: u32::MAX,
+        ..live.clone()
+    };
+    dead.write(&out.join("consumers/friction=0.1")).unwrap();
+
+    let o = jam(&["status", out.to_str().unwrap()], None);
+    assert!(o.status.success(), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 5, "{stdout}");
+    let host = hostname();
+    let pid = std::process::id();
+    assert!(
+        lines[0].starts_with(&format!(
+            "consumers/friction=0: running: job 41_0 on {host}, pid {pid}, for "
+        )),
+        "{stdout}"
+    );
+    assert!(
+        lines[1].starts_with(&format!(
+            "consumers/friction=0.1: incomplete: no run.toml: interrupted (stale .running \
+             marker: job 41_1 on {host}, pid {}",
+            u32::MAX
+        )),
+        "{stdout}"
+    );
+    assert_eq!(lines[2], "producer/base: done");
+    assert_eq!(lines[3], "consumers/friction=0.2: missing: not started");
+    assert_eq!(
+        lines[4],
+        format!(
+            "campaign {}: 4 runs: 1 done, 1 running, 0 failed, 1 incomplete, 1 missing",
+            plan_path.file_name().unwrap().to_string_lossy()
+        )
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_run_still_running_in_an_earlier_job_is_not_submitted_twice() {
+    use jam::batch::running::{hostname, RunningMarker};
+    let (out, bin) = (temp("live"), temp("live-bin"));
+    let path = fake_sbatch(&bin);
+    // A stand-in squeue: job 555_0 runs, every other job is gone.
+    std::fs::write(
+        bin.join("squeue"),
+        "#!/bin/sh\ncase \"$*\" in *555_0*) echo RUNNING;; esac\n",
+    )
+    .unwrap();
+    Command::new("chmod")
+        .arg("+x")
+        .arg(bin.join("squeue"))
+        .status()
+        .unwrap();
+    let marker = |job: &str| RunningMarker {
+        job: job.into(),
+        host: "node7".into(),
+        pid: 12,
+        started_unix_s: 0,
+    };
+    marker("555_0")
+        .write(&out.join("consumers/friction=0"))
+        .unwrap();
+    let submit = || {
+        jam(
+            &[
+                "run",
+                CONSUMERS,
+                "--executor",
+                "slurm",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            Some(&path),
+        )
+    };
+    let o = submit();
+    let s = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{s}");
+    assert!(
+        s.contains("error: consumers/friction=0 is running (job 555_0 on node7, pid 12"),
+        "{s}"
+    );
+    assert!(submissions(&bin).is_empty(), "nothing submitted");
+    // A marker of a job that squeue no longer lists (a lost node): submitted again.
+    marker("556_0")
+        .write(&out.join("consumers/friction=0"))
+        .unwrap();
+    let o = submit();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("4 runs submitted"), "{}", text(&o));
+    assert_ne!(hostname(), "", "host name known");
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&bin);
+}

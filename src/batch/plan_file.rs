@@ -158,21 +158,7 @@ impl PlanFile {
                     submitted: force || !is_up_to_date(results_dir, r),
                 })
                 .collect();
-        let max_level = runs.iter().map(|r| r.level).max().unwrap_or(0);
-        let mut levels = Vec::new();
-        for level in 0..=max_level {
-            let todo: Vec<usize> = (0..runs.len())
-                .filter(|&i| runs[i].level == level && runs[i].submitted)
-                .collect();
-            if todo.is_empty() {
-                continue;
-            }
-            levels.push(PlanLevel {
-                level,
-                tasks: todo.chunks(k).map(<[usize]>::to_vec).collect(),
-            });
-        }
-        PlanFile {
+        let mut plan = PlanFile {
             format: PLAN_FORMAT,
             jam_version: JAM_VERSION.to_string(),
             created_unix_s: now_unix_s(),
@@ -183,7 +169,28 @@ impl PlanFile {
             runs_per_task: k,
             force,
             runs,
-            levels,
+            levels: Vec::new(),
+        };
+        plan.slice();
+        plan
+    }
+
+    /// Cuts the submitted runs, level by level in plan order, into tasks of at most
+    /// `runs_per_task` runs.
+    fn slice(&mut self) {
+        let k = self.runs_per_task.max(1);
+        let max_level = self.runs.iter().map(|r| r.level).max().unwrap_or(0);
+        self.levels.clear();
+        for level in 0..=max_level {
+            let todo: Vec<usize> = (0..self.runs.len())
+                .filter(|&i| self.runs[i].level == level && self.runs[i].submitted)
+                .collect();
+            if !todo.is_empty() {
+                self.levels.push(PlanLevel {
+                    level,
+                    tasks: todo.chunks(k).map(<[usize]>::to_vec).collect(),
+                });
+            }
         }
     }
 

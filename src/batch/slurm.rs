@@ -18,7 +18,7 @@
 
 use super::plan_file::{PlanFile, TaskSpec, PLAN_DIR};
 use super::progress::Progress;
-use super::running::MarkingProgress;
+use super::running::{MarkingProgress, RunningMarker};
 use super::status::{verdict, Verdict};
 use super::{execute_plan_with, is_up_to_date, BatchOptions, Outcome, PlannedRun};
 use crate::program::Overrides;
@@ -307,6 +307,34 @@ fn sbatch(cmd: &[String]) -> Result<String, String> {
     }
     parse_job_id(&String::from_utf8_lossy(&out.stdout))
         .ok_or_else(|| format!("{}: no job id in {:?}", cmd.join(" "), out.stdout))
+}
+
+/// The runs of `plan` that a job of an earlier submission is executing or will execute: their
+/// folder holds a `.running` marker whose job `squeue` lists as pending or running. Each comes
+/// with its marker's description. When `squeue` cannot be asked, none (the marker may be
+/// stale after a node failure; a live duplicate is then what the user sees in `squeue`).
+pub fn live_runs(plan: &PlanFile, results_dir: &Path) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for e in plan.runs.iter().filter(|e| e.submitted) {
+        let Some(Ok(m)) = RunningMarker::read(&results_dir.join(e.key())) else {
+            continue;
+        };
+        let Ok(o) = Command::new("squeue")
+            .args(["-h", "-o", "%T", "-j", &m.job])
+            .output()
+        else {
+            continue;
+        };
+        let states = String::from_utf8_lossy(&o.stdout);
+        if o.status.success()
+            && states
+                .lines()
+                .any(|s| ["PENDING", "RUNNING", "CONFIGURING", "COMPLETING"].contains(&s.trim()))
+        {
+            out.push((e.key(), m.describe()));
+        }
+    }
+    out
 }
 
 /// The job id of `sbatch --parsable`'s output: `<id>` or `<id>;<cluster>`.

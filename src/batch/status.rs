@@ -1,10 +1,15 @@
-//! `jam status`: what a results folder holds (done / failed / incomplete runs) and, against a
-//! plan, which planned runs are missing and why a run would rerun.
+//! `jam status`: what a results folder holds (done / running / failed / incomplete runs) and,
+//! against a plan, which planned runs are missing and why a run would rerun. A folder with a
+//! plan file (`.jam-plan/`, written by `jam run --executor slurm`) is a campaign: its planned
+//! runs that have no folder yet are listed as missing, with a count of every state.
 //!
-//! Owns: reading run folders' manifests and comparing them with a plan. May not touch: the
-//! runs themselves (it only reads `run.toml`), or the caching rule, which it takes from
-//! [`super::is_up_to_date`]'s fields (status, input hash, jam version).
+//! Owns: reading run folders' manifests and `.running` markers and comparing them with a plan.
+//! May not touch: the runs themselves (it only reads `run.toml`, `.running` and the plan file),
+//! or the caching rule, which it takes from [`super::is_up_to_date`]'s fields (status, input
+//! hash, jam version).
 
+use super::plan_file::PlanFile;
+use super::running::RunningMarker;
 use super::PlannedRun;
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::JAM_VERSION;
@@ -17,6 +22,9 @@ pub enum FolderState {
     Done(Option<String>),
     /// `run.toml` says failed or stopped, with its message.
     Failed(String),
+    /// No `run.toml` and a `.running` marker: a scheduler's task is executing it (job, host,
+    /// pid, for how long).
+    Running(String),
     /// No `run.toml` (the run was interrupted), or one that cannot be read.
     Incomplete(String),
 }
@@ -35,7 +43,8 @@ pub struct FoundRun {
 }
 
 /// Every run folder under `results_dir`, sorted by experiment and run id. A folder counts as
-/// a run folder when it holds `run.toml` or `log.txt` (what a run writes first).
+/// a run folder when it holds `run.toml`, `log.txt` (what a run writes first) or a `.running`
+/// marker.
 pub fn scan(results_dir: &Path) -> Result<Vec<FoundRun>, String> {
     let mut found = Vec::new();
     let experiments =
@@ -52,7 +61,11 @@ pub fn scan(results_dir: &Path) -> Result<Vec<FoundRun>, String> {
         let mut run_dirs: Vec<PathBuf> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.is_dir())
-            .filter(|p| p.join("run.toml").exists() || p.join("log.txt").exists())
+            .filter(|p| {
+                p.join("run.toml").exists()
+                    || p.join("log.txt").exists()
+                    || p.join(super::running::MARKER).exists()
+            })
             .collect();
         run_dirs.sort();
         for dir in run_dirs {
@@ -73,11 +86,20 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// The state of a run folder from its `run.toml`.
+/// The state of a run folder from its `run.toml`, else its `.running` marker. A marker whose
+/// process is certainly gone (same host, no such pid) is stale: the run is incomplete.
 pub fn folder_state(dir: &Path) -> FolderState {
     let path = dir.join("run.toml");
     if !path.exists() {
-        return FolderState::Incomplete("no run.toml: interrupted".into());
+        return match RunningMarker::read(dir) {
+            None => FolderState::Incomplete("no run.toml: interrupted".into()),
+            Some(Err(e)) => FolderState::Incomplete(format!("unreadable marker: {e}")),
+            Some(Ok(m)) if m.is_stale_here() => FolderState::Incomplete(format!(
+                "no run.toml: interrupted (stale .running marker: {}; the process is gone)",
+                m.describe()
+            )),
+            Some(Ok(m)) => FolderState::Running(m.describe()),
+        };
     }
     match Manifest::read(&path) {
         Ok(m) => match m.status {
@@ -148,12 +170,17 @@ pub fn report(results_dir: &Path, plan: Option<&[PlannedRun]>) -> Result<Vec<Str
             FolderState::Done(None) => "done".to_string(),
             FolderState::Done(Some(w)) => format!("done (warning: {w})"),
             FolderState::Failed(m) => format!("failed: {m}"),
+            FolderState::Running(m) => format!("running: {m}"),
             FolderState::Incomplete(m) => format!("incomplete: {m}"),
         };
         lines.push(format!("{}/{}: {what}", f.experiment, f.run_id));
     }
-    if found.is_empty() {
+    let campaign = PlanFile::latest(results_dir);
+    if found.is_empty() && campaign.is_none() {
         lines.push(format!("{}: no runs", results_dir.display()));
+    }
+    if let Some((path, plan_file)) = &campaign {
+        lines.extend(campaign_lines(path, plan_file, &found));
     }
     if let Some(plan) = plan {
         let mut rerun = 0;
@@ -170,4 +197,36 @@ pub fn report(results_dir: &Path, plan: Option<&[PlannedRun]>) -> Result<Vec<Str
         ));
     }
     Ok(lines)
+}
+
+/// The lines of a campaign: each run of the latest plan file without a folder (`missing`),
+/// then the count of every state over the plan's runs.
+fn campaign_lines(path: &Path, plan_file: &PlanFile, found: &[FoundRun]) -> Vec<String> {
+    let mut lines = Vec::new();
+    let (mut done, mut running, mut failed, mut incomplete, mut missing) = (0, 0, 0, 0, 0);
+    for e in &plan_file.runs {
+        match found
+            .iter()
+            .find(|f| f.experiment == e.experiment && f.run_id == e.run_id)
+            .map(|f| &f.state)
+        {
+            Some(FolderState::Done(_)) => done += 1,
+            Some(FolderState::Running(_)) => running += 1,
+            Some(FolderState::Failed(_)) => failed += 1,
+            Some(FolderState::Incomplete(_)) => incomplete += 1,
+            None => {
+                missing += 1;
+                lines.push(format!("{}: missing: not started", e.key()));
+            }
+        }
+    }
+    lines.push(format!(
+        "campaign {}: {} runs: {done} done, {running} running, {failed} failed, \
+         {incomplete} incomplete, {missing} missing",
+        path.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        plan_file.runs.len()
+    ));
+    lines
 }

@@ -6,7 +6,7 @@
 
 use crate::batch::plan_file::{PlanFile, TaskSpec, PLAN_DIR};
 use crate::batch::progress::NoProgress;
-use crate::batch::slurm::{execute_task, task_runs, SlurmOptions, Submission};
+use crate::batch::slurm::{execute_task, live_runs, task_runs, SlurmOptions, Submission};
 use crate::batch::{plan, BatchOptions, Outcome};
 use crate::program::Overrides;
 use std::path::{Path, PathBuf};
@@ -89,6 +89,18 @@ pub fn submit(
         a.sweep,
         k,
     );
+    // Two tasks must never write one run folder: runs still executing in an earlier
+    // submission's job are not submitted again, and their consumers cannot be either.
+    let live = live_runs(&plan_file, &results_dir);
+    if !live.is_empty() {
+        for (key, m) in &live {
+            eprintln!("error: {key} is running ({m})");
+        }
+        eprintln!(
+            "wait for these jobs to end (squeue) or cancel them (scancel), then submit again"
+        );
+        return ExitCode::FAILURE;
+    }
     let up_to_date = plan_file.runs.len() - plan_file.submitted();
     if plan_file.submitted() == 0 {
         println!(

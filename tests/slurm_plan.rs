@@ -469,7 +469,7 @@ fn status_of_a_campaign_shows_done_running_stale_and_missing_runs() {
     let pid = std::process::id();
     assert!(
         lines[0].starts_with(&format!(
-            "consumers/friction=0: running: job 41_0 on {host}, pid {pid}, for "
+            "consumers/friction=0: running: job 41_0 on {host}, pid {pid}, started "
         )),
         "{stdout}"
     );

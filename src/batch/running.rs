@@ -75,11 +75,11 @@ impl RunningMarker {
         self.host == hostname() && !Path::new(&format!("/proc/{}", self.pid)).exists()
     }
 
-    /// `job 12_3 on node1, pid 456, since 40 s`.
+    /// `job 12_3 on node1, pid 456, started 40 s ago`.
     pub fn describe(&self) -> String {
         let age = super::plan_file::now_unix_s().saturating_sub(self.started_unix_s);
         format!(
-            "job {} on {}, pid {}, for {age} s",
+            "job {} on {}, pid {}, started {age} s ago",
             self.job, self.host, self.pid
         )
     }

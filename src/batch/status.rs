@@ -23,7 +23,7 @@ pub enum FolderState {
     /// `run.toml` says failed or stopped, with its message.
     Failed(String),
     /// No `run.toml` and a `.running` marker: a scheduler's task is executing it (job, host,
-    /// pid, for how long).
+    /// pid, when it started).
     Running(String),
     /// No `run.toml` (the run was interrupted), or one that cannot be read.
     Incomplete(String),

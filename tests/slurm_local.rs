@@ -221,7 +221,10 @@ fn a_sweep_with_a_dependency_on_a_real_slurm_equals_a_local_run_and_resumes_afte
             return;
         }
     };
-    eprintln!("slurm up after {:.1} s", t0.elapsed().as_secs_f64());
+    say(&format!(
+        "slurm_local: one-node Slurm up after {:.1} s",
+        t0.elapsed().as_secs_f64()
+    ));
     let (local, a, b) = (temp("local"), temp("a"), temp("b"));
     let o = cluster.jam(&[
         "run",

@@ -22,19 +22,25 @@ if [[ -z "$cmd" || -z "$dir" ]]; then
     exit 2
 fi
 
-stop() {
+stop() { # SIGTERM to the three daemons at once, then up to 5 s each before SIGKILL
     local name pid i
+    local -a names=() pids=()
     for name in slurmd slurmctld munged; do
         [[ -f "$dir/$name.pid" ]] || continue
         pid=$(cat "$dir/$name.pid" 2>/dev/null || true)
         [[ "$pid" =~ ^[0-9]+$ ]] || continue
         kill "$pid" 2>/dev/null || continue
-        for i in $(seq 1 50); do
+        names+=("$name")
+        pids+=("$pid")
+    done
+    for i in "${!pids[@]}"; do
+        pid=${pids[$i]}
+        for _ in $(seq 1 50); do
             kill -0 "$pid" 2>/dev/null || break
             sleep 0.1
         done
         kill -9 "$pid" 2>/dev/null || true
-        echo "stopped $name (pid $pid)"
+        echo "stopped ${names[$i]} (pid $pid)"
     done
 }
 
@@ -46,6 +52,8 @@ if [[ "$cmd" != start ]]; then
     echo "usage: $0 start|stop DIR" >&2
     exit 2
 fi
+
+mkdir -p "$dir"
 
 # 1. The packages.
 if ! command -v sbatch >/dev/null || ! command -v slurmctld >/dev/null ||
@@ -60,10 +68,10 @@ if ! command -v sbatch >/dev/null || ! command -v slurmctld >/dev/null ||
     fi
     echo "installing slurm-wlm and munge (apt-get)" >&2
     export DEBIAN_FRONTEND=noninteractive
-    if ! apt-get install -y -q slurm-wlm munge >"$dir.apt.log" 2>&1; then
-        if ! { apt-get update -q && apt-get install -y -q slurm-wlm munge; } >>"$dir.apt.log" 2>&1; then
+    if ! apt-get install -y -q slurm-wlm munge >"$dir/apt.log" 2>&1; then
+        if ! { apt-get update -q && apt-get install -y -q slurm-wlm munge; } >>"$dir/apt.log" 2>&1; then
             echo "apt-get install slurm-wlm munge failed:" >&2
-            tail -n 5 "$dir.apt.log" >&2
+            tail -n 5 "$dir/apt.log" >&2
             exit 3
         fi
     fi

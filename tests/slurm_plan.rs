@@ -422,6 +422,39 @@ fn a_malformed_only_task_is_a_usage_error() {
     let o = jam(&["run", CONSUMERS, "--partition", "debug"], None);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("need --executor slurm"));
+    let o = jam(
+        &[
+            "run",
+            CONSUMERS,
+            "--executor",
+            "slurm",
+            "--jobs",
+            "4",
+            "--dry-run",
+        ],
+        None,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--sbatch-arg=--cpus-per-task=N"));
+    let spaced = temp("with space").join("a b");
+    let o = jam(
+        &[
+            "run",
+            CONSUMERS,
+            "--executor",
+            "slurm",
+            "--out",
+            spaced.to_str().unwrap(),
+            "--dry-run",
+        ],
+        None,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("has white space in its path"),
+        "{}",
+        text(&o)
+    );
 }
 
 #[test]

@@ -79,6 +79,20 @@ pub fn submit(
             return ExitCode::FAILURE;
         }
     };
+    // `#SBATCH` lines are split at white space: the folders written there must have none.
+    for (what, p) in [
+        ("the results folder", &results_dir),
+        ("the current folder", &cwd),
+    ] {
+        if p.to_string_lossy().chars().any(char::is_whitespace) {
+            eprintln!(
+                "error: {what} {} has white space in its path, which #SBATCH lines cannot \
+                 hold; use a folder without spaces",
+                p.display()
+            );
+            return ExitCode::FAILURE;
+        }
+    }
     let plan_file = PlanFile::new(
         &planned,
         &results_dir,

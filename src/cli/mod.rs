@@ -200,6 +200,14 @@ pub fn main() -> ExitCode {
                     );
                     ExitCode::from(2)
                 }
+                None if jobs != 0 => {
+                    eprintln!(
+                        "error: with --executor slurm each task runs as many runs at once as \
+                         Slurm gave it CPUs; ask for CPUs with --sbatch-arg=--cpus-per-task=N \
+                         instead of --jobs"
+                    );
+                    ExitCode::from(2)
+                }
                 None => cluster::submit(&args, partition, time, runs_per_task, sbatch_arg),
             }
         }

@@ -98,8 +98,9 @@ enum Command {
         /// The results folder.
         dir: PathBuf,
     },
-    /// List the runs under a results folder as done / failed / incomplete; with .jam files,
-    /// also which planned runs are missing and why a run would rerun (exit 0).
+    /// List the runs under a results folder as done / running / failed / incomplete (and, for
+    /// a Slurm campaign, the planned runs still missing); with .jam files, also which planned
+    /// runs are missing and why a run would rerun (exit 0).
     Status {
         /// The results folder.
         dir: PathBuf,

@@ -404,6 +404,7 @@ impl Engine {
             time_s,
             sums,
             solid_volume_m3,
+            dashpot_rate_per_s: None,
         })
     }
 }

@@ -18,6 +18,7 @@ pub mod control;
 pub mod damping;
 pub mod error;
 pub mod integrator;
+pub mod lammps_compare;
 pub mod material;
 pub mod neighbors;
 pub mod params;
@@ -92,6 +93,7 @@ pub struct Engine {
     time_s: f64,
     sums: ContactSums,
     solid_volume_m3: f64,
+    dashpot_rate_per_s: Option<f64>,
 }
 
 impl Engine {
@@ -195,6 +197,7 @@ impl Engine {
             time_s: 0.0,
             sums: ContactSums::default(),
             solid_volume_m3,
+            dashpot_rate_per_s: None,
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -261,6 +264,7 @@ impl Engine {
             },
             damping: self.params.damping,
             dt_s: self.dt_s,
+            dashpot_rate_per_s: self.dashpot_rate_per_s,
         };
         self.sums = self.store.compute_forces(&inp);
     }
@@ -295,6 +299,25 @@ impl Engine {
     pub fn set_damping(&mut self, damping: Damping) -> Result<(), EngineError> {
         damping.validate()?;
         self.params.damping = damping;
+        Ok(())
+    }
+
+    /// Replaces the normal dashpot `c = 2 ζ sqrt(m_eff k_n)` of [`Damping`] by LAMMPS's
+    /// `c = m_eff γ_n` (pair gran/hooke/history, γ_n per unit effective mass, 1/s), for
+    /// side-by-side runs with LAMMPS; `None` restores the ζ form. Not part of the language and
+    /// not saved in checkpoints. Errors on a negative or non-finite γ_n.
+    pub fn set_contact_dashpot_rate(
+        &mut self,
+        gamma_n_per_s: Option<f64>,
+    ) -> Result<(), EngineError> {
+        if let Some(g) = gamma_n_per_s {
+            if !(g.is_finite() && g >= 0.0) {
+                return Err(EngineError::InvalidInput(format!(
+                    "dashpot rate gamma_n must be >= 0 and finite, got {g} 1/s"
+                )));
+            }
+        }
+        self.dashpot_rate_per_s = gamma_n_per_s;
         Ok(())
     }
 

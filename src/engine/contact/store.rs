@@ -114,6 +114,9 @@ pub struct ForceInputs<'a> {
     pub damping: Damping,
     /// Time step (s).
     pub dt_s: f64,
+    /// LAMMPS-style normal dashpot per unit effective mass γ_n (1/s): when set, the dashpot
+    /// coefficient is `c = m_eff γ_n` (pair gran/hooke/history) instead of `2 ζ sqrt(m_eff k_n)`.
+    pub dashpot_rate_per_s: Option<f64>,
 }
 
 /// The flat contact store with its per-particle adjacency.
@@ -236,7 +239,10 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, p: &Particles, sums: &mut Co
     // enters the tangential spring and the dashpot; without it both are wrong under strain.
     let v_rel = p.v[j] - p.v[i] + inp.l * l - (p.w[i] * ri + p.w[j] * rj).cross(&n);
     let m_eff = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
-    let dashpot = inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m);
+    let dashpot = match inp.dashpot_rate_per_s {
+        Some(gamma_n) => m_eff * gamma_n,
+        None => inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m),
+    };
     let f = inp.law.force(&n, overlap, &v_rel, &c.ft, dashpot, inp.dt_s);
     c.ft = f.ft;
     c.fn_elastic = f.fn_elastic;

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# jam side by side with LAMMPS (issue 7). jam writes one Toyoura packing (10,000 spheres,
+# mu = 0.25) as a LAMMPS data file; both codes run (a) isotropic compression at a constant true
+# strain rate through jamming to p d50/kn = 1e-4 and (b) constant-volume triaxial shear for a
+# fixed number of steps, with the same kn, ks, mu, viscous normal damping (gamma_n per unit
+# effective mass), time step, skin, step counts and record interval. LAMMPS runs serial
+# (`lmp -in`), jam with 1 and with 2 threads. Then jam alone: 1 vs 2 threads on 50,000 spheres.
+# Prints the table of particle-steps/s and the p-phi agreement checks (PASS/FAIL); exit 1 on FAIL.
+#
+#   bench/lammps-compare.sh            # the full comparison (about 15 min on 2 cores)
+#   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
+#
+# Extra arguments go to the harness (examples/lammps_compare.rs), e.g. --n 20000, --no-lammps,
+# --scaling-n 0. Work files (packing.data, in.compare, log.lammps, *.csv): target/lammps-compare.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+smoke=0
+for a in "$@"; do [ "$a" = "--smoke" ] && smoke=1; done
+extra=()
+if ! command -v lmp >/dev/null 2>&1; then
+    if [ "$smoke" = 1 ]; then
+        echo "lammps-compare: no lmp on PATH; smoke runs jam only"
+        extra+=(--no-lammps)
+    else
+        bench/lammps/install.sh
+    fi
+fi
+if [ "$smoke" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400); fi
+cargo build --release --locked --quiet --example lammps_compare
+echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; lmp: $(command -v lmp || echo none)"
+export OMP_NUM_THREADS=1
+exec target/release/examples/lammps_compare --work target/lammps-compare "${extra[@]}" "$@"

@@ -1,0 +1,346 @@
+//! Side by side with LAMMPS (issue 7): one Toyoura packing, the same protocol in jam (1 and 2
+//! threads) and in LAMMPS (serial), a table of particle-steps per second and a check that the
+//! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
+//!
+//! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
+//!  [--no-lammps] [--scaling-n N] [--scaling-steps S]`
+//!
+//! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
+
+use jam::engine::lammps_compare::{
+    compare_compression, lammps_input, parse_lammps_log, run_jam, setup, CompareConfig, Phase,
+    Point,
+};
+use jam::engine::sample::{generate, write_lammps_data, Psd};
+use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+struct Args {
+    smoke: bool,
+    n: Option<usize>,
+    work: PathBuf,
+    lmp: String,
+    no_lammps: bool,
+    scaling_n: usize,
+    scaling_steps: u64,
+    phi0: Option<f64>,
+    rate: Option<f64>,
+    every: Option<u64>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = Args {
+        smoke: false,
+        n: None,
+        work: PathBuf::from("target/lammps-compare"),
+        lmp: "lmp".into(),
+        no_lammps: false,
+        scaling_n: 0,
+        scaling_steps: 1000,
+        phi0: None,
+        rate: None,
+        every: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(x) = it.next() {
+        let mut val = |name: &str| it.next().ok_or(format!("{name} needs a value"));
+        match x.as_str() {
+            "--smoke" => a.smoke = true,
+            "--no-lammps" => a.no_lammps = true,
+            "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
+            "--work" => a.work = PathBuf::from(val("--work")?),
+            "--lmp" => a.lmp = val("--lmp")?,
+            "--scaling-n" => {
+                a.scaling_n = val("--scaling-n")?
+                    .parse()
+                    .map_err(|e| format!("--scaling-n: {e}"))?
+            }
+            "--phi0" => a.phi0 = Some(val("--phi0")?.parse().map_err(|e| format!("--phi0: {e}"))?),
+            "--strain-per-step" => {
+                a.rate = Some(
+                    val("--strain-per-step")?
+                        .parse()
+                        .map_err(|e| format!("--strain-per-step: {e}"))?,
+                )
+            }
+            "--record-every" => {
+                a.every = Some(
+                    val("--record-every")?
+                        .parse()
+                        .map_err(|e| format!("--record-every: {e}"))?,
+                )
+            }
+            "--scaling-steps" => {
+                a.scaling_steps = val("--scaling-steps")?
+                    .parse()
+                    .map_err(|e| format!("--scaling-steps: {e}"))?
+            }
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(a)
+}
+
+fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "step,phi,p_pa,q_pa")?;
+    for x in s {
+        writeln!(f, "{},{},{},{}", x.step, x.phi, x.p_pa, x.q_pa)?;
+    }
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("lammps_compare: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let args = parse_args()?;
+    let mut cfg = if args.smoke {
+        CompareConfig::smoke()
+    } else {
+        CompareConfig::full()
+    };
+    if let Some(n) = args.n {
+        cfg.n = n;
+    }
+    if let Some(x) = args.phi0 {
+        cfg.phi0 = x;
+    }
+    if let Some(x) = args.rate {
+        cfg.compress_strain_per_step = x;
+        cfg.shear_strain_per_step = x;
+    }
+    if let Some(x) = args.every {
+        cfg.record_every = x;
+    }
+    std::fs::create_dir_all(&args.work)?;
+    let psd = Psd::from_table_csv(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/data/toyoura_psd.csv"
+    )))?;
+    let t = Instant::now();
+    let s = setup(&cfg, &psd)?;
+    let n = s.packing.radii.len();
+    let data = args.work.join("packing.data");
+    write_lammps_data(&s.packing, &data)?;
+    println!(
+        "packing: N = {n}, phi0 = {:.4}, d50 = {:.4e} m, generated in {:.1} s -> {}",
+        s.packing.solid_fraction(),
+        s.d50_m,
+        t.elapsed().as_secs_f64(),
+        data.display()
+    );
+    println!(
+        "protocol: kn = {:e} N/m, ks = {:e} N/m, mu = {}, gamma_n = {:.6e} 1/s (e = {} for the smallest pair), dt = {:.6e} s, skin = {:.6e} m, record every {} steps",
+        cfg.kn_n_per_m, cfg.ks_n_per_m, cfg.friction, s.gamma_n_per_s, cfg.restitution_min_pair, s.dt_s, s.skin_m, cfg.record_every
+    );
+    println!(
+        "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
+        cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
+    );
+
+    let jam1 = run_jam(&s, 1, None)?;
+    if !jam1.reached_target {
+        return Err(format!(
+            "jam did not reach p d50/kn = {:e} within {} steps",
+            cfg.target_reduced_pressure, cfg.max_compress_steps
+        )
+        .into());
+    }
+    let steps_a = jam1.compress.steps;
+    let jam2 = run_jam(&s, 2, Some(steps_a))?;
+    write_series(&args.work.join("jam_compress.csv"), &jam1.compress.series)?;
+    write_series(&args.work.join("jam_shear.csv"), &jam1.shear.series)?;
+    let identical = jam1.fingerprint == jam2.fingerprint
+        && jam1.compress.series == jam2.compress.series
+        && jam1.shear.series == jam2.shear.series;
+
+    let lmp_ok = !args.no_lammps
+        && Command::new(&args.lmp)
+            .arg("-h")
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+    let lammps: Option<Vec<Phase>> = if lmp_ok {
+        let input = lammps_input(&s, steps_a, "packing.data");
+        std::fs::write(args.work.join("in.compare"), input)?;
+        let out = Command::new(&args.lmp)
+            .current_dir(&args.work)
+            .env("OMP_NUM_THREADS", "1")
+            .args(["-in", "in.compare", "-log", "log.lammps", "-screen", "none"])
+            .output()?;
+        if !out.status.success() {
+            return Err(format!(
+                "LAMMPS failed ({}); see {}",
+                out.status,
+                args.work.join("log.lammps").display()
+            )
+            .into());
+        }
+        let log = std::fs::read_to_string(args.work.join("log.lammps"))?;
+        let phases = parse_lammps_log(&log)?;
+        write_series(&args.work.join("lammps_compress.csv"), &phases[0].series)?;
+        write_series(&args.work.join("lammps_shear.csv"), &phases[1].series)?;
+        Some(phases)
+    } else {
+        println!(
+            "LAMMPS: `{}` not run ({}); jam only",
+            args.lmp,
+            if args.no_lammps {
+                "--no-lammps"
+            } else {
+                "not found"
+            }
+        );
+        None
+    };
+
+    println!();
+    println!(
+        "| phase | code | N | threads | steps | wall s | particle-steps/s | ratio jam/LAMMPS | neighbour builds |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (name, pick) in [("compression", 0usize), ("triaxial shear", 1usize)] {
+        let lp = lammps.as_ref().map(|l| &l[pick]);
+        if let Some(l) = lp {
+            println!(
+                "| {name} | LAMMPS gran/hooke/history | {n} | 1 | {} | {:.2} | {:.3e} | 1.00 | {} |",
+                l.steps,
+                l.wall_s,
+                l.rate(n),
+                l.neighbor_builds
+            );
+        }
+        for j in [&jam1, &jam2] {
+            let ph = if pick == 0 { &j.compress } else { &j.shear };
+            let ratio = lp.map_or("-".to_string(), |l| {
+                format!("{:.2}", ph.rate(n) / l.rate(n))
+            });
+            println!(
+                "| {name} | jam | {n} | {} | {} | {:.2} | {:.3e} | {ratio} | {} |",
+                j.threads,
+                ph.steps,
+                ph.wall_s,
+                ph.rate(n),
+                ph.neighbor_builds
+            );
+        }
+    }
+    println!();
+    let mut pass = true;
+    println!(
+        "jam 1 vs 2 threads bit-identical (every record and the final state): {}",
+        if identical { "PASS" } else { "FAIL" }
+    );
+    pass &= identical;
+    let end = |ph: &Phase| ph.series.last().copied();
+    if let (Some(a), Some(b)) = (end(&jam1.shear), end(&jam1.compress)) {
+        println!(
+            "jam: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa",
+            b.phi, b.p_pa, a.phi, a.p_pa, a.q_pa
+        );
+    }
+    if let Some(l) = &lammps {
+        if let (Some(a), Some(b)) = (end(&l[1]), end(&l[0])) {
+            println!(
+                "LAMMPS: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa (shear not compared: LAMMPS's tangential spring misses the affine motion)",
+                b.phi, b.p_pa, a.phi, a.p_pa, a.q_pa
+            );
+        }
+        println!();
+        println!("| check (compression) | jam | LAMMPS | difference | tolerance | result |");
+        println!("| --- | --- | --- | --- | --- | --- |");
+        for c in compare_compression(&s, &jam1.compress.series, &l[0].series) {
+            println!(
+                "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
+                c.what,
+                c.jam,
+                c.lammps,
+                c.difference,
+                c.tolerance,
+                if c.pass() { "PASS" } else { "FAIL" }
+            );
+            pass &= c.pass();
+        }
+    }
+
+    if args.scaling_n > 0 {
+        // Thread scaling on one large dense run: a packing generated at phi0 = 0.62, compressed
+        // slowly, with 1 and with 2 threads.
+        let t = Instant::now();
+        let big = generate(args.scaling_n, &psd, 2650.0, 0.62, 2)?;
+        println!();
+        println!(
+            "scaling: N = {}, phi0 = 0.62, generated in {:.1} s",
+            args.scaling_n,
+            t.elapsed().as_secs_f64()
+        );
+        let params = EngineParams {
+            time_step: TimeStep::Fixed(s.dt_s),
+            damping: Damping::default(),
+            skin_fraction: cfg.skin_fraction,
+            ..EngineParams::default()
+        };
+        let mut rates = Vec::new();
+        let mut prints = Vec::new();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()?;
+            let (rate, fp) =
+                pool.install(|| -> Result<(f64, Vec<u64>), jam::engine::EngineError> {
+                    let mut e = Engine::new(&big, s.material, params)?;
+                    e.set_contact_dashpot_rate(Some(s.gamma_n_per_s))?;
+                    e.set_control(CellControl::isotropic_strain_rate(
+                        cfg.compress_strain_per_step / s.dt_s,
+                    ))?;
+                    let t = Instant::now();
+                    for k in 1..=args.scaling_steps {
+                        e.step()?;
+                        if k % cfg.record_every == 0 {
+                            std::hint::black_box(e.record());
+                        }
+                    }
+                    let w = t.elapsed().as_secs_f64();
+                    let r = e.record();
+                    let fp = r
+                        .positions
+                        .iter()
+                        .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                        .collect();
+                    Ok((args.scaling_n as f64 * args.scaling_steps as f64 / w, fp))
+                })?;
+            println!(
+                "| compression | jam | {} | {threads} | {} | {:.2} | {rate:.3e} | |",
+                args.scaling_n,
+                args.scaling_steps,
+                args.scaling_n as f64 * args.scaling_steps as f64 / rate
+            );
+            rates.push(rate);
+            prints.push(fp);
+        }
+        println!(
+            "scaling: 2 threads / 1 thread = {:.2} (target 1.7); bit-identical: {}",
+            rates[1] / rates[0],
+            if prints[0] == prints[1] {
+                "PASS"
+            } else {
+                "FAIL"
+            }
+        );
+        pass &= prints[0] == prints[1];
+    }
+    println!();
+    println!("overall: {}", if pass { "PASS" } else { "FAIL" });
+    if !pass {
+        std::process::exit(1);
+    }
+    Ok(())
+}

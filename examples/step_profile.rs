@@ -1,0 +1,54 @@
+//! A fixed workload for instruction-count profiling of the step (`valgrind --tool=callgrind`):
+//! N Toyoura spheres generated at φ0 = 0.62, compressed isotropically (contacts loaded), S steps
+//! in one thread, with a record every 100 steps.
+//!
+//! `cargo build --release --example step_profile && valgrind --tool=callgrind
+//!  target/release/examples/step_profile [N] [S]`
+
+use jam::engine::sample::{generate, Psd};
+use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
+    let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
+    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/data/toyoura_psd.csv"
+    )))?;
+    let packing = generate(n, &psd, 2650.0, 0.62, 2)?;
+    let material = Material {
+        kn_n_per_m: 1e5,
+        ks_n_per_m: 0.5e5,
+        friction: 0.25,
+    };
+    let params = EngineParams {
+        time_step: TimeStep::Auto(0.1),
+        damping: Damping {
+            contact_viscous_ratio: 0.3,
+            ..Damping::default()
+        },
+        ..EngineParams::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    pool.install(|| -> Result<(), jam::engine::EngineError> {
+        let mut e = Engine::new(&packing, material, params)?;
+        e.set_control(CellControl::isotropic_strain_rate(1e-6 / e.dt_s()))?;
+        for k in 1..=steps {
+            e.step()?;
+            if k % 100 == 0 {
+                std::hint::black_box(e.record());
+            }
+        }
+        let o = e.observables();
+        println!(
+            "N = {n}, {steps} steps: phi = {:.5}, p = {:.4e} Pa, z = {:.3}, {} neighbour builds",
+            o.phi,
+            o.p_pa,
+            2.0 * o.n_contacts as f64 / n as f64,
+            e.neighbor_builds()
+        );
+        Ok(())
+    })?;
+    Ok(())
+}

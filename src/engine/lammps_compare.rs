@@ -1,0 +1,663 @@
+//! The side-by-side protocol of jam and LAMMPS (issue 7): one packing, the same contact law,
+//! damping, time step, skin, step counts and record interval in both codes.
+//!
+//! Protocol. A Toyoura packing of N spheres (ρ = 2650 kg/m³) is generated at φ0 by
+//! [`super::sample::generate`], then
+//! (a) compressed isotropically at a constant true strain rate ε̇ (per axis) until the reduced
+//!     pressure `p̃ = p d50 / k_n` reaches a target (1e-4), through jamming;
+//! (b) sheared in constant-volume triaxial compression (axial true strain rate on zz, both
+//!     laterals keeping V) for a fixed number of steps.
+//!
+//! The contact law is the linear spring–dashpot with an incremental Coulomb-capped tangential
+//! spring of both codes (jam: [`super::contact::linear_spring`]; LAMMPS: pair
+//! `gran/hooke/history kn kt γ_n 0 μ 0`). Damping is the viscous normal dashpot only, in
+//! LAMMPS's form `c = m_eff γ_n` (γ_n per unit effective mass, [`Engine::set_contact_dashpot_rate`]);
+//! γ_n is chosen for a normal restitution e of two smallest spheres; no tangential damping, no
+//! local damping. The same Δt, skin (m), step counts and record interval are given to both.
+//!
+//! Known differences of the laws (small in a slow compression, so the p–φ curves must agree):
+//! LAMMPS caps `|f_t|` at μ times the total normal force (damping included), jam at μ times the
+//! elastic one; LAMMPS projects the tangential history onto the tangent plane without keeping
+//! its magnitude; LAMMPS's relative velocity has no affine part (`fix deform remap x` moves the
+//! positions affinely but the contact velocities are the fluctuations only), which in isotropic
+//! compression changes only the dashpot by `c ε̇ |l|`, but in triaxial shear also leaves the
+//! affine tangential motion out of LAMMPS's tangential spring — so only phase (a) is compared
+//! for physics; phase (b) is compared for speed (both numbers are printed).
+//!
+//! Owns: the protocol parameters, the jam side of the runs, the LAMMPS input text, the parser of
+//! LAMMPS's log and the agreement checks. May not touch: the engine's state beyond its public
+//! API; it never runs an external program (the `lammps_compare` example does).
+
+use super::sample::{generate, Packing, Psd};
+use super::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Material density of the sand grains (kg/m³).
+pub const GRAIN_DENSITY_KG_PER_M3: f64 = 2650.0;
+
+/// The protocol's numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompareConfig {
+    /// Number of spheres N.
+    pub n: usize,
+    /// Seed of the sample generation.
+    pub seed: u64,
+    /// Initial solid fraction φ0.
+    pub phi0: f64,
+    /// Normal stiffness k_n (N/m).
+    pub kn_n_per_m: f64,
+    /// Tangential stiffness k_s = LAMMPS k_t (N/m).
+    pub ks_n_per_m: f64,
+    /// Coulomb friction μ.
+    pub friction: f64,
+    /// Normal restitution of two smallest spheres, which fixes γ_n.
+    pub restitution_min_pair: f64,
+    /// Time step as a fraction of `sqrt(m_min / k_n)`.
+    pub dt_fraction: f64,
+    /// Skin as a fraction of the smallest diameter.
+    pub skin_fraction: f64,
+    /// Compression: true strain per step and axis, `ε̇ Δt`.
+    pub compress_strain_per_step: f64,
+    /// Compression stops at the first record with `p̃ = p d50 / k_n` at or above this, once a
+    /// record has been below `unjammed_reduced_pressure` (the start, affinely compressing a
+    /// packing at rest, is an impact whose transient pressure is not a jammed state).
+    pub target_reduced_pressure: f64,
+    /// Below this p̃ a record is unjammed (a flowing granular gas: its pressure is the
+    /// rate-dependent pressure of the flow, ∝ ε̇²).
+    pub unjammed_reduced_pressure: f64,
+    /// The jamming point φ_J is where p̃ first reaches this after the last unjammed record.
+    pub jamming_reduced_pressure: f64,
+    /// Compression gives up after this many steps.
+    pub max_compress_steps: u64,
+    /// Shear: axial true strain per step, `ε̇_zz Δt`.
+    pub shear_strain_per_step: f64,
+    /// Shear: number of steps.
+    pub shear_steps: u64,
+    /// A record (jam: `Engine::record` + observables; LAMMPS: a thermo line) every this many
+    /// steps.
+    pub record_every: u64,
+}
+
+impl CompareConfig {
+    /// The issue's comparison: 10,000 spheres from φ0 = 0.55, μ = 0.25, through jamming to
+    /// p̃ = 1e-4, then 10,000 steps of constant-volume triaxial shear.
+    pub fn full() -> CompareConfig {
+        CompareConfig {
+            n: 10_000,
+            seed: 1,
+            phi0: 0.55,
+            kn_n_per_m: 1.0e5,
+            ks_n_per_m: 0.5e5,
+            friction: 0.25,
+            restitution_min_pair: 0.8,
+            dt_fraction: 0.1,
+            skin_fraction: 0.3,
+            compress_strain_per_step: 1.0e-6,
+            target_reduced_pressure: 1.0e-4,
+            unjammed_reduced_pressure: 1.0e-5,
+            jamming_reduced_pressure: 2.0e-5,
+            max_compress_steps: 200_000,
+            shear_strain_per_step: 1.0e-6,
+            shear_steps: 10_000,
+            record_every: 20,
+        }
+    }
+
+    /// A CI smoke: 1,000 spheres (a cell wide enough for 4 largest diameters when jammed), a
+    /// compression 5 times faster (a dense flow more than a jamming), a fast compression (a few thousand steps) and 500 shear steps.
+    pub fn smoke() -> CompareConfig {
+        CompareConfig {
+            n: 1000,
+            compress_strain_per_step: 5.0e-6,
+            // Ten times faster than the full run: the flow's pressure is 25 times larger.
+            unjammed_reduced_pressure: 5.0e-5,
+            jamming_reduced_pressure: 6.0e-5,
+            max_compress_steps: 20_000,
+            shear_strain_per_step: 5.0e-6,
+            shear_steps: 500,
+            record_every: 10,
+            ..CompareConfig::full()
+        }
+    }
+}
+
+/// Everything both codes are given.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// The initial packing (written to LAMMPS as a data file).
+    pub packing: Packing,
+    /// Mass median diameter d50 of the PSD (m), for `p̃ = p d50 / k_n`.
+    pub d50_m: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Skin (m): jam's `skin_fraction · d_min`, LAMMPS's `neighbor` distance.
+    pub skin_m: f64,
+    /// Dashpot per unit effective mass γ_n (1/s).
+    pub gamma_n_per_s: f64,
+    /// The contact material.
+    pub material: Material,
+    /// The protocol.
+    pub config: CompareConfig,
+}
+
+/// Generates the packing and resolves Δt, the skin and γ_n.
+pub fn setup(config: &CompareConfig, psd: &Psd) -> Result<Setup, EngineError> {
+    let e = |m: String| EngineError::InvalidInput(m);
+    if !(config.restitution_min_pair > 0.0 && config.restitution_min_pair <= 1.0) {
+        return Err(e(format!(
+            "restitution must be in (0, 1], got {}",
+            config.restitution_min_pair
+        )));
+    }
+    if config.record_every == 0 {
+        return Err(e("the record interval must be at least 1 step".into()));
+    }
+    let packing = generate(
+        config.n,
+        psd,
+        GRAIN_DENSITY_KG_PER_M3,
+        config.phi0,
+        config.seed,
+    )
+    .map_err(|x| e(x.to_string()))?;
+    let r_min = packing.radii.iter().cloned().fold(f64::INFINITY, f64::min);
+    let m_min = GRAIN_DENSITY_KG_PER_M3 * 4.0 / 3.0 * std::f64::consts::PI * r_min.powi(3);
+    let kn = config.kn_n_per_m;
+    let dt_s = config.dt_fraction * (m_min / kn).sqrt();
+    // m_eff ẍ + m_eff γ ẋ + k_n x = 0: ζ = γ / 2ω0 and e = exp(−π ζ / sqrt(1 − ζ²)).
+    let ln_e = config.restitution_min_pair.ln();
+    let omega0 = (kn / (0.5 * m_min)).sqrt();
+    let gamma_n_per_s = -2.0 * ln_e * omega0 / (std::f64::consts::PI.powi(2) + ln_e * ln_e).sqrt();
+    Ok(Setup {
+        d50_m: psd.d50_by_mass(),
+        dt_s,
+        skin_m: config.skin_fraction * 2.0 * r_min,
+        gamma_n_per_s,
+        material: Material {
+            kn_n_per_m: kn,
+            ks_n_per_m: config.ks_n_per_m,
+            friction: config.friction,
+        },
+        packing,
+        config: config.clone(),
+    })
+}
+
+/// One record of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Step since the start of the phase's run (LAMMPS: of the whole input).
+    pub step: u64,
+    /// Solid fraction φ.
+    pub phi: f64,
+    /// Mean contact stress p (Pa), compression positive.
+    pub p_pa: f64,
+    /// Deviator `q = σ_zz − (σ_xx + σ_yy)/2` (Pa).
+    pub q_pa: f64,
+}
+
+/// One phase of one run: steps, wall time and the records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    /// Steps run.
+    pub steps: u64,
+    /// Wall time of the steps and records (s).
+    pub wall_s: f64,
+    /// Neighbour-list builds during the phase.
+    pub neighbor_builds: u64,
+    /// The records, the phase's first state included.
+    pub series: Vec<Point>,
+}
+
+impl Phase {
+    /// Particle-steps per second.
+    pub fn rate(&self, n: usize) -> f64 {
+        n as f64 * self.steps as f64 / self.wall_s
+    }
+}
+
+/// The jam side of the protocol with one thread count.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JamRun {
+    /// Threads of the run's rayon pool.
+    pub threads: usize,
+    /// Phase (a).
+    pub compress: Phase,
+    /// Whether the compression reached the target pressure.
+    pub reached_target: bool,
+    /// Phase (b).
+    pub shear: Phase,
+    /// FNV-1a hash of the bits of every final position, velocity and spin: equal hashes
+    /// mean (to hash collisions) bit-identical runs.
+    pub fingerprint: u64,
+}
+
+/// Runs the jam side: compression to the target (or exactly `compress_steps` steps, to repeat
+/// a run), then the shear, in a pool of `threads` threads.
+pub fn run_jam(
+    setup: &Setup,
+    threads: usize,
+    compress_steps: Option<u64>,
+) -> Result<JamRun, EngineError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|x| EngineError::InvalidInput(format!("cannot start {threads} threads: {x}")))?;
+    pool.install(|| run_jam_here(setup, threads, compress_steps))
+}
+
+fn point(e: &Engine) -> Point {
+    let o = e.observables();
+    Point {
+        step: o.step,
+        phi: o.phi,
+        p_pa: o.p_pa,
+        q_pa: o.q_pa,
+    }
+}
+
+fn run_jam_here(
+    setup: &Setup,
+    threads: usize,
+    compress_steps: Option<u64>,
+) -> Result<JamRun, EngineError> {
+    let c = &setup.config;
+    let params = EngineParams {
+        time_step: TimeStep::Fixed(setup.dt_s),
+        damping: Damping::default(),
+        skin_fraction: c.skin_fraction,
+        ..EngineParams::default()
+    };
+    let mut e = Engine::new(&setup.packing, setup.material, params)?;
+    e.set_contact_dashpot_rate(Some(setup.gamma_n_per_s))?;
+    e.set_control(CellControl::isotropic_strain_rate(
+        c.compress_strain_per_step / setup.dt_s,
+    ))?;
+    let p_target = c.target_reduced_pressure * c.kn_n_per_m / setup.d50_m;
+    let p_unjammed = c.unjammed_reduced_pressure * c.kn_n_per_m / setup.d50_m;
+    let mut was_unjammed = false;
+    let mut series = vec![point(&e)];
+    let builds0 = e.neighbor_builds();
+    let mut reached_target = false;
+    let max = compress_steps.unwrap_or(c.max_compress_steps);
+    let t = Instant::now();
+    let mut steps = 0;
+    while steps < max {
+        if let Err(x) = e.step() {
+            if std::env::var_os("JAM_COMPARE_DEBUG").is_some() {
+                for p in &series {
+                    eprintln!(
+                        "{} {} {:e}",
+                        p.step,
+                        p.phi,
+                        p.p_pa * setup.d50_m / c.kn_n_per_m
+                    );
+                }
+            }
+            return Err(x);
+        }
+        steps += 1;
+        if steps % c.record_every == 0 || steps == max {
+            // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
+            let record = e.record();
+            std::hint::black_box(&record);
+            let pt = point(&e);
+            series.push(pt);
+            was_unjammed |= pt.p_pa < p_unjammed;
+            if was_unjammed && pt.p_pa >= p_target {
+                reached_target = true;
+                if compress_steps.is_none() {
+                    break;
+                }
+            }
+        }
+    }
+    let compress = Phase {
+        steps,
+        wall_s: t.elapsed().as_secs_f64(),
+        neighbor_builds: e.neighbor_builds() - builds0,
+        series,
+    };
+    e.set_control(CellControl::constant_volume_triaxial(
+        c.shear_strain_per_step / setup.dt_s,
+    ))?;
+    let builds0 = e.neighbor_builds();
+    let mut series = vec![point(&e)];
+    let t = Instant::now();
+    for k in 1..=c.shear_steps {
+        e.step()?;
+        if k % c.record_every == 0 || k == c.shear_steps {
+            let record = e.record();
+            std::hint::black_box(&record);
+            series.push(point(&e));
+        }
+    }
+    let shear = Phase {
+        steps: c.shear_steps,
+        wall_s: t.elapsed().as_secs_f64(),
+        neighbor_builds: e.neighbor_builds() - builds0,
+        series,
+    };
+    let r = e.record();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in r.positions.iter().chain(&r.velocities).chain(&r.spins) {
+        for x in v.iter() {
+            for b in x.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    Ok(JamRun {
+        threads,
+        compress,
+        reached_target,
+        shear,
+        fingerprint: h,
+    })
+}
+
+/// The LAMMPS input of the same protocol: `compress_steps` steps of compression (the number
+/// jam needed), then the shear. `data_file` is the packing written by
+/// [`super::sample::write_lammps_data`]. Thermo lines are `step φ p p_xx p_yy p_zz` with the
+/// pressure of the pair virial only.
+pub fn lammps_input(setup: &Setup, compress_steps: u64, data_file: &str) -> String {
+    let c = &setup.config;
+    let rate = c.compress_strain_per_step / setup.dt_s;
+    let shear_rate = c.shear_strain_per_step / setup.dt_s;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# jam lammps_compare: N = {}, written by jam::engine::lammps_compare::lammps_input",
+        setup.packing.radii.len()
+    );
+    let _ = write!(
+        s,
+        "units si
+atom_style sphere
+boundary p p p
+comm_modify vel yes
+read_data {data_file}
+pair_style gran/hooke/history {kn:e} {kt:e} {gn:e} 0.0 {mu} 0
+pair_coeff * *
+neighbor {skin:e} bin
+neigh_modify delay 0 every 1 check yes
+fix integrate all nve/sphere
+timestep {dt:e}
+compute pp all pressure NULL pair
+compute rad all property/atom radius
+variable vp atom 4.0/3.0*PI*c_rad^3
+compute vs all reduce sum v_vp
+variable phi equal c_vs/vol
+thermo_style custom step v_phi c_pp c_pp[1] c_pp[2] c_pp[3]
+thermo_modify norm no format float %.12g
+thermo {every}
+print \"jam-compare: phase compress\"
+fix squeeze all deform 1 x trate {mrate:e} y trate {mrate:e} z trate {mrate:e} remap x
+run {compress_steps}
+unfix squeeze
+print \"jam-compare: phase shear\"
+fix shear all deform 1 x volume y volume z trate {mshear:e} remap x
+run {shear_steps}
+",
+        kn = c.kn_n_per_m,
+        kt = c.ks_n_per_m,
+        gn = setup.gamma_n_per_s,
+        mu = c.friction,
+        skin = setup.skin_m,
+        dt = setup.dt_s,
+        every = c.record_every,
+        mrate = -rate,
+        mshear = -shear_rate,
+        shear_steps = c.shear_steps,
+    );
+    s
+}
+
+/// Reads the phases of a LAMMPS log of [`lammps_input`]: thermo lines, `Loop time` and
+/// `Neighbor list builds` of each run, in order (compression, shear).
+pub fn parse_lammps_log(text: &str) -> Result<Vec<Phase>, String> {
+    let mut phases = Vec::new();
+    let mut series: Option<Vec<Point>> = None;
+    let mut current: Option<Phase> = None;
+    for line in text.lines() {
+        let t = line.trim();
+        if t.starts_with("Step ") {
+            series = Some(Vec::new());
+            continue;
+        }
+        if let Some(rest) = t.strip_prefix("Loop time of ") {
+            // "Loop time of T on P procs for S steps with N atoms"
+            let w: Vec<&str> = rest.split_whitespace().collect();
+            let wall_s: f64 = w
+                .first()
+                .and_then(|x| x.parse().ok())
+                .ok_or(format!("cannot read the loop time in `{t}`"))?;
+            let steps: u64 = w
+                .get(5)
+                .and_then(|x| x.parse().ok())
+                .ok_or(format!("cannot read the step count in `{t}`"))?;
+            if let Some(p) = current.take() {
+                phases.push(p);
+            }
+            current = Some(Phase {
+                steps,
+                wall_s,
+                neighbor_builds: 0,
+                series: series.take().unwrap_or_default(),
+            });
+            continue;
+        }
+        if let Some(rest) = t.strip_prefix("Neighbor list builds =") {
+            if let Some(p) = current.as_mut() {
+                p.neighbor_builds = rest.trim().parse().unwrap_or(0);
+            }
+            continue;
+        }
+        if let Some(s) = series.as_mut() {
+            let w: Vec<f64> = t
+                .split_whitespace()
+                .map(|x| x.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .unwrap_or_default();
+            if w.len() == 6 {
+                s.push(Point {
+                    step: w[0] as u64,
+                    phi: w[1],
+                    p_pa: w[2],
+                    q_pa: w[5] - 0.5 * (w[3] + w[4]),
+                });
+            }
+        }
+    }
+    if let Some(p) = current.take() {
+        phases.push(p);
+    }
+    // The first run of the input is the compression: skip a `run 0` if there is one.
+    phases.retain(|p| p.steps > 0);
+    if phases.len() != 2 {
+        return Err(format!(
+            "expected two runs (compression, shear) in the LAMMPS log, found {}",
+            phases.len()
+        ));
+    }
+    Ok(phases)
+}
+
+/// The jamming branch of a compression series: from its last record below `p_unjammed_pa`
+/// on (the whole series if none is below).
+pub fn jamming_branch(series: &[Point], p_unjammed_pa: f64) -> &[Point] {
+    match series.iter().rposition(|x| x.p_pa < p_unjammed_pa) {
+        Some(k) => &series[k..],
+        None => series,
+    }
+}
+
+/// The solid fraction at which the pressure first reaches `p_pa` along a compression series,
+/// interpolated linearly in `ln p` between the two records around it.
+pub fn fraction_at_pressure(series: &[Point], p_pa: f64) -> Option<f64> {
+    let k = series.iter().position(|x| x.p_pa >= p_pa)?;
+    if k == 0 {
+        return Some(series[0].phi);
+    }
+    let (a, b) = (series[k - 1], series[k]);
+    if a.p_pa <= 0.0 {
+        return Some(b.phi);
+    }
+    let w = (p_pa.ln() - a.p_pa.ln()) / (b.p_pa.ln() - a.p_pa.ln());
+    Some(a.phi + w * (b.phi - a.phi))
+}
+
+/// The pressure at solid fraction `phi` along a compression series (φ rising), interpolated
+/// linearly between the records around it.
+pub fn pressure_at_fraction(series: &[Point], phi: f64) -> Option<f64> {
+    let k = series.iter().position(|x| x.phi >= phi)?;
+    if k == 0 {
+        return None;
+    }
+    let (a, b) = (series[k - 1], series[k]);
+    let w = (phi - a.phi) / (b.phi - a.phi);
+    Some(a.p_pa + w * (b.p_pa - a.p_pa))
+}
+
+/// One line of the physics check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Agreement {
+    /// What is compared.
+    pub what: String,
+    /// jam's value.
+    pub jam: f64,
+    /// LAMMPS's value.
+    pub lammps: f64,
+    /// The difference in the check's measure (absolute for φ, relative for p).
+    pub difference: f64,
+    /// The tolerance.
+    pub tolerance: f64,
+}
+
+impl Agreement {
+    /// Whether the difference is within the tolerance.
+    pub fn pass(&self) -> bool {
+        self.difference.abs() <= self.tolerance
+    }
+}
+
+/// Largest allowed difference of the solid fractions at a given pressure.
+pub const PHI_TOLERANCE: f64 = 0.003;
+/// Largest allowed relative difference of the pressures at a given φ in the jammed state.
+pub const PRESSURE_TOLERANCE: f64 = 0.05;
+
+/// Compares the jamming branches ([`jamming_branch`]) of two compression series: φ at the
+/// jamming level (φ_J) and at the target within [`PHI_TOLERANCE`], and p at three distances
+/// `φ − φ_J` (0.3, 0.6 and 0.9 of jam's φ(target) − φ_J) above each code's φ_J within
+/// [`PRESSURE_TOLERANCE`]. A series that never reaches a level fails.
+pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Vec<Agreement> {
+    let c = &setup.config;
+    let mut out = Vec::new();
+    let p_of = |reduced: f64| reduced * c.kn_n_per_m / setup.d50_m;
+    let jam = jamming_branch(jam, p_of(c.unjammed_reduced_pressure));
+    let lammps = jamming_branch(lammps, p_of(c.unjammed_reduced_pressure));
+    // A small tolerance for the last record of a run stopped at the target.
+    let p_j = p_of(c.jamming_reduced_pressure);
+    let p_t = p_of(c.target_reduced_pressure) * 0.999;
+    for (name, p) in [("phi_J", p_j), ("phi at target", p_t)] {
+        let a = fraction_at_pressure(jam, p).unwrap_or(f64::NAN);
+        let b = fraction_at_pressure(lammps, p).unwrap_or(f64::NAN);
+        out.push(Agreement {
+            what: format!("{name} (p d50/kn = {:.1e})", p * setup.d50_m / c.kn_n_per_m),
+            jam: a,
+            lammps: b,
+            difference: if (a - b).is_nan() {
+                f64::INFINITY
+            } else {
+                a - b
+            },
+            tolerance: PHI_TOLERANCE,
+        });
+    }
+    // The jammed branch is narrow (p̃ = 1e-4 lies a few 1e-4 in φ above jamming), so a shift of
+    // the jamming point by a few 1e-4 — well within the statistics of one packing — changes p at a
+    // fixed φ by tens of percent. The pressures are therefore compared at the same distance
+    // φ − φ_J above each code's own jamming point.
+    let j0 = fraction_at_pressure(jam, p_j).unwrap_or(f64::NAN);
+    let l0 = fraction_at_pressure(lammps, p_j).unwrap_or(f64::NAN);
+    let j1 = fraction_at_pressure(jam, p_t).unwrap_or(f64::NAN);
+    for k in [1.0, 2.0, 3.0] {
+        let dphi = 0.3 * k * (j1 - j0);
+        let a = pressure_at_fraction(jam, j0 + dphi).unwrap_or(f64::NAN);
+        let b = pressure_at_fraction(lammps, l0 + dphi).unwrap_or(f64::NAN);
+        let d = (a - b) / (0.5 * (a + b));
+        out.push(Agreement {
+            what: format!("p (Pa) at phi - phi_J = {dphi:.3e}"),
+            jam: a,
+            lammps: b,
+            difference: if d.is_nan() { f64::INFINITY } else { d },
+            tolerance: PRESSURE_TOLERANCE,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(step: u64, phi: f64, p_pa: f64) -> Point {
+        Point {
+            step,
+            phi,
+            p_pa,
+            q_pa: 0.0,
+        }
+    }
+
+    #[test]
+    fn fraction_at_pressure_interpolates_in_log_p() {
+        let s = [pt(0, 0.60, 0.0), pt(1, 0.62, 10.0), pt(2, 0.63, 1000.0)];
+        // ln 100 is halfway between ln 10 and ln 1000.
+        assert!((fraction_at_pressure(&s, 100.0).unwrap() - 0.625).abs() < 1e-12);
+        // From a zero pressure the first record above is taken.
+        assert_eq!(fraction_at_pressure(&s, 5.0), Some(0.62));
+        assert_eq!(fraction_at_pressure(&s, 2000.0), None);
+        assert!((pressure_at_fraction(&s, 0.625).unwrap() - 505.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn lammps_log_phases_are_read_with_their_thermo_lines() {
+        let log = "LAMMPS (29 Sep 2021)
+Step v_phi c_pp c_pp[1] c_pp[2] c_pp[3] 
+       0   0.55 0 0 0 0 
+Loop time of 0.001 on 1 procs for 0 steps with 2 atoms
+jam-compare: phase compress
+   Step v_phi c_pp c_pp[1] c_pp[2] c_pp[3] 
+       0   0.55 0 0 0 0 
+     100   0.56 2 1 2 3 
+Loop time of 1.5 on 1 procs for 100 steps with 2 atoms
+Neighbor list builds = 7
+jam-compare: phase shear
+Step v_phi c_pp c_pp[1] c_pp[2] c_pp[3]
+     100   0.56 2 1 2 3
+     150   0.56 3 2 2 5
+Loop time of 0.5 on 1 procs for 50 steps with 2 atoms
+Neighbor list builds = 2
+";
+        let p = parse_lammps_log(log).unwrap();
+        assert_eq!(p.len(), 2);
+        assert_eq!(
+            (p[0].steps, p[0].wall_s, p[0].neighbor_builds),
+            (100, 1.5, 7)
+        );
+        assert_eq!(p[0].series.len(), 2);
+        // q = p_zz − (p_xx + p_yy)/2 = 3 − 1.5.
+        assert_eq!(p[0].series[1].q_pa, 1.5);
+        assert_eq!(p[1].series[1], pt(150, 0.56, 3.0).with_q(3.0));
+        assert!(parse_lammps_log("Step v_phi\n").is_err());
+    }
+
+    impl Point {
+        fn with_q(mut self, q: f64) -> Point {
+            self.q_pa = q;
+            self
+        }
+    }
+}

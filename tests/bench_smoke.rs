@@ -1,0 +1,68 @@
+//! Smoke of the side-by-side harness (`bench/lammps-compare.sh --smoke`, jam side only): the
+//! protocol runs, its physics is sane and 1 and 2 threads give the same bits.
+
+use jam::engine::lammps_compare::{lammps_input, run_jam, setup, CompareConfig};
+use jam::engine::sample::Psd;
+
+#[test]
+fn smoke_protocol_is_sane_and_independent_of_the_thread_count() {
+    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/data/toyoura_psd.csv"
+    )))
+    .unwrap();
+    let cfg = CompareConfig::smoke();
+    let s = setup(&cfg, &psd).unwrap();
+    let a = run_jam(&s, 1, None).unwrap();
+    assert!(
+        a.reached_target,
+        "no jamming within {} steps",
+        cfg.max_compress_steps
+    );
+    let b = run_jam(&s, 2, Some(a.compress.steps)).unwrap();
+    assert_eq!(a.fingerprint, b.fingerprint, "1 and 2 threads differ");
+    assert_eq!(a.compress.series, b.compress.series);
+    assert_eq!(a.shear.series, b.shear.series);
+
+    // Compression: V shrinks by (1 − ε̇Δt)³ per step exactly, so φ = φ0 (1 − ε̇Δt)^(−3S).
+    let first = a.compress.series[0];
+    let end = *a.compress.series.last().unwrap();
+    let expected = first.phi * (1.0 - cfg.compress_strain_per_step).powi(-3 * end.step as i32);
+    assert!(
+        (end.phi / expected - 1.0).abs() < 1e-12,
+        "{} vs {expected}",
+        end.phi
+    );
+    let p_target = cfg.target_reduced_pressure * cfg.kn_n_per_m / s.d50_m;
+    assert!(
+        end.p_pa >= p_target && end.p_pa < 3.0 * p_target,
+        "p = {}",
+        end.p_pa
+    );
+    // The stop came after an unjammed record (the flow), not in the start's impact.
+    let p_unjammed = cfg.unjammed_reduced_pressure * cfg.kn_n_per_m / s.d50_m;
+    assert!(a.compress.series.iter().any(|x| x.p_pa < p_unjammed));
+
+    // Constant-volume triaxial: φ stays put to round-off while zz is compressed, so the
+    // deviator q = σ_zz − (σ_xx + σ_yy)/2 becomes positive (σ_zz the largest stress).
+    for x in &a.shear.series {
+        assert!(
+            (x.phi / end.phi - 1.0).abs() < 1e-12,
+            "phi drifted to {}",
+            x.phi
+        );
+    }
+    let last = a.shear.series.last().unwrap();
+    assert!(
+        last.q_pa > 0.0 && last.p_pa > 0.0,
+        "p = {}, q = {}",
+        last.p_pa,
+        last.q_pa
+    );
+
+    // The LAMMPS input repeats jam's step counts and time step.
+    let input = lammps_input(&s, a.compress.steps, "packing.data");
+    assert!(input.contains(&format!("run {}\n", a.compress.steps)));
+    assert!(input.contains(&format!("run {}\n", cfg.shear_steps)));
+    assert!(input.contains(&format!("timestep {:e}\n", s.dt_s)));
+}

@@ -1,11 +1,11 @@
 //! A fixed workload for instruction-count profiling of the step (`valgrind --tool=callgrind`):
-//! N Toyoura spheres generated at φ0 = 0.62, compressed isotropically (contacts loaded), S steps
+//! N Toyoura spheres generated at φ0 = 0.62 (cached in target/step_profile_N.data), compressed isotropically (contacts loaded), S steps
 //! in one thread, with a record every 100 steps.
 //!
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
 //!  target/release/examples/step_profile [N] [S]`
 
-use jam::engine::sample::{generate, Psd};
+use jam::engine::sample::{generate, read_lammps_data, write_lammps_data, Psd};
 use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -16,7 +16,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         env!("CARGO_MANIFEST_DIR"),
         "/experiments/data/toyoura_psd.csv"
     )))?;
-    let packing = generate(n, &psd, 2650.0, 0.62, 2)?;
+    // Generated once, then read back (so that a profile of the steps is not one of the
+    // generator).
+    let cache = std::path::PathBuf::from(format!(
+        "{}/target/step_profile_{n}.data",
+        env!("CARGO_MANIFEST_DIR")
+    ));
+    let packing = match read_lammps_data(&cache) {
+        Ok(p) => p,
+        Err(_) => {
+            let p = generate(n, &psd, 2650.0, 0.62, 2)?;
+            write_lammps_data(&p, &cache)?;
+            p
+        }
+    };
     let material = Material {
         kn_n_per_m: 1e5,
         ks_n_per_m: 0.5e5,

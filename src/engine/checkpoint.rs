@@ -355,7 +355,7 @@ impl Engine {
         let nc = r.len(None)?;
         let mut store = ContactStore::default();
         for _ in 0..nc {
-            let c = Contact {
+            let mut c = Contact {
                 i: r.u()? as u32,
                 j: r.u()? as u32,
                 image: r.img()?,
@@ -365,7 +365,9 @@ impl Engine {
                 branch: r.v()?,
                 overlap_m: r.f()?,
                 sliding: r.b()?,
+                ..Contact::default()
             };
+            c.refresh_derived();
             if c.i >= c.j || c.j as usize >= n {
                 return Err(EngineError::Checkpoint(format!(
                     "contact ({}, {}) out of range for {n} particles",

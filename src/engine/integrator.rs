@@ -18,9 +18,30 @@ use rayon::prelude::*;
 /// Below this many particles per task rayon keeps the work serial; results are the same.
 const MIN_LEN: usize = 1024;
 
-/// First half kick and drift.
-pub fn kick_drift(p: &mut Particles, h_inv: &Matrix, dt_s: f64) {
+/// What the drift reports for the neighbour list and the stability check.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drift {
+    /// Largest `|H' s − H_b s_b|` over the particles (m): the displacement since the last
+    /// neighbour build, with `H'` the cell after this step's deformation. Infinite when the
+    /// reference state does not match the particles.
+    pub max_displacement_m: f64,
+    /// Every new s is finite.
+    pub finite: bool,
+}
+
+/// First half kick and drift. Also measures, in the same pass, each particle's displacement
+/// since the last neighbour build (`h_next` the cell after this step's deformation, `s_ref`
+/// and `h_ref` the state of the build), reduced by a maximum (exact in any order).
+pub fn kick_drift(
+    p: &mut Particles,
+    h_inv: &Matrix,
+    dt_s: f64,
+    h_next: &Matrix,
+    s_ref: &[Vector],
+    h_ref: &Matrix,
+) -> Drift {
     let half = 0.5 * dt_s;
+    let with_ref = s_ref.len() == p.len();
     let Particles {
         s,
         v,
@@ -32,29 +53,46 @@ pub fn kick_drift(p: &mut Particles, h_inv: &Matrix, dt_s: f64) {
         u_nonaffine,
         ..
     } = p;
-    s.par_iter_mut()
+    let (max_displacement_m, finite) = s
+        .par_iter_mut()
         .zip(v.par_iter_mut())
         .zip(w.par_iter_mut())
         .zip(u_nonaffine.par_iter_mut())
         .enumerate()
         .with_min_len(MIN_LEN)
-        .for_each(|(k, (((s, v), w), u))| {
+        .map(|(k, (((s, v), w), u))| {
             *v += f[k] * (inv_m[k] * half);
             *w += t[k] * (inv_i[k] * half);
             *s += h_inv * (*v * dt_s);
             *u += *v * dt_s;
-        });
+            let d = if with_ref {
+                (h_next * *s - h_ref * s_ref[k]).norm()
+            } else {
+                0.0
+            };
+            (d, s.iter().all(|x| x.is_finite()))
+        })
+        .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
+    Drift {
+        max_displacement_m: if with_ref {
+            max_displacement_m
+        } else {
+            f64::INFINITY
+        },
+        finite,
+    }
 }
 
 /// Assembles each particle's force and torque from its contacts (ascending contact order),
-/// applies damping and drag, then does the second half kick.
+/// applies damping and drag, then does the second half kick. Returns whether every new force
+/// and velocity is finite.
 pub fn assemble_and_kick(
     p: &mut Particles,
     store: &ContactStore,
     damping: &Damping,
     kn_n_per_m: f64,
     dt_s: f64,
-) {
+) -> bool {
     let half = 0.5 * dt_s;
     let Particles {
         v,
@@ -78,7 +116,7 @@ pub fn assemble_and_kick(
         .zip(f_contact.par_iter_mut())
         .enumerate()
         .with_min_len(MIN_LEN)
-        .for_each(|(k, ((((v, w), f), t), fc))| {
+        .map(|(k, ((((v, w), f), t), fc))| {
             let mut fe = Vector::zeros();
             let mut fv = Vector::zeros();
             let mut tq = Vector::zeros();
@@ -87,21 +125,16 @@ pub fn assemble_and_kick(
                 if !c.touching() {
                     continue;
                 }
-                let d = c.branch.norm();
-                let n = c.branch / d;
-                let el = n * c.fn_elastic + c.ft;
                 // Torque of the tangential force at the contact point, lever r along ±n̂:
                 // on i: (r_i n̂) × (−f_t), on j: (−r_j n̂) × f_t; both −r (n̂ × f_t).
-                let nxft = n.cross(&c.ft);
                 if e & 1 == 1 {
-                    fe += el;
+                    fe += c.f_elastic;
                     fv += c.f_viscous;
-                    tq -= nxft * r[k];
                 } else {
-                    fe -= el;
+                    fe -= c.f_elastic;
                     fv -= c.f_viscous;
-                    tq -= nxft * r[k];
                 }
+                tq -= c.n_cross_ft * r[k];
             }
             *fc = fe;
             let mut ft = damping::local(fe + fv, *v, damping.local_alpha);
@@ -115,5 +148,7 @@ pub fn assemble_and_kick(
             *t = tt;
             *v += ft * (inv_m[k] * half);
             *w += tt * (inv_i[k] * half);
-        });
+            v.iter().all(|x| x.is_finite()) && f.iter().all(|x| x.is_finite())
+        })
+        .reduce(|| true, |a, b| a && b)
 }

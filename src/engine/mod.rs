@@ -217,31 +217,59 @@ impl Engine {
     /// One time step, as a list of phases (velocity Verlet around the force evaluation).
     pub fn step(&mut self) -> Result<(), EngineError> {
         let dt = self.dt_s;
+        // The cell after this step's deformation, with the rate the servos chose:
+        // H ← (I + Δt L) H (the drift measures displacements against it).
+        let mut next = self.cell.clone();
+        next.deform(self.deformation.factors, self.deformation.l_xz_per_s, dt);
         // Integrate (first half): kick with the last forces, drift s by H⁻¹ v' Δt.
-        integrator::kick_drift(&mut self.particles, &self.cell.inverse(), dt);
-        // Deform the cell with the rate the servos chose: H ← (I + Δt L) H.
-        self.cell
-            .deform(self.deformation.factors, self.deformation.l_xz_per_s, dt);
+        let drift = integrator::kick_drift(
+            &mut self.particles,
+            &self.cell.inverse(),
+            dt,
+            &next.h,
+            &self.neighbors.s_ref,
+            &self.neighbors.h_ref,
+        );
+        // Deform the cell.
+        self.cell = next;
         self.cell.check_size(self.neighbors.d_max_m)?;
         // Neighbours: rebuild the Verlet list if a pair may have come within reach.
-        self.neighbors
-            .update(&mut self.particles, &self.cell, &mut self.store)?;
+        self.neighbors.update_after_drift(
+            drift.max_displacement_m,
+            &mut self.particles,
+            &self.cell,
+            &mut self.store,
+        )?;
         // Contact forces, in parallel into the store, reductions in fixed order.
         self.compute_contact_forces();
         // Integrate (second half): per-particle sums in fixed order, damping, kick.
-        integrator::assemble_and_kick(
+        let finite = integrator::assemble_and_kick(
             &mut self.particles,
             &self.store,
             &self.params.damping,
             self.material.kn_n_per_m,
             dt,
-        );
+        ) && drift.finite;
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
         self.choose_deformation();
         // Checks.
-        stability::check(&self.particles, self.sums.max_overlap_ratio, self.step)
+        stability::check(finite, self.sums.max_overlap_ratio, self.step)
+    }
+
+    /// Benchmark hook (`benches/engine.rs`): one contact force pass on the current state,
+    /// without integrating. It advances the tangential histories as a step would.
+    #[doc(hidden)]
+    pub fn bench_force_pass(&mut self) {
+        self.compute_contact_forces();
+    }
+
+    /// Benchmark hook (`benches/engine.rs`): one neighbour-list build on the current state.
+    #[doc(hidden)]
+    pub fn bench_neighbor_rebuild(&mut self) -> Result<(), EngineError> {
+        self.neighbors
+            .rebuild(&mut self.particles, &self.cell, &mut self.store)
     }
 
     /// Runs `n` steps, stopping at the first error.

@@ -73,6 +73,25 @@ impl Neighbors {
         2.0 * max_disp + image_term > self.skin_m
     }
 
+    /// Rebuilds the list if `2 max_displacement_m + Σ_c |ΔH e_c|` exceeds the skin (the
+    /// largest displacement since the build measured by the drift,
+    /// [`super::integrator::Drift`]); returns whether it did.
+    pub fn update_after_drift(
+        &mut self,
+        max_displacement_m: f64,
+        p: &mut Particles,
+        cell: &Cell,
+        store: &mut ContactStore,
+    ) -> Result<bool, EngineError> {
+        let dh = cell.h - self.h_ref;
+        let image_term: f64 = (0..3).map(|c| dh.column(c).norm()).sum();
+        if self.s_ref.len() == p.len() && 2.0 * max_displacement_m + image_term <= self.skin_m {
+            return Ok(false);
+        }
+        self.rebuild(p, cell, store)?;
+        Ok(true)
+    }
+
     /// Rebuilds the list if needed; returns whether it did.
     pub fn update(
         &mut self,

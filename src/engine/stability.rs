@@ -5,24 +5,14 @@
 //! Owns: the thresholds and the messages. May not touch: the state (read only).
 
 use super::error::EngineError;
-use super::particles::Particles;
-use rayon::prelude::*;
 
 /// Largest allowed overlap as a fraction of the smaller radius of the contact.
 pub const MAX_OVERLAP_RATIO: f64 = 0.05;
 
-/// Checks the state; `max_overlap_ratio` is the largest `δ / min(r_i, r_j)` of the step.
-pub fn check(p: &Particles, max_overlap_ratio: f64, step: u64) -> Result<(), EngineError> {
-    let finite =
-        p.s.par_iter()
-            .zip(p.v.par_iter())
-            .zip(p.f.par_iter())
-            .with_min_len(4096)
-            .all(|((s, v), f)| {
-                s.iter().all(|x| x.is_finite())
-                    && v.iter().all(|x| x.is_finite())
-                    && f.iter().all(|x| x.is_finite())
-            });
+/// Checks the state; `finite` says whether every position, velocity and force of the step is
+/// finite (the integrator's passes report it), `max_overlap_ratio` is the largest
+/// `δ / min(r_i, r_j)` of the step.
+pub fn check(finite: bool, max_overlap_ratio: f64, step: u64) -> Result<(), EngineError> {
     if !finite {
         return Err(EngineError::Unstable {
             cause: format!("a position, velocity or force is NaN or infinite at step {step}"),

@@ -72,7 +72,9 @@ impl LinearSpring {
         if mag > limit {
             ft = if mag > 0.0 { ft * (limit / mag) } else { ft };
         }
-        let sliding = ft.norm() >= (1.0 - SLIDING_TOLERANCE) * limit;
+        // A capped force has |f_t| = limit to round-off (far inside the tolerance), so the
+        // magnitude before the cap decides.
+        let sliding = mag >= (1.0 - SLIDING_TOLERANCE) * limit;
         ContactForce {
             fn_elastic,
             ft,

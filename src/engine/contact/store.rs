@@ -42,6 +42,12 @@ pub struct Contact {
     pub overlap_m: f64,
     /// On the Coulomb limit.
     pub sliding: bool,
+    /// Elastic force on j `f_n n̂ + f_t` (N), 0 if not touching: computed once by the force
+    /// pass so that the per-particle assembly needs no square root.
+    pub f_elastic: Vector,
+    /// `n̂ × f_t` (N), 0 if not touching: the torque of the tangential force is `−r (n̂ × f_t)`
+    /// on both particles.
+    pub n_cross_ft: Vector,
 }
 
 impl Contact {
@@ -49,6 +55,20 @@ impl Contact {
     #[inline]
     pub fn touching(&self) -> bool {
         self.overlap_m > 0.0
+    }
+
+    /// Recomputes [`Contact::f_elastic`] and [`Contact::n_cross_ft`] from the branch vector and
+    /// the forces, exactly as the force pass does (e.g. after reading a checkpoint).
+    pub fn refresh_derived(&mut self) {
+        let d = self.branch.norm();
+        if self.touching() && d > 0.0 {
+            let n = self.branch / d;
+            self.f_elastic = n * self.fn_elastic + self.ft;
+            self.n_cross_ft = n.cross(&self.ft);
+        } else {
+            self.f_elastic = Vector::zeros();
+            self.n_cross_ft = Vector::zeros();
+        }
     }
 
     /// Elastic force on j (N): `f_n n̂ + f_t`.
@@ -156,6 +176,8 @@ impl ContactStore {
                 c.branch = o.branch;
                 c.overlap_m = o.overlap_m;
                 c.sliding = o.sliding;
+                c.f_elastic = o.f_elastic;
+                c.n_cross_ft = o.n_cross_ft;
             }
             scratch.push(c);
         }
@@ -197,8 +219,9 @@ impl ContactStore {
             .par_chunks_mut(CHUNK)
             .map(|chunk| {
                 let mut sums = ContactSums::default();
+                let view = View::new(p);
                 for c in chunk.iter_mut() {
-                    evaluate(c, inp, p, &mut sums);
+                    evaluate(c, inp, &view, &mut sums);
                 }
                 sums
             })
@@ -216,10 +239,43 @@ impl ContactStore {
     }
 }
 
+/// The particle attributes the force pass reads, as slices of one common length n, so that
+/// one index check per contact covers all of them.
+struct View<'a> {
+    s: &'a [Vector],
+    v: &'a [Vector],
+    w: &'a [Vector],
+    r: &'a [f64],
+    m: &'a [f64],
+}
+
+impl<'a> View<'a> {
+    fn new(p: &'a Particles) -> View<'a> {
+        let n = p.len();
+        View {
+            s: &p.s[..n],
+            v: &p.v[..n],
+            w: &p.w[..n],
+            r: &p.r[..n],
+            m: &p.m[..n],
+        }
+    }
+}
+
 /// One contact: geometry, relative velocity (with the affine part `L l`), the law, the sums.
 #[inline]
-fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, p: &Particles, sums: &mut ContactSums) {
+fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, view: &View<'_>, sums: &mut ContactSums) {
     let (i, j) = (c.i as usize, c.j as usize);
+    let n = view.r.len();
+    // The store holds i < j < n (merge); one check, and the slices below have length n.
+    assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
+    let p = View {
+        s: &view.s[..n],
+        v: &view.v[..n],
+        w: &view.w[..n],
+        r: &view.r[..n],
+        m: &view.m[..n],
+    };
     let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
     let l = inp.h * (p.s[j] + img - p.s[i]);
     let dist = l.norm();
@@ -232,6 +288,8 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, p: &Particles, sums: &mut Co
         c.fn_elastic = 0.0;
         c.f_viscous = Vector::zeros();
         c.sliding = false;
+        c.f_elastic = Vector::zeros();
+        c.n_cross_ft = Vector::zeros();
         return;
     }
     let n = l / dist;
@@ -249,6 +307,8 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, p: &Particles, sums: &mut Co
     c.f_viscous = f.f_viscous;
     c.sliding = f.sliding;
     let fe = n * f.fn_elastic + f.ft;
+    c.f_elastic = fe;
+    c.n_cross_ft = n.cross(&f.ft);
     sums.fl += fe * l.transpose();
     sums.e_pot_j += f.fn_elastic * f.fn_elastic / (2.0 * inp.law.kn_n_per_m);
     if inp.law.ks_n_per_m > 0.0 {

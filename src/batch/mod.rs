@@ -199,6 +199,36 @@ pub fn execute_plan_with(
     progress: &dyn Progress,
     stop: &AtomicBool,
 ) -> Vec<(PlannedRun, Outcome)> {
+    execute_plan_with_threads(plan, opts, 0, progress, stop)
+}
+
+/// Threads of one run's engine (`jam run --threads N`): `requested` when > 0, else
+/// `RAYON_NUM_THREADS` when set, else the cores that the runs in flight leave free,
+/// `max(1, cores / in_flight)`.
+pub fn run_threads(requested: usize, in_flight: usize) -> usize {
+    if requested > 0 {
+        return requested;
+    }
+    if let Some(n) = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+    {
+        return n;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (cores / in_flight.max(1)).max(1)
+}
+
+/// [`execute_plan_with`] with `threads` threads per run (0: [`run_threads`]'s default). Each
+/// run's engine gets its own pool of that many threads; results do not depend on it.
+pub fn execute_plan_with_threads(
+    plan: &[PlannedRun],
+    opts: &BatchOptions,
+    threads: usize,
+    progress: &dyn Progress,
+    stop: &AtomicBool,
+) -> Vec<(PlannedRun, Outcome)> {
     progress.batch_started(plan.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs)
@@ -213,11 +243,26 @@ pub fn execute_plan_with(
             .filter(|(_, o)| matches!(o, Outcome::Failed(_)))
             .map(|(r, _)| (r.experiment.clone(), r.run.id.clone()))
             .collect();
+        let jobs = pool.as_ref().map_or(1, |p| p.current_num_threads());
+        let per_run = run_threads(threads, jobs.min(this.len()));
         let work = || -> Vec<(PlannedRun, Outcome)> {
             this.par_iter()
                 .map(|r| {
                     let key = format!("{}/{}", r.experiment, r.run.id);
-                    let outcome = one_run(r, opts, &failed_producers, progress, stop, &key);
+                    let go = || one_run(r, opts, &failed_producers, progress, stop, &key);
+                    // The run's own pool, entered from a plain thread: a worker of the batch
+                    // pool that called `install` itself would take further runs while it waits,
+                    // and more runs than `--jobs` would be in flight.
+                    let outcome = std::thread::scope(|sc| {
+                        sc.spawn(|| {
+                            match rayon::ThreadPoolBuilder::new().num_threads(per_run).build() {
+                                Ok(p) => p.install(go),
+                                Err(_) => go(),
+                            }
+                        })
+                        .join()
+                    })
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
                     progress.run_finished(&key, &outcome.describe());
                     ((*r).clone(), outcome)
                 })

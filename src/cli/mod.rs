@@ -57,6 +57,10 @@ enum Command {
         /// Runs at once (default: the number of cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Threads of each run's engine (default: RAYON_NUM_THREADS, else the cores the
+        /// runs in flight leave free). Results do not depend on it.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
         /// Override a value: --set friction=0.1.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
@@ -111,11 +115,12 @@ pub fn main() -> ExitCode {
             files,
             out,
             jobs,
+            threads,
             set,
             sweep,
             force,
             dry_run,
-        } => run(&files, out, jobs, &set, &sweep, force, dry_run),
+        } => run(&files, out, jobs, threads, &set, &sweep, force, dry_run),
         Command::Status {
             dir,
             files,
@@ -182,17 +187,19 @@ fn figures(paths: &[PathBuf], out: Option<&std::path::Path>) -> ExitCode {
 }
 
 /// `jam run`: plans, runs, summarises; exit 0 iff every run completed.
+#[allow(clippy::too_many_arguments)]
 fn run(
     files: &[PathBuf],
     out: PathBuf,
     jobs: usize,
+    threads: usize,
     set: &[String],
     sweep: &[String],
     force: bool,
     dry_run: bool,
 ) -> ExitCode {
     use crate::batch::progress::{Bars, NoProgress, Progress};
-    use crate::batch::{execute_plan_with, plan, summarise, BatchOptions, Outcome};
+    use crate::batch::{execute_plan_with_threads, plan, summarise, BatchOptions, Outcome};
     use std::io::IsTerminal;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
@@ -264,7 +271,7 @@ fn run(
         jobs,
         echo: !terminal,
     };
-    let results = execute_plan_with(&planned, &opts, progress, &stop);
+    let results = execute_plan_with_threads(&planned, &opts, threads, progress, &stop);
     let mut experiments: Vec<String> = results.iter().map(|(r, _)| r.experiment.clone()).collect();
     experiments.dedup();
     for exp in &experiments {

@@ -402,7 +402,9 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     let q = svg("q_eps_a");
     for text in [
         "axial strain of the stage ε_a (%)",
-        "deviator stress q (kPa)",
+        "q, p (kPa)",
+        "q, stage 2",
+        "p, stage 2",
     ] {
         assert!(q.contains(text), "q_eps_a.svg lacks `{text}`");
     }

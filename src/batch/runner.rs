@@ -427,7 +427,7 @@ impl<'a> Runner<'a> {
                 last_coord = coord;
                 last_record_step = steps_stage;
                 watch.push(row.p);
-                let row_hits = self.row_atoms(&stop, &row, &watch);
+                let row_hits = self.row_atoms(&stop, &mut reach_sign, &row, &watch);
                 prev = Some((rec, row));
                 if fired.is_none() {
                     fired = row_hits;
@@ -579,12 +579,33 @@ impl<'a> Runner<'a> {
         Ok((rec, row))
     }
 
-    /// Stop atoms that need a record's row (any series column, jammed, unjammed).
-    fn row_atoms(&self, stop: &[StopAtom], row: &SeriesRow, watch: &JamWatch) -> Option<String> {
-        for atom in stop {
+    /// Stop atoms that need a record's row (any series column, jammed, unjammed). A Reach
+    /// (`=`) on a column the engine does not give every step (`coord_star = 4`) is reached
+    /// when the column's value at a record is on the other side of the target from its first
+    /// recorded value, or equal to it; `reach_sign` holds that first side (the per-step atoms
+    /// never touch these entries).
+    fn row_atoms(
+        &self,
+        stop: &[StopAtom],
+        reach_sign: &mut [Option<f64>],
+        row: &SeriesRow,
+        watch: &JamWatch,
+    ) -> Option<String> {
+        for (k, atom) in stop.iter().enumerate() {
             match atom {
                 StopAtom::Jammed if watch.jammed() => return Some(atom.to_string()),
                 StopAtom::Unjammed if watch.unjammed() => return Some(atom.to_string()),
+                StopAtom::Reach { quantity, value } if !evaluated_each_step(quantity) => {
+                    let Some(v) = row_value(row, quantity) else {
+                        continue;
+                    };
+                    let s = (v - value).signum();
+                    match reach_sign[k] {
+                        None => reach_sign[k] = Some(s),
+                        Some(s0) if s != s0 || v == *value => return Some(atom.to_string()),
+                        _ => {}
+                    }
+                }
                 StopAtom::Compare {
                     quantity,
                     op,
@@ -755,6 +776,13 @@ impl JamWatch {
     fn unjammed(&self) -> bool {
         self.below >= self.persist
     }
+}
+
+/// Whether `Runner::quantity` gives this quantity from the engine (the cheap ones and the
+/// contact count's `coord_cr`): a Reach atom on it is checked every step, any other waits for
+/// a record's row.
+fn evaluated_each_step(name: &str) -> bool {
+    is_cheap(name) || name == "coord_cr"
 }
 
 /// Quantities the runner evaluates every step from the engine (the rest wait for a record).

@@ -70,6 +70,12 @@ enum Command {
         #[arg(long)]
         dry_run: bool,
     },
+    /// The paper's Table 3 from a results folder holding the group experiments (g1… to g5…):
+    /// printed as Markdown and written to DIR/table3.md and DIR/table3.csv.
+    Table {
+        /// Results folder (or one group's experiment folder).
+        dir: PathBuf,
+    },
     /// List the runs under a results folder as done / failed / incomplete; with .jam files,
     /// also which planned runs are missing and why a run would rerun (exit 0).
     Status {
@@ -107,6 +113,7 @@ pub fn main() -> ExitCode {
             sweep,
         } => check(&files, json, &set, &sweep),
         Command::Figures { paths, out } => figures(&paths, out.as_deref()),
+        Command::Table { dir } => table(&dir),
         Command::Run {
             files,
             out,
@@ -374,5 +381,23 @@ fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String]) -> Exi
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
+    }
+}
+
+/// `jam table DIR`: Table 3 regenerated (see [`crate::output::table3`]).
+fn table(dir: &std::path::Path) -> ExitCode {
+    let built = crate::output::table3::Table3::read(dir);
+    match built.and_then(|t| t.write(dir).map(|paths| (t, paths))) {
+        Ok((t, paths)) => {
+            println!("{}", t.to_markdown());
+            for p in paths {
+                eprintln!("wrote {}", p.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
     }
 }

@@ -295,7 +295,13 @@ fn draw_panel<DB: DrawingBackend>(
             } else if curve.dashed {
                 chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 14, 8, style))?;
             } else {
-                chart.draw_series(LineSeries::new(seg.iter().copied(), style))?;
+                // One path per pair of points: a 3 px polyline through a noisy signal (a
+                // percolation index jumping between 0.2 and 1 from record to record) gets miter
+                // joins that spike far outside the panel; separate segments have no joins.
+                chart.draw_series(
+                    seg.windows(2)
+                        .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                )?;
             }
         }
     }

@@ -431,8 +431,9 @@ pub fn percolation(
     Ok(Some(Figure { stem, panels }))
 }
 
-/// (f) Deviator stress q (kPa) of the triaxial and cyclic stages against ε_a of the stage (%),
-/// or of the cyclic stages against the cycle count — paper Figs 15, 18, 19, 22, 24, 25.
+/// (f) Deviator stress q (kPa, solid) and mean stress p (kPa, dashed) of the triaxial and
+/// cyclic stages against ε_a of the stage (%), or of the cyclic stages against the cycle count
+/// — paper Figs 15, 18, 19, 22, 24, 25.
 pub fn deviator(
     run: &Run,
     c: Coordinate,
@@ -459,18 +460,41 @@ pub fn deviator(
         skipped(run, &stem, "q", notes);
         return Ok(None);
     };
-    let curves = per_stage_curves(&stages, x, c.column_scale(), q, KPA_PER_PA);
+    let mut curves: Vec<Curve> = per_stage_curves(&stages, x, c.column_scale(), q, KPA_PER_PA)
+        .into_iter()
+        .map(|mut k| {
+            k.label = format!("q, {}", k.label);
+            k
+        })
+        .collect();
     if curves.iter().all(Curve::is_empty) {
         skipped(run, &stem, "q", notes);
         return Ok(None);
+    }
+    // The mean stress beside q, dashed in the stage's colour, as the paper's stress–strain
+    // figures draw both (Figs 15, 22).
+    match run.series.numbers("p")? {
+        Some(p) => curves.extend(
+            per_stage_curves(&stages, x, c.column_scale(), p, KPA_PER_PA)
+                .into_iter()
+                .map(|mut k| {
+                    k.label = format!("p, {}", k.label);
+                    k.dashed = true;
+                    k
+                }),
+        ),
+        None => notes.push(format!(
+            "{}: {stem}: column `p` missing; its curve is left out",
+            run.dir.display()
+        )),
     }
     let wanted = |d: &str| matches!(d, "q_peak" | "yield_stress" | "w2_macro");
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Deviator stress q (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
+            title: "Stress–strain: q and p (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
             x_label: c.axis_label().to_string(),
-            y_label: "deviator stress q (kPa)".to_string(),
+            y_label: "q, p (kPa)".to_string(),
             markers: markers(run, c, &stages, &wanted),
             curves,
             zero_line: true,

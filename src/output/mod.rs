@@ -20,6 +20,7 @@ pub mod parquet_io;
 pub mod sample;
 pub mod series;
 pub mod summary;
+pub mod table3;
 pub mod transitions;
 
 pub use error::OutputError;

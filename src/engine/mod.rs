@@ -293,6 +293,12 @@ impl Engine {
             damping: self.params.damping,
             dt_s: self.dt_s,
             dashpot_rate_per_s: self.dashpot_rate_per_s,
+            half_inv_kn: 0.5 / self.material.kn_n_per_m,
+            half_inv_ks: if self.material.ks_n_per_m > 0.0 {
+                0.5 / self.material.ks_n_per_m
+            } else {
+                0.0
+            },
         };
         self.sums = self.store.compute_forces(&inp);
     }

@@ -87,16 +87,17 @@ impl LinearSpring {
 /// Removes the normal component of `f` and rescales it to its old magnitude.
 #[inline]
 pub fn rotate_onto_plane(f: &Vector, n: &Vector) -> Vector {
-    let mag = f.norm();
-    if mag == 0.0 {
+    let mag2 = f.norm_squared();
+    if mag2 == 0.0 {
         return Vector::zeros();
     }
     let p = f - n * f.dot(n);
-    let pm = p.norm();
-    if pm == 0.0 {
+    let pm2 = p.norm_squared();
+    if pm2 == 0.0 {
         Vector::zeros()
     } else {
-        p * (mag / pm)
+        // |f| / |p| with one square root.
+        p * (mag2 / pm2).sqrt()
     }
 }
 

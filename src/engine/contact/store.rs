@@ -137,6 +137,10 @@ pub struct ForceInputs<'a> {
     /// LAMMPS-style normal dashpot per unit effective mass γ_n (1/s): when set, the dashpot
     /// coefficient is `c = m_eff γ_n` (pair gran/hooke/history) instead of `2 ζ sqrt(m_eff k_n)`.
     pub dashpot_rate_per_s: Option<f64>,
+    /// `1 / (2 k_n)` (m/N), for the elastic energy without a division per contact.
+    pub half_inv_kn: f64,
+    /// `1 / (2 k_s)` (m/N), 0 when `k_s = 0` (no tangential energy then).
+    pub half_inv_ks: f64,
 }
 
 /// The flat contact store with its per-particle adjacency.
@@ -310,13 +314,15 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, view: &View<'_>, sums: &mut 
     c.f_elastic = fe;
     c.n_cross_ft = n.cross(&f.ft);
     sums.fl += fe * l.transpose();
-    sums.e_pot_j += f.fn_elastic * f.fn_elastic / (2.0 * inp.law.kn_n_per_m);
-    if inp.law.ks_n_per_m > 0.0 {
-        sums.e_pot_j += f.ft.norm_squared() / (2.0 * inp.law.ks_n_per_m);
-    }
+    sums.e_pot_j += f.fn_elastic * f.fn_elastic * inp.half_inv_kn;
+    sums.e_pot_j += f.ft.norm_squared() * inp.half_inv_ks;
     sums.n_touching += 1;
     sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
-    sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / ri.min(rj));
+    // The ratio δ / min(r_i, r_j) only when it may be a new maximum (a division saved).
+    let r_min = ri.min(rj);
+    if overlap > sums.max_overlap_ratio * r_min {
+        sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
+    }
 }
 
 #[cfg(test)]

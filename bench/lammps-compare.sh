@@ -7,7 +7,7 @@
 # (`lmp -in`), jam with 1 and with 2 threads. Then jam alone: 1 vs 2 threads on 50,000 spheres.
 # Prints the table of particle-steps/s and the p-phi agreement checks (PASS/FAIL); exit 1 on FAIL.
 #
-#   bench/lammps-compare.sh            # the full comparison (about 15 min on 2 cores)
+#   bench/lammps-compare.sh            # the full comparison (3 to 8 min on 2 shared cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
 #
 # Extra arguments go to the harness (examples/lammps_compare.rs), e.g. --n 20000, --no-lammps,

@@ -542,14 +542,18 @@ impl Agreement {
     }
 }
 
+/// The upper pressure level of the φ check, as a fraction of the target pressure.
+pub const UPPER_LEVEL_OF_TARGET: f64 = 0.8;
+
 /// Largest allowed difference of the solid fractions at a given pressure.
 pub const PHI_TOLERANCE: f64 = 0.003;
 /// Largest allowed relative difference of the pressures at a given φ in the jammed state.
 pub const PRESSURE_TOLERANCE: f64 = 0.05;
 
 /// Compares the jamming branches ([`jamming_branch`]) of two compression series: φ at the
-/// jamming level (φ_J) and at the target within [`PHI_TOLERANCE`], and p at three distances
-/// `φ − φ_J` (0.3, 0.6 and 0.9 of jam's φ(target) − φ_J) above each code's φ_J within
+/// jamming level (φ_J) and at [`UPPER_LEVEL_OF_TARGET`] of the target within [`PHI_TOLERANCE`],
+/// and p at three distances `φ − φ_J` (0.3, 0.6 and 0.9 of jam's φ(upper level) − φ_J) above
+/// each code's φ_J within
 /// [`PRESSURE_TOLERANCE`]. A series that never reaches a level fails.
 pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Vec<Agreement> {
     let c = &setup.config;
@@ -557,10 +561,11 @@ pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Ve
     let p_of = |reduced: f64| reduced * c.kn_n_per_m / setup.d50_m;
     let jam = jamming_branch(jam, p_of(c.unjammed_reduced_pressure));
     let lammps = jamming_branch(lammps, p_of(c.unjammed_reduced_pressure));
-    // A small tolerance for the last record of a run stopped at the target.
+    // The upper level is below the target: LAMMPS runs jam's step count, and its pressure at
+    // the end may fall a little short of the target that stopped jam.
     let p_j = p_of(c.jamming_reduced_pressure);
-    let p_t = p_of(c.target_reduced_pressure) * 0.999;
-    for (name, p) in [("phi_J", p_j), ("phi at target", p_t)] {
+    let p_t = p_of(c.target_reduced_pressure) * UPPER_LEVEL_OF_TARGET;
+    for (name, p) in [("phi_J", p_j), ("phi at 0.8 x target", p_t)] {
         let a = fraction_at_pressure(jam, p).unwrap_or(f64::NAN);
         let b = fraction_at_pressure(lammps, p).unwrap_or(f64::NAN);
         out.push(Agreement {

@@ -90,9 +90,20 @@ pub struct PlanError {
     pub message: String,
 }
 
-/// Hash of a run's resolved input: the serialised run and the jam version.
+/// Hash of a run's resolved input: the serialised run and the jam version. Where a stage was
+/// written in its file (its span, kept for messages) is left out, so that editing a comment or
+/// the layout of a `.jam` file does not make its runs rerun.
 pub fn input_hash(run: &Run) -> String {
-    let text = serde_json::to_string(run).unwrap_or_default();
+    let mut resolved = run.clone();
+    for stage in &mut resolved.stages {
+        stage.span = program::SourceSpan {
+            start: 0,
+            end: 0,
+            line: 0,
+            column: 0,
+        };
+    }
+    let text = serde_json::to_string(&resolved).unwrap_or_default();
     program::source_hash(&format!("{JAM_VERSION}\n{text}"))
 }
 
@@ -391,4 +402,34 @@ pub fn diagram(
         files = figure.write(dir).map_err(|e| e.to_string())?;
     }
     Ok((diagram, files))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn first_run(src: &str) -> Run {
+        program::compile(src, Path::new("t.jam"))
+            .unwrap_or_else(|d| panic!("{d:?}"))
+            .runs
+            .remove(0)
+    }
+
+    const FILE: &str = "experiment \"hash\"\n\
+        sample { particles = 300; psd = mono(1 mm); density = 2650 kg/m^3; phi0 = 0.5; seed = 1 }\n\
+        material { kn = 1e5 N/m; friction = 0.2 }\n\
+        path { compress rate 1/s to phi = 0.6; relax until steps = 100; }\n";
+
+    /// A comment or a blank line moves every stage's span but not what the run computes: the
+    /// run is still up to date. A changed value is a changed input.
+    #[test]
+    fn the_input_hash_ignores_layout_and_sees_values() {
+        let base = input_hash(&first_run(FILE));
+        let commented = FILE.replace("path {", "# a new comment\n\npath {");
+        let moved = first_run(&commented);
+        assert_ne!(moved.stages[0].span, first_run(FILE).stages[0].span);
+        assert_eq!(input_hash(&moved), base);
+        let changed = FILE.replace("friction = 0.2", "friction = 0.25");
+        assert_ne!(input_hash(&first_run(&changed)), base);
+    }
 }

@@ -599,11 +599,8 @@ impl<'a> Runner<'a> {
                     let Some(v) = row_value(row, quantity) else {
                         continue;
                     };
-                    let s = (v - value).signum();
-                    match reach_sign[k] {
-                        None => reach_sign[k] = Some(s),
-                        Some(s0) if s != s0 || v == *value => return Some(atom.to_string()),
-                        _ => {}
+                    if reached(&mut reach_sign[k], v, *value) {
+                        return Some(atom.to_string());
                     }
                 }
                 StopAtom::Compare {
@@ -611,17 +608,10 @@ impl<'a> Runner<'a> {
                     op,
                     value,
                     abs,
-                } if !is_cheap(quantity) => {
-                    if let Some(v) = row_value(row, quantity) {
-                        let v = if *abs { v.abs() } else { v };
-                        let hit = match op {
-                            Compare::Less => v < *value,
-                            Compare::Greater => v > *value,
-                        };
-                        if hit {
-                            return Some(atom.to_string());
-                        }
-                    }
+                } if !is_cheap(quantity)
+                    && row_value(row, quantity).is_some_and(|v| compared(v, *op, *value, *abs)) =>
+                {
+                    return Some(atom.to_string());
                 }
                 _ => {}
             }
@@ -645,11 +635,8 @@ impl<'a> Runner<'a> {
                     let Some(v) = self.quantity(quantity, clock, check_energy) else {
                         continue;
                     };
-                    let s = (v - value).signum();
-                    match reach_sign[k] {
-                        None => reach_sign[k] = Some(s),
-                        Some(s0) if s != s0 || v == *value => return Some(atom.to_string()),
-                        _ => {}
+                    if reached(&mut reach_sign[k], v, *value) {
+                        return Some(atom.to_string());
                     }
                 }
                 StopAtom::Compare {
@@ -662,15 +649,11 @@ impl<'a> Runner<'a> {
                     if energy && !check_energy {
                         continue;
                     }
-                    if let Some(v) = self.quantity(quantity, clock, check_energy) {
-                        let v = if *abs { v.abs() } else { v };
-                        let hit = match op {
-                            Compare::Less => v < *value,
-                            Compare::Greater => v > *value,
-                        };
-                        if hit {
-                            return Some(atom.to_string());
-                        }
+                    if self
+                        .quantity(quantity, clock, check_energy)
+                        .is_some_and(|v| compared(v, *op, *value, *abs))
+                    {
+                        return Some(atom.to_string());
                     }
                 }
                 StopAtom::Settled {
@@ -781,6 +764,28 @@ impl JamWatch {
 /// Whether `Runner::quantity` gives this quantity from the engine (the cheap ones and the
 /// contact count's `coord_cr`): a Reach atom on it is checked every step, any other waits for
 /// a record's row.
+/// A `quantity = value` stop: true once `v` has crossed or hit `target`; the first value seen
+/// fixes the side it starts on (`sign`).
+fn reached(sign: &mut Option<f64>, v: f64, target: f64) -> bool {
+    let s = (v - target).signum();
+    match *sign {
+        None => {
+            *sign = Some(s);
+            false
+        }
+        Some(s0) => s != s0 || v == target,
+    }
+}
+
+/// A `quantity < value` / `> value` stop (on |quantity| with `abs`).
+fn compared(v: f64, op: Compare, value: f64, abs: bool) -> bool {
+    let v = if abs { v.abs() } else { v };
+    match op {
+        Compare::Less => v < value,
+        Compare::Greater => v > value,
+    }
+}
+
 fn evaluated_each_step(name: &str) -> bool {
     is_cheap(name) || name == "coord_cr"
 }

@@ -160,6 +160,40 @@ fn per_stage_curves(
         .collect()
 }
 
+/// One curve per stage of the series column `column` against the coordinate `c` (values `x`),
+/// labelled `<name>, <stage>`, alternate stages dashed; none, with a note, when the column is
+/// missing.
+#[allow(clippy::too_many_arguments)]
+fn column_curves(
+    run: &Run,
+    stem: &str,
+    column: &str,
+    name: &str,
+    colour: RGBColor,
+    stages: &[&Stage],
+    x: &[Option<f64>],
+    c: Coordinate,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Curve>, FigureError> {
+    let Some(y) = run.series.numbers(column)? else {
+        notes.push(format!(
+            "{}: {stem}: column `{column}` missing; its curve is left out",
+            run.dir.display()
+        ));
+        return Ok(Vec::new());
+    };
+    Ok(stages
+        .iter()
+        .enumerate()
+        .map(|(j, s)| Curve {
+            label: format!("{name}, {}", s.label()),
+            colour,
+            dashed: j % 2 == 1,
+            segments: segments(s, x, c.column_scale(), y, 1.0),
+        })
+        .collect())
+}
+
 /// (a) Mean stress p (kPa) against φ, each stage its own branch — paper Figs 5, 7.
 pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>, FigureError> {
     let (Some(phi), Some(p)) = (run.series.numbers("phi")?, run.series.numbers("p")?) else {
@@ -258,21 +292,9 @@ pub fn coordination(
     ];
     let mut curves = Vec::new();
     for (column, symbol, colour) in quantities {
-        let Some(y) = run.series.numbers(column)? else {
-            notes.push(format!(
-                "{}: {stem}: column `{column}` missing; its curve is left out",
-                run.dir.display()
-            ));
-            continue;
-        };
-        for (j, s) in stages.iter().enumerate() {
-            curves.push(Curve {
-                label: format!("{symbol}, {}", s.label()),
-                colour,
-                dashed: j % 2 == 1,
-                segments: segments(s, x, c.column_scale(), y, 1.0),
-            });
-        }
+        curves.extend(column_curves(
+            run, &stem, column, symbol, colour, &stages, x, c, notes,
+        )?);
     }
     if curves.iter().all(Curve::is_empty) {
         skipped(
@@ -389,21 +411,9 @@ pub fn percolation(
         let mut curves = Vec::new();
         for (dir, colour) in directions {
             let column = format!("perc_k{k}_{dir}");
-            let Some(y) = run.series.numbers(&column)? else {
-                notes.push(format!(
-                    "{}: {stem}: column `{column}` missing; its curve is left out",
-                    run.dir.display()
-                ));
-                continue;
-            };
-            for (j, s) in stages.iter().enumerate() {
-                curves.push(Curve {
-                    label: format!("{dir}, {}", s.label()),
-                    colour,
-                    dashed: j % 2 == 1,
-                    segments: segments(s, x, c.column_scale(), y, 1.0),
-                });
-            }
+            curves.extend(column_curves(
+                run, &stem, &column, dir, colour, &stages, x, c, notes,
+            )?);
         }
         let own = format!("percolation_k{k}");
         let own_fragile = format!("percolation_k{k}_fragile");

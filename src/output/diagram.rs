@@ -14,7 +14,8 @@
 use super::atomic::write_atomic;
 use super::layout::{DIAGRAM_CSV, DIAGRAM_PARQUET};
 use super::parquet_io::{field, write_table};
-use super::summary::{RunTransitions, NOT_FIRED};
+use super::summary::{push_csv_line, RunTransitions, NOT_FIRED};
+use super::table3::cell_stats;
 use super::{OutputError, Provenance};
 use crate::criteria::detect::{Direction, StageKind};
 use crate::program::{swept_values, SweptValue};
@@ -172,7 +173,7 @@ impl Diagram {
                     .filter(|t| t.fired)
                     .filter_map(|t| t.value)
                     .collect();
-                let (mean, std) = mean_std(&values);
+                let stats = cell_stats(&values);
                 rows.push(DiagramRow {
                     point: point.clone(),
                     stage,
@@ -182,10 +183,10 @@ impl Diagram {
                     detector: detector.to_string(),
                     runs: hits.len() as u32,
                     fired: values.len() as u32,
-                    mean,
-                    std,
-                    min: values.iter().copied().reduce(f64::min),
-                    max: values.iter().copied().reduce(f64::max),
+                    mean: stats.map(|c| c.mean),
+                    std: stats.filter(|c| c.fired > 1).map(|c| c.spread),
+                    min: stats.map(|c| c.min),
+                    max: stats.map(|c| c.max),
                 });
             }
         }
@@ -219,8 +220,8 @@ impl Diagram {
     /// The table as CSV; key values in SI, statistics in full precision, `–` where no run
     /// fired (and for `std` with fewer than two).
     pub fn to_csv(&self) -> String {
-        let mut out = self.column_names().join(",");
-        out.push('\n');
+        let mut out = String::new();
+        push_csv_line(&mut out, &self.column_names());
         let num = |v: Option<f64>| v.map_or(NOT_FIRED.to_string(), |x| format!("{x}"));
         for r in &self.rows {
             let mut cells: Vec<String> = r.point.iter().map(|v| num(v.si)).collect();
@@ -238,18 +239,7 @@ impl Diagram {
                 num(r.min),
                 num(r.max),
             ]);
-            let quoted: Vec<String> = cells
-                .into_iter()
-                .map(|c| {
-                    if c.contains([',', '"', '\n']) {
-                        format!("\"{}\"", c.replace('"', "\"\""))
-                    } else {
-                        c
-                    }
-                })
-                .collect();
-            out.push_str(&quoted.join(","));
-            out.push('\n');
+            push_csv_line(&mut out, &cells);
         }
         out
     }
@@ -416,20 +406,6 @@ fn compare_points(a: &[SweptValue], b: &[SweptValue]) -> std::cmp::Ordering {
         }
     }
     std::cmp::Ordering::Equal
-}
-
-/// Mean and sample standard deviation (None below two values).
-fn mean_std(values: &[f64]) -> (Option<f64>, Option<f64>) {
-    if values.is_empty() {
-        return (None, None);
-    }
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    if values.len() < 2 {
-        return (Some(mean), None);
-    }
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (Some(mean), Some(var.sqrt()))
 }
 
 #[cfg(test)]

@@ -375,7 +375,8 @@ fn significant(v: f64, digits: i32) -> String {
     format!("{v:.decimals$}")
 }
 
-fn push_csv_line(out: &mut String, cells: &[String]) {
+/// Appends one CSV line, quoting cells that hold a comma, a quote or a line break.
+pub(super) fn push_csv_line(out: &mut String, cells: &[String]) {
     let quoted: Vec<String> = cells
         .iter()
         .map(|c| {

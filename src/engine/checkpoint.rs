@@ -1,9 +1,9 @@
 //! Checkpoints: the full state as a compact little-endian byte stream, restored bit for bit.
 //!
-//! Format: the magic `JAMCKPT\0`, a `u32` version (1), then in order: material, parameters,
+//! Format: the magic `JAMCKPT\0`, a `u32` version (2), then in order: material, parameters,
 //! time step, step, time, control and its start time, the servo's pending deformation, the
 //! cell (H, H at the run start, L), every particle array, the neighbour reference state, every
-//! contact with its history and current forces, and the contact sums of the last step. All
+//! contact with its history and flags (touching, sliding), and the contact sums of the last step. All
 //! floats are stored as their IEEE-754 bits, so a resumed run is bit-identical to an
 //! uninterrupted one. The per-particle adjacency is rebuilt from the sorted contacts, which is
 //! deterministic. The engine uses no random numbers, so there is no RNG state to keep.
@@ -24,7 +24,7 @@ use super::Engine;
 use crate::math::{Image, Matrix, Vector};
 
 const MAGIC: &[u8; 8] = b"JAMCKPT\0";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 struct Writer(Vec<u8>);
 
@@ -248,10 +248,7 @@ impl Engine {
             w.u(c.j as u64);
             w.img(&c.image);
             w.v(&c.ft);
-            w.f(c.fn_elastic);
-            w.v(&c.f_viscous);
-            w.v(&c.branch);
-            w.f(c.overlap_m);
+            w.b(c.touching);
             w.b(c.sliding);
         }
         let s = &self.sums;
@@ -355,19 +352,15 @@ impl Engine {
         let nc = r.len(None)?;
         let mut store = ContactStore::default();
         for _ in 0..nc {
-            let mut c = Contact {
+            let c = Contact {
                 i: r.u()? as u32,
                 j: r.u()? as u32,
                 image: r.img()?,
                 ft: r.v()?,
-                fn_elastic: r.f()?,
-                f_viscous: r.v()?,
-                branch: r.v()?,
-                overlap_m: r.f()?,
+                touching: r.b()?,
                 sliding: r.b()?,
                 ..Contact::default()
             };
-            c.refresh_derived();
             if c.i >= c.j || c.j as usize >= n {
                 return Err(EngineError::Checkpoint(format!(
                     "contact ({}, {}) out of range for {n} particles",

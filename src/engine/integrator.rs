@@ -6,8 +6,8 @@
 //! new contact forces — a second half kick. Velocity-dependent forces (dashpots, local damping,
 //! drag) use the half-step velocities, as LAMMPS does.
 //!
-//! Owns: the per-particle update and the per-particle force assembly (CSR sums in a fixed
-//! order, damping). May not touch: the cell or contact history.
+//! Owns: the per-particle update and the per-particle force assembly (damping, drag; the
+//! contact sums come from the store in a fixed order). May not touch: the cell or contact history.
 
 use super::contact::store::ContactStore;
 use super::damping::{self, Damping};
@@ -53,7 +53,7 @@ pub fn kick_drift(
         u_nonaffine,
         ..
     } = p;
-    let (max_displacement_m, finite) = s
+    let (max_displacement2, finite) = s
         .par_iter_mut()
         .zip(v.par_iter_mut())
         .zip(w.par_iter_mut())
@@ -65,17 +65,18 @@ pub fn kick_drift(
             *w += t[k] * (inv_i[k] * half);
             *s += h_inv * (*v * dt_s);
             *u += *v * dt_s;
-            let d = if with_ref {
-                (h_next * *s - h_ref * s_ref[k]).norm()
+            // Squared: the square root of the maximum is the maximum of the roots, exactly.
+            let d2 = if with_ref {
+                (h_next * *s - h_ref * s_ref[k]).norm_squared()
             } else {
                 0.0
             };
-            (d, s.iter().all(|x| x.is_finite()))
+            (d2, s.iter().all(|x| x.is_finite()))
         })
         .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
     Drift {
         max_displacement_m: if with_ref {
-            max_displacement_m
+            max_displacement2.sqrt()
         } else {
             f64::INFINITY
         },
@@ -83,9 +84,9 @@ pub fn kick_drift(
     }
 }
 
-/// Assembles each particle's force and torque from its contacts (ascending contact order),
-/// applies damping and drag, then does the second half kick. Returns whether every new force
-/// and velocity is finite.
+/// Takes each particle's contact force and torque (summed by the force pass in ascending
+/// contact order, [`ContactStore::particle_sums`]), applies damping and drag, then does the
+/// second half kick. Returns whether every new force and velocity is finite.
 pub fn assemble_and_kick(
     p: &mut Particles,
     store: &ContactStore,
@@ -100,15 +101,13 @@ pub fn assemble_and_kick(
         f,
         t,
         f_contact,
-        r,
         m,
         inv_m,
         inv_i,
         ..
     } = p;
-    let contacts = &store.contacts;
-    let start = &store.adjacency_start;
-    let adj = &store.adjacency;
+    let sums = &store.particle_sums;
+    let (elastic, viscous, torque) = (&sums.elastic, &sums.viscous, &sums.torque);
     v.par_iter_mut()
         .zip(w.par_iter_mut())
         .zip(f.par_iter_mut())
@@ -117,28 +116,10 @@ pub fn assemble_and_kick(
         .enumerate()
         .with_min_len(MIN_LEN)
         .map(|(k, ((((v, w), f), t), fc))| {
-            let mut fe = Vector::zeros();
-            let mut fv = Vector::zeros();
-            let mut tq = Vector::zeros();
-            for &e in &adj[start[k] as usize..start[k + 1] as usize] {
-                let c = &contacts[(e >> 1) as usize];
-                if !c.touching() {
-                    continue;
-                }
-                // Torque of the tangential force at the contact point, lever r along ±n̂:
-                // on i: (r_i n̂) × (−f_t), on j: (−r_j n̂) × f_t; both −r (n̂ × f_t).
-                if e & 1 == 1 {
-                    fe += c.f_elastic;
-                    fv += c.f_viscous;
-                } else {
-                    fe -= c.f_elastic;
-                    fv -= c.f_viscous;
-                }
-                tq -= c.n_cross_ft * r[k];
-            }
+            let fe = elastic[k];
             *fc = fe;
-            let mut ft = damping::local(fe + fv, *v, damping.local_alpha);
-            let mut tt = damping::local(tq, *w, damping.local_alpha);
+            let mut ft = damping::local(fe + viscous[k], *v, damping.local_alpha);
+            let mut tt = damping::local(torque[k], *w, damping.local_alpha);
             if damping.background_drag > 0.0 {
                 let rate = damping.background_drag * (kn_n_per_m * inv_m[k]).sqrt();
                 ft -= *v * (rate * m[k]);

@@ -509,15 +509,17 @@ impl Engine {
             .filter(|c| c.touching())
             .map(|c| {
                 let (fi, fj) = (floors[c.i as usize], floors[c.j as usize]);
-                let d = c.branch.norm();
-                let normal = c.branch * (c.fn_elastic / d);
+                // The force pass's own expressions, so the numbers are the step's to the bit.
+                let g = c.geometry(&h, &p.s, &p.r);
+                let fn_elastic = self.material.kn_n_per_m * g.overlap_m;
+                let normal = g.branch * (fn_elastic / g.dist_m);
                 ContactRecord {
                     i: c.i,
                     j: c.j,
                     image: [0, 1, 2].map(|a| c.image[a] + fj[a] - fi[a]),
-                    branch: c.branch,
-                    overlap_m: c.overlap_m,
-                    normal_force_n: c.fn_elastic,
+                    branch: g.branch,
+                    overlap_m: g.overlap_m,
+                    normal_force_n: fn_elastic,
                     tangential_force: c.ft,
                     force: normal + c.ft,
                     sliding: c.sliding,

@@ -69,9 +69,10 @@ impl LinearSpring {
         let mut ft = ft_rot - v_t * (self.ks_n_per_m * dt_s);
         let limit = self.friction * fn_elastic;
         let mag = ft.norm();
-        if mag > limit {
-            ft = if mag > 0.0 { ft * (limit / mag) } else { ft };
-        }
+        // The Coulomb cap without a branch: the scale is `min(1, μ f_n / |f_t|)`, which is 1
+        // for a sticking contact and also when `|f_t| = 0` (`x/0` is ∞ or NaN, and
+        // `f64::min` returns the other operand for NaN).
+        ft *= (limit / mag).min(1.0);
         // A capped force has |f_t| = limit to round-off (far inside the tolerance), so the
         // magnitude before the cap decides.
         let sliding = mag >= (1.0 - SLIDING_TOLERANCE) * limit;

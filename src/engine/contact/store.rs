@@ -1,15 +1,25 @@
 //! The contact store: every candidate pair of the Verlet list as one flat, sorted array, each
-//! entry carrying its tangential spring history and the forces of the current step.
+//! entry carrying its tangential spring history, and the per-particle force sums of the
+//! current step.
 //!
 //! The entries are sorted by `(i, j)` with `i < j`; each pair has exactly one image within
 //! reach (the cell is at least 4 largest diameters wide), stored with it. When the neighbour
 //! list is rebuilt, the new sorted list is merged with the old one and the history of every
-//! pair present in both is carried over. A per-particle adjacency (CSR, contacts in ascending
-//! order) lets each particle sum its forces in a fixed order, so the sums are bit-identical
-//! whatever the number of threads.
+//! pair present in both is carried over.
 //!
-//! Owns: pairs, history, per-contact forces, the contact reductions (stress, energy, servo
-//! stiffness). May not touch: particle state (it only reads it).
+//! Layout for speed. An entry holds only what must persist from step to step (the pair, its
+//! image, the history `f_t`, two flags and its dashpot coefficient: 56 bytes); the branch
+//! vector, overlap and normal force are recomputed from the positions when a record asks for
+//! them ([`Contact::geometry`], the very expressions of the force pass). The force pass sums
+//! each particle's force and torque in ascending contact order, so the sums are bit-identical
+//! whatever the number of threads: on one thread it scatters `±f` to both particles while it
+//! walks the sorted contacts (one pass, the order of contacts is each particle's order); on
+//! several it writes each contact's forces to a buffer in parallel chunks, and every particle
+//! then gathers its own through a CSR adjacency (contacts in ascending order), in parallel.
+//!
+//! Owns: pairs, history, the contact forces of the current step, their per-particle sums and
+//! the contact reductions (stress, energy, servo stiffness). May not touch: particle state (it
+//! only reads it).
 
 use super::linear_spring::LinearSpring;
 use crate::engine::damping::Damping;
@@ -19,6 +29,9 @@ use rayon::prelude::*;
 
 /// Contacts are processed in chunks of this many; partial sums are combined in chunk order.
 pub const CHUNK: usize = 2048;
+
+/// Below this many particles per task rayon keeps the per-particle gather serial.
+const MIN_LEN: usize = 1024;
 
 /// One candidate pair and, if touching, its contact.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -30,55 +43,62 @@ pub struct Contact {
     /// Image shift of j in cell vectors, relative to the unwrapped fractional coordinates of
     /// the last neighbour build.
     pub image: Image,
-    /// Tangential spring history: elastic tangential force on j (N).
+    /// The spheres overlapped at the last force pass.
+    pub touching: bool,
+    /// On the Coulomb limit at the last force pass.
+    pub sliding: bool,
+    /// Tangential spring history: elastic tangential force on j (N); zero when apart.
     pub ft: Vector,
-    /// Elastic normal force `k_n δ` (N), 0 if not touching.
-    pub fn_elastic: f64,
-    /// Normal dashpot force on j (N).
-    pub f_viscous: Vector,
-    /// Branch vector `l = x_j + H image − x_i` (m).
+    /// Normal dashpot coefficient c (N s/m) of this pair under the current damping (set by
+    /// the force pass from the masses; not state).
+    pub dashpot_n_s_per_m: f64,
+}
+
+/// The geometry of a pair at the current positions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Geometry {
+    /// Branch vector `l = H (s_j + image − s_i)` (m).
     pub branch: Vector,
+    /// `|l|` (m).
+    pub dist_m: f64,
     /// Overlap `δ = r_i + r_j − |l|` (m), negative when apart.
     pub overlap_m: f64,
-    /// On the Coulomb limit.
-    pub sliding: bool,
-    /// Elastic force on j `f_n n̂ + f_t` (N), 0 if not touching: computed once by the force
-    /// pass so that the per-particle assembly needs no square root.
-    pub f_elastic: Vector,
-    /// `n̂ × f_t` (N), 0 if not touching: the torque of the tangential force is `−r (n̂ × f_t)`
-    /// on both particles.
-    pub n_cross_ft: Vector,
 }
 
 impl Contact {
-    /// Whether the two spheres overlap.
+    /// Whether the two spheres overlapped at the last force pass.
     #[inline]
     pub fn touching(&self) -> bool {
-        self.overlap_m > 0.0
+        self.touching
     }
 
-    /// Recomputes [`Contact::f_elastic`] and [`Contact::n_cross_ft`] from the branch vector and
-    /// the forces, exactly as the force pass does (e.g. after reading a checkpoint).
-    pub fn refresh_derived(&mut self) {
-        let d = self.branch.norm();
-        if self.touching() && d > 0.0 {
-            let n = self.branch / d;
-            self.f_elastic = n * self.fn_elastic + self.ft;
-            self.n_cross_ft = n.cross(&self.ft);
-        } else {
-            self.f_elastic = Vector::zeros();
-            self.n_cross_ft = Vector::zeros();
+    /// Marks the pair apart: no force and no history (kept zero while apart, so only a
+    /// separation writes).
+    #[inline(always)]
+    fn separate(&mut self) {
+        if self.touching {
+            self.ft = Vector::zeros();
+            self.touching = false;
+            self.sliding = false;
         }
     }
 
-    /// Elastic force on j (N): `f_n n̂ + f_t`.
+    /// Branch vector, distance and overlap from fractional positions `s` and radii `r`: the
+    /// expressions of the force pass, so a record recomputes its numbers bit for bit.
     #[inline]
-    pub fn elastic_force(&self) -> Vector {
-        let d = self.branch.norm();
-        if d > 0.0 && self.touching() {
-            self.branch * (self.fn_elastic / d) + self.ft
-        } else {
-            Vector::zeros()
+    pub fn geometry(&self, h: &Matrix, s: &[Vector], r: &[f64]) -> Geometry {
+        let (i, j) = (self.i as usize, self.j as usize);
+        let img = Vector::new(
+            self.image[0] as f64,
+            self.image[1] as f64,
+            self.image[2] as f64,
+        );
+        let branch = h * (s[j] + img - s[i]);
+        let dist_m = branch.norm_squared().sqrt();
+        Geometry {
+            branch,
+            dist_m,
+            overlap_m: r[i] + r[j] - dist_m,
         }
     }
 }
@@ -143,6 +163,41 @@ pub struct ForceInputs<'a> {
     pub half_inv_ks: f64,
 }
 
+/// Each particle's share of the contact forces of the last force pass, summed in ascending
+/// contact order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleSums {
+    /// Resultant of the elastic contact forces `Σ ±(f_n n̂ + f_t)` (N).
+    pub elastic: Vec<Vector>,
+    /// Resultant of the normal dashpot forces (N).
+    pub viscous: Vec<Vector>,
+    /// Torque of the tangential forces `Σ −r (n̂ × f_t)` (N m).
+    pub torque: Vec<Vector>,
+}
+
+impl ParticleSums {
+    fn reset(&mut self, n: usize) {
+        for a in [&mut self.elastic, &mut self.viscous, &mut self.torque] {
+            a.clear();
+            a.resize(n, Vector::zeros());
+        }
+    }
+}
+
+/// The forces one touching contact exerts on j (the opposite on i).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct ContactOut {
+    /// `f_n n̂ + f_t` (N).
+    f_elastic: Vector,
+    /// Normal dashpot force (N).
+    f_viscous: Vector,
+    /// `n̂ × f_t` (N): the torque of the tangential force is `−r (n̂ × f_t)` on both.
+    n_cross_ft: Vector,
+}
+
+/// What the dashpot coefficients were computed with (bits of ζ, k_n, γ_n).
+type DashpotKey = (u64, u64, Option<u64>);
+
 /// The flat contact store with its per-particle adjacency.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactStore {
@@ -152,7 +207,11 @@ pub struct ContactStore {
     pub adjacency_start: Vec<u32>,
     /// Contact index `<< 1`, low bit set when the particle is the contact's j.
     pub adjacency: Vec<u32>,
+    /// Per-particle sums of the last force pass.
+    pub particle_sums: ParticleSums,
+    out: Vec<ContactOut>,
     partials: Vec<ContactSums>,
+    dashpots_for: Option<DashpotKey>,
 }
 
 impl ContactStore {
@@ -175,17 +234,13 @@ impl ContactStore {
             if k < old.len() && (old[k].i, old[k].j) == (i, j) {
                 let o = &old[k];
                 c.ft = o.ft;
-                c.fn_elastic = o.fn_elastic;
-                c.f_viscous = o.f_viscous;
-                c.branch = o.branch;
-                c.overlap_m = o.overlap_m;
+                c.touching = o.touching;
                 c.sliding = o.sliding;
-                c.f_elastic = o.f_elastic;
-                c.n_cross_ft = o.n_cross_ft;
             }
             scratch.push(c);
         }
         std::mem::swap(&mut self.contacts, scratch);
+        self.dashpots_for = None;
         self.build_adjacency(n);
     }
 
@@ -213,23 +268,106 @@ impl ContactStore {
             self.adjacency[*b as usize] = ((idx as u32) << 1) | 1;
             *b += 1;
         }
+        self.dashpots_for = None;
     }
 
-    /// Computes every contact's force from the current state, in parallel over fixed chunks,
-    /// and returns the sums combined in chunk order (deterministic).
+    /// Sets every pair's dashpot coefficient when the pairs, the damping or the stiffness
+    /// changed since the last pass (the masses never change).
+    fn refresh_dashpots(&mut self, inp: &ForceInputs<'_>) {
+        let key = (
+            inp.damping.contact_viscous_ratio.to_bits(),
+            inp.law.kn_n_per_m.to_bits(),
+            inp.dashpot_rate_per_s.map(f64::to_bits),
+        );
+        if self.dashpots_for == Some(key) {
+            return;
+        }
+        let m = &inp.particles.m;
+        for c in &mut self.contacts {
+            let (mi, mj) = (m[c.i as usize], m[c.j as usize]);
+            let m_eff = mi * mj / (mi + mj);
+            c.dashpot_n_s_per_m = match inp.dashpot_rate_per_s {
+                Some(gamma_n) => m_eff * gamma_n,
+                None => inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m),
+            };
+        }
+        self.dashpots_for = Some(key);
+    }
+
+    /// Computes every contact's force from the current state and each particle's sums of
+    /// them ([`ContactStore::particle_sums`]), and returns the contact reductions combined in
+    /// chunk order (deterministic, the same on any number of threads).
     pub fn compute_forces(&mut self, inp: &ForceInputs<'_>) -> ContactSums {
+        self.refresh_dashpots(inp);
         let p = inp.particles;
-        self.contacts
-            .par_chunks_mut(CHUNK)
-            .map(|chunk| {
+        let n = p.len();
+        let view = View::new(p);
+        self.particle_sums.reset(n);
+        self.partials.clear();
+        if rayon::current_num_threads() == 1 {
+            // One pass: evaluate and scatter, contacts in ascending order.
+            let ps = &mut self.particle_sums;
+            let (elastic, viscous, torque) = (
+                &mut ps.elastic[..n],
+                &mut ps.viscous[..n],
+                &mut ps.torque[..n],
+            );
+            for chunk in self.contacts.chunks_mut(CHUNK) {
                 let mut sums = ContactSums::default();
-                let view = View::new(p);
                 for c in chunk.iter_mut() {
-                    evaluate(c, inp, &view, &mut sums);
+                    if let Some(o) = evaluate(c, inp, &view, &mut sums) {
+                        let (i, j) = (c.i as usize, c.j as usize);
+                        elastic[j] += o.f_elastic;
+                        viscous[j] += o.f_viscous;
+                        elastic[i] -= o.f_elastic;
+                        viscous[i] -= o.f_viscous;
+                        torque[i] -= o.n_cross_ft * view.r[i];
+                        torque[j] -= o.n_cross_ft * view.r[j];
+                    }
                 }
-                sums
-            })
-            .collect_into_vec(&mut self.partials);
+                self.partials.push(sums);
+            }
+        } else {
+            // Forces per contact in parallel chunks, then each particle gathers its own.
+            self.out.resize(self.contacts.len(), ContactOut::default());
+            self.contacts
+                .par_chunks_mut(CHUNK)
+                .zip(self.out.par_chunks_mut(CHUNK))
+                .map(|(chunk, out)| {
+                    let mut sums = ContactSums::default();
+                    for (c, o) in chunk.iter_mut().zip(out.iter_mut()) {
+                        *o = evaluate(c, inp, &view, &mut sums).unwrap_or_default();
+                    }
+                    sums
+                })
+                .collect_into_vec(&mut self.partials);
+            let (contacts, out) = (&self.contacts, &self.out);
+            let (start, adj) = (&self.adjacency_start, &self.adjacency);
+            let ps = &mut self.particle_sums;
+            ps.elastic
+                .par_iter_mut()
+                .zip(ps.viscous.par_iter_mut())
+                .zip(ps.torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(k, ((fe, fv), tq))| {
+                    for &e in &adj[start[k] as usize..start[k + 1] as usize] {
+                        let idx = (e >> 1) as usize;
+                        if !contacts[idx].touching {
+                            continue;
+                        }
+                        let o = &out[idx];
+                        if e & 1 == 1 {
+                            *fe += o.f_elastic;
+                            *fv += o.f_viscous;
+                        } else {
+                            *fe -= o.f_elastic;
+                            *fv -= o.f_viscous;
+                        }
+                        *tq -= o.n_cross_ft * view.r[k];
+                    }
+                });
+        }
         let mut total = ContactSums::default();
         for s in &self.partials {
             total.add(s);
@@ -250,7 +388,6 @@ struct View<'a> {
     v: &'a [Vector],
     w: &'a [Vector],
     r: &'a [f64],
-    m: &'a [f64],
 }
 
 impl<'a> View<'a> {
@@ -261,14 +398,19 @@ impl<'a> View<'a> {
             v: &p.v[..n],
             w: &p.w[..n],
             r: &p.r[..n],
-            m: &p.m[..n],
         }
     }
 }
 
 /// One contact: geometry, relative velocity (with the affine part `L l`), the law, the sums.
-#[inline]
-fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, view: &View<'_>, sums: &mut ContactSums) {
+/// Returns the forces on j when the spheres touch.
+#[inline(always)]
+fn evaluate(
+    c: &mut Contact,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+    sums: &mut ContactSums,
+) -> Option<ContactOut> {
     let (i, j) = (c.i as usize, c.j as usize);
     let n = view.r.len();
     // The store holds i < j < n (merge); one check, and the slices below have length n.
@@ -278,41 +420,35 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, view: &View<'_>, sums: &mut 
         v: &view.v[..n],
         w: &view.w[..n],
         r: &view.r[..n],
-        m: &view.m[..n],
     };
     let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
     let l = inp.h * (p.s[j] + img - p.s[i]);
-    let dist = l.norm();
+    let d2 = l.norm_squared();
     let (ri, rj) = (p.r[i], p.r[j]);
-    let overlap = ri + rj - dist;
-    c.branch = l;
-    c.overlap_m = overlap;
-    if overlap <= 0.0 || dist == 0.0 {
-        c.ft = Vector::zeros();
-        c.fn_elastic = 0.0;
-        c.f_viscous = Vector::zeros();
-        c.sliding = false;
-        c.f_elastic = Vector::zeros();
-        c.n_cross_ft = Vector::zeros();
-        return;
+    let reach = ri + rj;
+    // Clearly apart (by far more than the round-off of the square root): no square root.
+    if d2 > reach * reach * (1.0 + 1e-12) {
+        c.separate();
+        return None;
     }
-    let n = l / dist;
+    // The expressions of `Contact::geometry`, so a record recomputes these bit for bit.
+    let dist = d2.sqrt();
+    let overlap = ri + rj - dist;
+    if overlap <= 0.0 || dist == 0.0 {
+        c.separate();
+        return None;
+    }
+    let n = l * (1.0 / dist);
     // NOTE: the affine relative velocity L·l across the branch vector (image shift included)
     // enters the tangential spring and the dashpot; without it both are wrong under strain.
     let v_rel = p.v[j] - p.v[i] + inp.l * l - (p.w[i] * ri + p.w[j] * rj).cross(&n);
-    let m_eff = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
-    let dashpot = match inp.dashpot_rate_per_s {
-        Some(gamma_n) => m_eff * gamma_n,
-        None => inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m),
-    };
-    let f = inp.law.force(&n, overlap, &v_rel, &c.ft, dashpot, inp.dt_s);
+    let f = inp
+        .law
+        .force(&n, overlap, &v_rel, &c.ft, c.dashpot_n_s_per_m, inp.dt_s);
     c.ft = f.ft;
-    c.fn_elastic = f.fn_elastic;
-    c.f_viscous = f.f_viscous;
+    c.touching = true;
     c.sliding = f.sliding;
     let fe = n * f.fn_elastic + f.ft;
-    c.f_elastic = fe;
-    c.n_cross_ft = n.cross(&f.ft);
     sums.fl += fe * l.transpose();
     sums.e_pot_j += f.fn_elastic * f.fn_elastic * inp.half_inv_kn;
     sums.e_pot_j += f.ft.norm_squared() * inp.half_inv_ks;
@@ -323,6 +459,11 @@ fn evaluate(c: &mut Contact, inp: &ForceInputs<'_>, view: &View<'_>, sums: &mut 
     if overlap > sums.max_overlap_ratio * r_min {
         sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
     }
+    Some(ContactOut {
+        f_elastic: fe,
+        f_viscous: f.f_viscous,
+        n_cross_ft: n.cross(&f.ft),
+    })
 }
 
 #[cfg(test)]

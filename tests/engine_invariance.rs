@@ -255,3 +255,71 @@ fn bad_input_is_an_error_not_a_panic() {
     p.radii[0] = -1.0;
     assert!(Engine::new(&p, frictional(), params(0.0)).is_err());
 }
+
+/// The engine keeps its particles in a spatial (Morton) order inside; what it hands out — the
+/// record and a packing — is in the order of the packing it was built from, and the record's
+/// contacts are exactly the overlapping pairs of that packing (brute force over all pairs and
+/// the nearest image), sorted by (i, j).
+#[test]
+fn records_and_packings_come_back_in_the_input_order() {
+    let p = dense(300, 5);
+    let e = Engine::new(&p, frictional(), params(0.2)).unwrap();
+    let r = e.record();
+    let h_inv = p.cell.try_inverse().unwrap();
+    for k in 0..p.radii.len() {
+        assert_eq!(r.radii[k], p.radii[k]);
+        // Same point modulo the cell.
+        let ds = h_inv * (r.positions[k] - p.positions[k]);
+        let off = ds.map(|x| x - x.round());
+        assert!((p.cell * off).norm() < 1e-12 * D, "particle {k} moved");
+    }
+    let mut brute = Vec::new();
+    for i in 0..p.radii.len() {
+        for j in i + 1..p.radii.len() {
+            let ds = h_inv * (p.positions[j] - p.positions[i]);
+            let l = p.cell * ds.map(|x| x - x.round());
+            if l.norm() < p.radii[i] + p.radii[j] {
+                brute.push((i as u32, j as u32));
+            }
+        }
+    }
+    let listed: Vec<_> = r.contacts.iter().map(|c| (c.i, c.j)).collect();
+    assert!(brute.len() > 300, "{} contacts", brute.len());
+    assert_eq!(listed, brute);
+    for c in &r.contacts {
+        let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
+        let l = r.positions[c.j as usize] + r.cell * img - r.positions[c.i as usize];
+        assert!((l - c.branch).norm() < 1e-12 * D);
+        assert!(c.force.dot(&c.branch) > 0.0);
+    }
+    let back = e.to_packing();
+    assert_eq!(back.radii, p.radii);
+    for k in 0..p.radii.len() {
+        let rel = (back.density_kg_per_m3[k] - p.density_kg_per_m3[k]).abs();
+        assert!(rel < 1e-12 * p.density_kg_per_m3[k]);
+    }
+}
+
+/// With several particle blocks (3,000 particles, blocks of 1,024), many contacts join two
+/// blocks and reach their second particle through the force pass's cross-block buffer: every
+/// particle's resultant must still be the sum of its contact forces (j receives +f, i −f).
+#[test]
+fn particle_resultants_sum_their_contacts_across_blocks() {
+    let gas = random_gas(3000, 0.3, D, 0.3, 2650.0, 11).unwrap();
+    let mut e = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+    e.set_control(CellControl::isotropic_strain_rate(1e-4 / e.dt_s()))
+        .unwrap();
+    e.run(1700).unwrap();
+    let r = e.record();
+    assert!(r.contacts.len() > 1200, "{} contacts", r.contacts.len());
+    let mut fsum = vec![Vector::zeros(); r.positions.len()];
+    for c in &r.contacts {
+        fsum[c.j as usize] += c.force;
+        fsum[c.i as usize] -= c.force;
+    }
+    let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    for (k, (a, b)) in fsum.iter().zip(&r.contact_force).enumerate() {
+        assert!((a - b).norm() < 1e-12 * scale, "particle {k}: {a} vs {b}");
+    }
+}

@@ -3,9 +3,10 @@
 //! Format: the magic `JAMCKPT\0`, a `u32` version (2), then in order: material, parameters,
 //! time step, step, time, control and its start time, the servo's pending deformation, the
 //! cell (H, H at the run start, L), every particle array, the neighbour reference state, every
-//! contact with its history and flags (touching, sliding), and the contact sums of the last step. All
+//! contact with its history and flags (touching, sliding), the contact sums of the last step,
+//! and each particle's id in the packing the engine was built from (its spatial order). All
 //! floats are stored as their IEEE-754 bits, so a resumed run is bit-identical to an
-//! uninterrupted one. The per-particle adjacency is rebuilt from the sorted contacts, which is
+//! uninterrupted one. The block index is rebuilt from the sorted contacts, which is
 //! deterministic. The engine uses no random numbers, so there is no RNG state to keep.
 //!
 //! Owns: the byte format. May not touch: anything beyond reading and rebuilding the state.
@@ -258,6 +259,7 @@ impl Engine {
         w.f(s.kn_l2);
         w.f(s.max_overlap_ratio);
         w.f(self.solid_volume_m3);
+        self.ids.iter().for_each(|&id| w.u(id as u64));
         w.0
     }
 
@@ -369,7 +371,7 @@ impl Engine {
             }
             store.contacts.push(c);
         }
-        store.build_adjacency(n);
+        store.build_index(n);
         let sums = ContactSums {
             fl: r.m()?,
             e_pot_j: r.f()?,
@@ -378,6 +380,17 @@ impl Engine {
             max_overlap_ratio: r.f()?,
         };
         let solid_volume_m3 = r.f()?;
+        let mut ids = Vec::with_capacity(n);
+        let mut seen = vec![false; n];
+        for _ in 0..n {
+            let id = r.u()? as usize;
+            if id >= n || std::mem::replace(&mut seen[id], true) {
+                return Err(EngineError::Checkpoint(format!(
+                    "particle id {id} repeated or out of range for {n} particles"
+                )));
+            }
+            ids.push(id as u32);
+        }
         if r.at != bytes.len() {
             return Err(EngineError::Checkpoint(format!(
                 "{} trailing bytes",
@@ -400,6 +413,7 @@ impl Engine {
             sums,
             solid_volume_m3,
             dashpot_rate_per_s: None,
+            ids,
         })
     }
 }

@@ -21,6 +21,7 @@ pub mod integrator;
 pub mod lammps_compare;
 pub mod material;
 pub mod neighbors;
+mod ordering;
 pub mod params;
 pub mod particles;
 pub mod record;
@@ -30,7 +31,7 @@ pub mod stability;
 #[doc(hidden)]
 pub mod testing;
 
-use crate::math::{Matrix, Vector};
+use crate::math::{Image, Matrix, Vector};
 use cell::Cell;
 use contact::linear_spring::LinearSpring;
 use contact::store::{ContactStore, ContactSums, ForceInputs};
@@ -94,6 +95,9 @@ pub struct Engine {
     sums: ContactSums,
     solid_volume_m3: f64,
     dashpot_rate_per_s: Option<f64>,
+    /// For each internal index, the particle's index in the packing the engine was built
+    /// from (the particles are kept in a spatial order, [`ordering`]).
+    ids: Vec<u32>,
 }
 
 impl Engine {
@@ -198,9 +202,11 @@ impl Engine {
             sums: ContactSums::default(),
             solid_volume_m3,
             dashpot_rate_per_s: None,
+            ids: (0..n as u32).collect(),
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
+        e.reorder_particles();
         e.compute_contact_forces();
         // Forces at t = 0 for the first half kick (a zero-length kick).
         integrator::assemble_and_kick(
@@ -234,12 +240,16 @@ impl Engine {
         self.cell = next;
         self.cell.check_size(self.neighbors.d_max_m)?;
         // Neighbours: rebuild the Verlet list if a pair may have come within reach.
-        self.neighbors.update_after_drift(
+        // Every few builds, put the particles back in spatial order (memory locality).
+        let rebuilt = self.neighbors.update_after_drift(
             drift.max_displacement_m,
             &mut self.particles,
             &self.cell,
             &mut self.store,
         )?;
+        if rebuilt && self.neighbors.builds % ordering::REORDER_EVERY == 1 {
+            self.reorder_particles();
+        }
         // Contact forces, in parallel into the store, reductions in fixed order.
         self.compute_contact_forces();
         // Integrate (second half): per-particle sums in fixed order, damping, kick.
@@ -483,26 +493,29 @@ impl Engine {
         }
     }
 
-    /// A read-only snapshot of the whole state (allocates; never changes the state).
+    /// A read-only snapshot of the whole state (allocates; never changes the state). Particles
+    /// are in the order of the packing the engine was built from; contacts are sorted by
+    /// `(i, j)`.
     pub fn record(&self) -> Record {
         let p = &self.particles;
         let h = self.cell.h;
         let v = self.cell.volume_m3();
         let n = p.len();
+        let ids = &self.ids;
         let floors: Vec<[i32; 3]> =
             p.s.iter()
                 .map(|s| [0, 1, 2].map(|a| s[a].floor() as i32))
                 .collect();
-        let positions = (0..n)
+        let positions: Vec<Vector> = (0..n)
             .map(|k| {
                 let f = floors[k];
                 h * (p.s[k] - Vector::new(f[0] as f64, f[1] as f64, f[2] as f64))
             })
             .collect();
-        let wraps = (0..n)
+        let wraps: Vec<Image> = (0..n)
             .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a]))
             .collect();
-        let contacts = self
+        let mut contacts: Vec<ContactRecord> = self
             .store
             .contacts
             .iter()
@@ -513,19 +526,25 @@ impl Engine {
                 let g = c.geometry(&h, &p.s, &p.r);
                 let fn_elastic = self.material.kn_n_per_m * g.overlap_m;
                 let normal = g.branch * (fn_elastic / g.dist_m);
+                let image = [0, 1, 2].map(|a| c.image[a] + fj[a] - fi[a]);
+                let (i, j) = (ids[c.i as usize], ids[c.j as usize]);
+                // In the packing's numbering the ends may be the other way round: the branch,
+                // the image and the force on j reverse.
+                let sign = if i < j { 1.0 } else { -1.0 };
                 ContactRecord {
-                    i: c.i,
-                    j: c.j,
-                    image: [0, 1, 2].map(|a| c.image[a] + fj[a] - fi[a]),
-                    branch: g.branch,
+                    i: i.min(j),
+                    j: i.max(j),
+                    image: if i < j { image } else { image.map(|x| -x) },
+                    branch: g.branch * sign,
                     overlap_m: g.overlap_m,
                     normal_force_n: fn_elastic,
-                    tangential_force: c.ft,
-                    force: normal + c.ft,
+                    tangential_force: c.ft * sign,
+                    force: (normal + c.ft) * sign,
                     sliding: c.sliding,
                 }
             })
             .collect();
+        contacts.sort_unstable_by_key(|c| (c.i, c.j));
         let mut stress_kinetic = Matrix::zeros();
         for k in 0..n {
             stress_kinetic += p.v[k] * p.v[k].transpose() * p.m[k];
@@ -536,14 +555,14 @@ impl Engine {
             cell: h,
             cell_at_run_start: self.cell.h_run_start,
             velocity_gradient: self.cell.l,
-            positions,
-            wraps,
-            velocities: p.v.clone(),
-            spins: p.w.clone(),
-            radii: p.r.clone(),
-            masses: p.m.clone(),
-            contact_force: p.f_contact.clone(),
-            nonaffine_displacement: p.u_nonaffine.clone(),
+            positions: self.in_packing_order(&positions),
+            wraps: self.in_packing_order(&wraps),
+            velocities: self.in_packing_order(&p.v),
+            spins: self.in_packing_order(&p.w),
+            radii: self.in_packing_order(&p.r),
+            masses: self.in_packing_order(&p.m),
+            contact_force: self.in_packing_order(&p.f_contact),
+            nonaffine_displacement: self.in_packing_order(&p.u_nonaffine),
             contacts,
             stress_contact: self.stress_contact_pa(),
             stress_kinetic: stress_kinetic / v,
@@ -556,24 +575,32 @@ impl Engine {
         }
     }
 
+    /// A per-particle array in the order of the packing the engine was built from.
+    fn in_packing_order<T: Copy + Default>(&self, a: &[T]) -> Vec<T> {
+        let mut out = vec![T::default(); a.len()];
+        for (k, x) in a.iter().enumerate() {
+            out[self.ids[k] as usize] = *x;
+        }
+        out
+    }
+
     /// The current state as a packing (wrapped positions, velocities), e.g. to hand a
     /// prepared sample to another run. Material densities are recovered from the masses.
     pub fn to_packing(&self) -> Packing {
-        let p = &self.particles;
         let r = self.record();
         Packing {
             cell: self.cell.h,
-            positions: r.positions,
-            radii: p.r.clone(),
-            density_kg_per_m3: (0..p.len())
+            density_kg_per_m3: (0..r.radii.len())
                 .map(|k| {
-                    p.m[k]
+                    r.masses[k]
                         / (self.params.density_scale * 4.0 / 3.0
                             * std::f64::consts::PI
-                            * p.r[k].powi(3))
+                            * r.radii[k].powi(3))
                 })
                 .collect(),
-            velocities: Some(p.v.clone()),
+            positions: r.positions,
+            radii: r.radii,
+            velocities: Some(r.velocities),
         }
     }
 }

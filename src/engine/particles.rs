@@ -54,3 +54,35 @@ impl Particles {
         0.4 * self.m[k] * self.r[k] * self.r[k]
     }
 }
+
+impl Particles {
+    /// Reorders every attribute so that new index `k` holds what old index `new_to_old[k]`
+    /// held (`new_to_old` a permutation of `0..n`).
+    pub fn permute(&mut self, new_to_old: &[u32]) {
+        fn apply<T: Copy>(a: &mut Vec<T>, new_to_old: &[u32]) {
+            let permuted: Vec<T> = new_to_old.iter().map(|&o| a[o as usize]).collect();
+            *a = permuted;
+        }
+        let Particles {
+            s,
+            wraps,
+            v,
+            w,
+            f,
+            t,
+            f_contact,
+            r,
+            m,
+            inv_m,
+            inv_i,
+            u_nonaffine,
+        } = self;
+        for a in [s, v, w, f, t, f_contact, u_nonaffine] {
+            apply(a, new_to_old);
+        }
+        apply(wraps, new_to_old);
+        for a in [r, m, inv_m, inv_i] {
+            apply(a, new_to_old);
+        }
+    }
+}

@@ -10,12 +10,18 @@
 //! Layout for speed. An entry holds only what must persist from step to step (the pair, its
 //! image, the history `f_t`, two flags and its dashpot coefficient: 56 bytes); the branch
 //! vector, overlap and normal force are recomputed from the positions when a record asks for
-//! them ([`Contact::geometry`], the very expressions of the force pass). The force pass sums
-//! each particle's force and torque in ascending contact order, so the sums are bit-identical
-//! whatever the number of threads: on one thread it scatters `±f` to both particles while it
-//! walks the sorted contacts (one pass, the order of contacts is each particle's order); on
-//! several it writes each contact's forces to a buffer in parallel chunks, and every particle
-//! then gathers its own through a CSR adjacency (contacts in ascending order), in parallel.
+//! them ([`Contact::geometry`], the very expressions of the force pass).
+//!
+//! Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
+//! (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
+//! contacts of a block (its particles as `i`) are one slice. The force pass walks each block's
+//! slice in order and scatters `±f` into the block's own particles at once (blocks run in
+//! parallel: they write disjoint ranges); a contact whose `j` lies in a later block leaves
+//! `j`'s share in a buffer, which a second pass gathers per particle in ascending contact
+//! order. A particle's force is thus `(Σ incoming from earlier blocks) + (Σ within its block,
+//! in contact order)`: the same sums in the same order on one thread or many, so the result
+//! is bit-identical whatever the thread count. With the particles in spatial order
+//! (`engine::ordering`) most contacts stay inside their block.
 //!
 //! Owns: pairs, history, the contact forces of the current step, their per-particle sums and
 //! the contact reductions (stress, energy, servo stiffness). May not touch: particle state (it
@@ -27,11 +33,9 @@ use crate::engine::particles::Particles;
 use crate::math::{Image, Matrix, Vector};
 use rayon::prelude::*;
 
-/// Contacts are processed in chunks of this many; partial sums are combined in chunk order.
-pub const CHUNK: usize = 2048;
-
-/// Below this many particles per task rayon keeps the per-particle gather serial.
-const MIN_LEN: usize = 1024;
+/// Particles per block of the force pass; the contact reductions are summed per block and
+/// combined in block order.
+pub const BLOCK: usize = 1024;
 
 /// One candidate pair and, if touching, its contact.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -198,15 +202,19 @@ struct ContactOut {
 /// What the dashpot coefficients were computed with (bits of ζ, k_n, γ_n).
 type DashpotKey = (u64, u64, Option<u64>);
 
-/// The flat contact store with its per-particle adjacency.
+/// The flat contact store with its block index.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactStore {
     /// All candidate pairs, sorted by `(i, j)`.
     pub contacts: Vec<Contact>,
-    /// CSR offsets: particle k's entries are `adjacency[start[k]..start[k+1]]`.
-    pub adjacency_start: Vec<u32>,
-    /// Contact index `<< 1`, low bit set when the particle is the contact's j.
-    pub adjacency: Vec<u32>,
+    /// Block b's contacts (those whose `i` lies in it) are
+    /// `contacts[block_start[b]..block_start[b + 1]]`.
+    pub block_start: Vec<usize>,
+    /// CSR offsets of each particle's incoming cross-block contacts (it is `j`, and `i` lies
+    /// in an earlier block): `cross[cross_start[k]..cross_start[k + 1]]`, ascending.
+    pub cross_start: Vec<u32>,
+    /// Contact indices of the incoming cross-block contacts.
+    pub cross: Vec<u32>,
     /// Per-particle sums of the last force pass.
     pub particle_sums: ParticleSums,
     out: Vec<ContactOut>,
@@ -240,33 +248,38 @@ impl ContactStore {
             scratch.push(c);
         }
         std::mem::swap(&mut self.contacts, scratch);
-        self.dashpots_for = None;
-        self.build_adjacency(n);
+        self.build_index(n);
     }
 
-    /// Rebuilds the CSR adjacency from the sorted contacts.
-    pub fn build_adjacency(&mut self, n: usize) {
-        self.adjacency_start.clear();
-        self.adjacency_start.resize(n + 1, 0);
-        for c in &self.contacts {
-            self.adjacency_start[c.i as usize + 1] += 1;
-            self.adjacency_start[c.j as usize + 1] += 1;
+    /// Rebuilds the block index (block ranges, incoming cross-block lists) from the sorted
+    /// contacts, for `n` particles.
+    pub fn build_index(&mut self, n: usize) {
+        let n_blocks = n.div_ceil(BLOCK).max(1);
+        self.block_start.clear();
+        for b in 0..=n_blocks {
+            let first = (b * BLOCK) as u32;
+            self.block_start
+                .push(self.contacts.partition_point(|c| c.i < first));
+        }
+        self.cross_start.clear();
+        self.cross_start.resize(n + 1, 0);
+        let crosses = |c: &Contact| c.i as usize / BLOCK != c.j as usize / BLOCK;
+        for c in self.contacts.iter().filter(|c| crosses(c)) {
+            self.cross_start[c.j as usize + 1] += 1;
         }
         for k in 0..n {
-            self.adjacency_start[k + 1] += self.adjacency_start[k];
+            self.cross_start[k + 1] += self.cross_start[k];
         }
-        self.adjacency.clear();
-        self.adjacency
-            .resize(self.adjacency_start[n] as usize, u32::MAX);
-        let mut fill: Vec<u32> = self.adjacency_start[..n].to_vec();
+        self.cross.clear();
+        self.cross.resize(self.cross_start[n] as usize, u32::MAX);
+        let mut fill: Vec<u32> = self.cross_start[..n].to_vec();
         // Contacts ascend, so each particle's list ascends too.
         for (idx, c) in self.contacts.iter().enumerate() {
-            let a = &mut fill[c.i as usize];
-            self.adjacency[*a as usize] = (idx as u32) << 1;
-            *a += 1;
-            let b = &mut fill[c.j as usize];
-            self.adjacency[*b as usize] = ((idx as u32) << 1) | 1;
-            *b += 1;
+            if crosses(c) {
+                let at = &mut fill[c.j as usize];
+                self.cross[*at as usize] = idx as u32;
+                *at += 1;
+            }
         }
         self.dashpots_for = None;
     }
@@ -296,78 +309,61 @@ impl ContactStore {
 
     /// Computes every contact's force from the current state and each particle's sums of
     /// them ([`ContactStore::particle_sums`]), and returns the contact reductions combined in
-    /// chunk order (deterministic, the same on any number of threads).
+    /// block order (deterministic, the same on any number of threads).
     pub fn compute_forces(&mut self, inp: &ForceInputs<'_>) -> ContactSums {
         self.refresh_dashpots(inp);
         let p = inp.particles;
         let n = p.len();
-        let view = View::new(p);
-        self.particle_sums.reset(n);
-        self.partials.clear();
-        if rayon::current_num_threads() == 1 {
-            // One pass: evaluate and scatter, contacts in ascending order.
-            let ps = &mut self.particle_sums;
-            let (elastic, viscous, torque) = (
-                &mut ps.elastic[..n],
-                &mut ps.viscous[..n],
-                &mut ps.torque[..n],
-            );
-            for chunk in self.contacts.chunks_mut(CHUNK) {
-                let mut sums = ContactSums::default();
-                for c in chunk.iter_mut() {
-                    if let Some(o) = evaluate(c, inp, &view, &mut sums) {
-                        let (i, j) = (c.i as usize, c.j as usize);
-                        elastic[j] += o.f_elastic;
-                        viscous[j] += o.f_viscous;
-                        elastic[i] -= o.f_elastic;
-                        viscous[i] -= o.f_viscous;
-                        torque[i] -= o.n_cross_ft * view.r[i];
-                        torque[j] -= o.n_cross_ft * view.r[j];
-                    }
-                }
-                self.partials.push(sums);
-            }
-        } else {
-            // Forces per contact in parallel chunks, then each particle gathers its own.
-            self.out.resize(self.contacts.len(), ContactOut::default());
-            self.contacts
-                .par_chunks_mut(CHUNK)
-                .zip(self.out.par_chunks_mut(CHUNK))
-                .map(|(chunk, out)| {
-                    let mut sums = ContactSums::default();
-                    for (c, o) in chunk.iter_mut().zip(out.iter_mut()) {
-                        *o = evaluate(c, inp, &view, &mut sums).unwrap_or_default();
-                    }
-                    sums
-                })
-                .collect_into_vec(&mut self.partials);
-            let (contacts, out) = (&self.contacts, &self.out);
-            let (start, adj) = (&self.adjacency_start, &self.adjacency);
-            let ps = &mut self.particle_sums;
-            ps.elastic
-                .par_iter_mut()
-                .zip(ps.viscous.par_iter_mut())
-                .zip(ps.torque.par_iter_mut())
-                .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(k, ((fe, fv), tq))| {
-                    for &e in &adj[start[k] as usize..start[k + 1] as usize] {
-                        let idx = (e >> 1) as usize;
-                        if !contacts[idx].touching {
-                            continue;
-                        }
-                        let o = &out[idx];
-                        if e & 1 == 1 {
-                            *fe += o.f_elastic;
-                            *fv += o.f_viscous;
-                        } else {
-                            *fe -= o.f_elastic;
-                            *fv -= o.f_viscous;
-                        }
-                        *tq -= o.n_cross_ft * view.r[k];
-                    }
-                });
+        if self.block_start.len() != n.div_ceil(BLOCK).max(1) + 1 {
+            self.build_index(n);
         }
+        let view = View::new(p);
+        let n_blocks = self.block_start.len() - 1;
+        self.particle_sums.reset(n);
+        self.out.resize(self.contacts.len(), ContactOut::default());
+        self.partials.clear();
+        self.partials.resize(n_blocks, ContactSums::default());
+        // Pass 1: every block in parallel, scattering within the block.
+        let ps = &mut self.particle_sums;
+        blocks(
+            &self.block_start,
+            0,
+            n_blocks,
+            Blocks {
+                contacts: &mut self.contacts[..],
+                out: &mut self.out[..],
+                elastic: &mut ps.elastic[..n],
+                viscous: &mut ps.viscous[..n],
+                torque: &mut ps.torque[..n],
+                partials: &mut self.partials[..],
+            },
+            inp,
+            &view,
+        );
+        // Pass 2: each particle adds what earlier blocks left for it, in contact order.
+        let (out, cross, start) = (&self.out, &self.cross, &self.cross_start);
+        ps.elastic
+            .par_iter_mut()
+            .zip(ps.viscous.par_iter_mut())
+            .zip(ps.torque.par_iter_mut())
+            .enumerate()
+            .with_min_len(BLOCK)
+            .for_each(|(k, ((fe, fv), tq))| {
+                let range = start[k] as usize..start[k + 1] as usize;
+                if range.is_empty() {
+                    return;
+                }
+                let (mut ce, mut cv, mut ct) = (Vector::zeros(), Vector::zeros(), Vector::zeros());
+                for &idx in &cross[range] {
+                    let o = &out[idx as usize];
+                    ce += o.f_elastic;
+                    cv += o.f_viscous;
+                    ct -= o.n_cross_ft * view.r[k];
+                }
+                *fe = ce + *fe;
+                *fv = cv + *fv;
+                *tq = ct + *tq;
+            });
         let mut total = ContactSums::default();
         for s in &self.partials {
             total.add(s);
@@ -378,6 +374,89 @@ impl ContactStore {
     /// Number of touching contacts.
     pub fn n_touching(&self) -> usize {
         self.contacts.iter().filter(|c| c.touching()).count()
+    }
+}
+
+/// The mutable state of a run of consecutive blocks: their contacts, the cross-block buffer
+/// beside them, their particles' sums and their partial reductions.
+struct Blocks<'a> {
+    contacts: &'a mut [Contact],
+    out: &'a mut [ContactOut],
+    elastic: &'a mut [Vector],
+    viscous: &'a mut [Vector],
+    torque: &'a mut [Vector],
+    partials: &'a mut [ContactSums],
+}
+
+/// Pass 1 over blocks `b0..b1` (starting at particle `b0 * BLOCK`), split in halves with
+/// `rayon::join` down to single blocks: disjoint slices, no allocation, and the same work per
+/// block on any number of threads.
+fn blocks(
+    block_start: &[usize],
+    b0: usize,
+    b1: usize,
+    st: Blocks<'_>,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) {
+    if b1 - b0 > 1 {
+        let mid = (b0 + b1) / 2;
+        let nc = block_start[mid] - block_start[b0];
+        let np = ((mid - b0) * BLOCK).min(st.elastic.len());
+        let (c0, c1) = st.contacts.split_at_mut(nc);
+        let (o0, o1) = st.out.split_at_mut(nc);
+        let (e0, e1) = st.elastic.split_at_mut(np);
+        let (v0, v1) = st.viscous.split_at_mut(np);
+        let (t0, t1) = st.torque.split_at_mut(np);
+        let (s0, s1) = st.partials.split_at_mut(mid - b0);
+        let left = Blocks {
+            contacts: c0,
+            out: o0,
+            elastic: e0,
+            viscous: v0,
+            torque: t0,
+            partials: s0,
+        };
+        let right = Blocks {
+            contacts: c1,
+            out: o1,
+            elastic: e1,
+            viscous: v1,
+            torque: t1,
+            partials: s1,
+        };
+        rayon::join(
+            || blocks(block_start, b0, mid, left, inp, view),
+            || blocks(block_start, mid, b1, right, inp, view),
+        );
+        return;
+    }
+    let first = b0 * BLOCK;
+    let end = first + st.elastic.len();
+    let mut sums = ContactSums::default();
+    for (c, o) in st.contacts.iter_mut().zip(st.out.iter_mut()) {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let Some(f) = evaluate(c, inp, view, &mut sums) else {
+            if j >= end {
+                *o = ContactOut::default();
+            }
+            continue;
+        };
+        let li = i - first;
+        st.elastic[li] -= f.f_elastic;
+        st.viscous[li] -= f.f_viscous;
+        st.torque[li] -= f.n_cross_ft * view.r[i];
+        if j < end {
+            let lj = j - first;
+            st.elastic[lj] += f.f_elastic;
+            st.viscous[lj] += f.f_viscous;
+            st.torque[lj] -= f.n_cross_ft * view.r[j];
+        } else {
+            *o = f;
+        }
+    }
+    if let Some(slot) = st.partials.first_mut() {
+        *slot = sums;
     }
 }
 
@@ -489,8 +568,8 @@ mod tests {
         assert_eq!(store.contacts[1].ft, Vector::new(0.0, 2.0, 0.0));
         assert_eq!(store.contacts[1].image, [1, 0, 0]);
         assert_eq!(store.contacts[2].ft, Vector::zeros());
-        // Particle 1 sits in all three contacts, as j of the first and i of the others.
-        let s = store.adjacency_start[1] as usize;
-        assert_eq!(&store.adjacency[s..s + 3], &[1, 2, 4]);
+        // All four particles in block 0: one block holding the three contacts, none crossing.
+        assert_eq!(store.block_start, vec![0, 3]);
+        assert!(store.cross.is_empty());
     }
 }

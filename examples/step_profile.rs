@@ -55,11 +55,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let o = e.observables();
         println!(
-            "N = {n}, {steps} steps: phi = {:.5}, p = {:.4e} Pa, z = {:.3}, {} neighbour builds",
+            "N = {n}, {steps} steps: phi = {:.5}, p = {:.4e} Pa, z = {:.3}, {} neighbour builds, {} listed pairs, {} touching",
             o.phi,
             o.p_pa,
             2.0 * o.n_contacts as f64 / n as f64,
-            e.neighbor_builds()
+            e.neighbor_builds(),
+            e.n_candidate_pairs(),
+            o.n_contacts
         );
         Ok(())
     })?;

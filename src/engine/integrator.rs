@@ -15,8 +15,9 @@ use super::particles::Particles;
 use crate::math::{Matrix, Vector};
 use rayon::prelude::*;
 
-/// Below this many particles per task rayon keeps the work serial; results are the same.
-const MIN_LEN: usize = 1024;
+/// Particles per parallel task (each a plain loop over its slices); results are the same on
+/// any number of threads.
+const CHUNK: usize = 1024;
 
 /// What the drift reports for the neighbour list and the stability check.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,25 +54,36 @@ pub fn kick_drift(
         u_nonaffine,
         ..
     } = p;
+    let n = s.len();
+    let (f, t, inv_m, inv_i) = (&f[..n], &t[..n], &inv_m[..n], &inv_i[..n]);
+    let s_ref = if with_ref { &s_ref[..n] } else { &[][..] };
     let (max_displacement2, finite) = s
-        .par_iter_mut()
-        .zip(v.par_iter_mut())
-        .zip(w.par_iter_mut())
-        .zip(u_nonaffine.par_iter_mut())
+        .par_chunks_mut(CHUNK)
+        .zip(v.par_chunks_mut(CHUNK))
+        .zip(w.par_chunks_mut(CHUNK))
+        .zip(u_nonaffine.par_chunks_mut(CHUNK))
         .enumerate()
-        .with_min_len(MIN_LEN)
-        .map(|(k, (((s, v), w), u))| {
-            *v += f[k] * (inv_m[k] * half);
-            *w += t[k] * (inv_i[k] * half);
-            *s += h_inv * (*v * dt_s);
-            *u += *v * dt_s;
-            // Squared: the square root of the maximum is the maximum of the roots, exactly.
-            let d2 = if with_ref {
-                (h_next * *s - h_ref * s_ref[k]).norm_squared()
-            } else {
-                0.0
-            };
-            (d2, s.iter().all(|x| x.is_finite()))
+        .map(|(b, (((s, v), w), u))| {
+            let first = b * CHUNK;
+            let len = s.len();
+            let (v, w, u) = (&mut v[..len], &mut w[..len], &mut u[..len]);
+            let (f, t) = (&f[first..first + len], &t[first..first + len]);
+            let (inv_m, inv_i) = (&inv_m[first..first + len], &inv_i[first..first + len]);
+            let mut max_d2 = 0.0f64;
+            let mut finite = true;
+            for k in 0..len {
+                v[k] += f[k] * (inv_m[k] * half);
+                w[k] += t[k] * (inv_i[k] * half);
+                s[k] += h_inv * (v[k] * dt_s);
+                u[k] += v[k] * dt_s;
+                // Squared: the square root of the maximum is the maximum of the roots, exactly.
+                if with_ref {
+                    let d2 = (h_next * s[k] - h_ref * s_ref[first + k]).norm_squared();
+                    max_d2 = max_d2.max(d2);
+                }
+                finite &= s[k].iter().all(|x| x.is_finite());
+            }
+            (max_d2, finite)
         })
         .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
     Drift {
@@ -106,30 +118,45 @@ pub fn assemble_and_kick(
         inv_i,
         ..
     } = p;
+    let n = v.len();
     let sums = &store.particle_sums;
-    let (elastic, viscous, torque) = (&sums.elastic, &sums.viscous, &sums.torque);
-    v.par_iter_mut()
-        .zip(w.par_iter_mut())
-        .zip(f.par_iter_mut())
-        .zip(t.par_iter_mut())
-        .zip(f_contact.par_iter_mut())
+    let (elastic, viscous, torque) = (&sums.elastic[..n], &sums.viscous[..n], &sums.torque[..n]);
+    let (m, inv_m, inv_i) = (&m[..n], &inv_m[..n], &inv_i[..n]);
+    v.par_chunks_mut(CHUNK)
+        .zip(w.par_chunks_mut(CHUNK))
+        .zip(f.par_chunks_mut(CHUNK))
+        .zip(t.par_chunks_mut(CHUNK))
+        .zip(f_contact.par_chunks_mut(CHUNK))
         .enumerate()
-        .with_min_len(MIN_LEN)
-        .map(|(k, ((((v, w), f), t), fc))| {
-            let fe = elastic[k];
-            *fc = fe;
-            let mut ft = damping::local(fe + viscous[k], *v, damping.local_alpha);
-            let mut tt = damping::local(torque[k], *w, damping.local_alpha);
-            if damping.background_drag > 0.0 {
-                let rate = damping.background_drag * (kn_n_per_m * inv_m[k]).sqrt();
-                ft -= *v * (rate * m[k]);
-                tt -= *w * (rate / inv_i[k]);
+        .map(|(b, ((((v, w), f), t), fc))| {
+            let first = b * CHUNK;
+            let len = v.len();
+            let (w, f, t, fc) = (&mut w[..len], &mut f[..len], &mut t[..len], &mut fc[..len]);
+            let range = first..first + len;
+            let (elastic, viscous, torque) = (
+                &elastic[range.clone()],
+                &viscous[range.clone()],
+                &torque[range.clone()],
+            );
+            let (m, inv_m, inv_i) = (&m[range.clone()], &inv_m[range.clone()], &inv_i[range]);
+            let mut finite = true;
+            for k in 0..len {
+                let fe = elastic[k];
+                fc[k] = fe;
+                let mut ft = damping::local(fe + viscous[k], v[k], damping.local_alpha);
+                let mut tt = damping::local(torque[k], w[k], damping.local_alpha);
+                if damping.background_drag > 0.0 {
+                    let rate = damping.background_drag * (kn_n_per_m * inv_m[k]).sqrt();
+                    ft -= v[k] * (rate * m[k]);
+                    tt -= w[k] * (rate / inv_i[k]);
+                }
+                f[k] = ft;
+                t[k] = tt;
+                v[k] += ft * (inv_m[k] * half);
+                w[k] += tt * (inv_i[k] * half);
+                finite &= v[k].iter().all(|x| x.is_finite()) && ft.iter().all(|x| x.is_finite());
             }
-            *f = ft;
-            *t = tt;
-            *v += ft * (inv_m[k] * half);
-            *w += tt * (inv_i[k] * half);
-            v.iter().all(|x| x.is_finite()) && f.iter().all(|x| x.is_finite())
+            finite
         })
         .reduce(|| true, |a, b| a && b)
 }

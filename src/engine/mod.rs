@@ -282,6 +282,11 @@ impl Engine {
             .rebuild(&mut self.particles, &self.cell, &mut self.store)
     }
 
+    /// Number of pairs in the Verlet list (touching or within the skin).
+    pub fn n_candidate_pairs(&self) -> usize {
+        self.store.contacts.len()
+    }
+
     /// Runs `n` steps, stopping at the first error.
     pub fn run(&mut self, n: u64) -> Result<(), EngineError> {
         for _ in 0..n {

@@ -43,7 +43,7 @@ impl LinearSpring {
     /// Evaluates the law. `n` unit normal from i to j, `overlap_m > 0`, `v_rel` relative
     /// velocity of the contact points (m/s), `ft_prev` the history, `dashpot` the normal
     /// dashpot coefficient (N s/m), `dt_s` the step.
-    #[inline]
+    #[inline(always)]
     pub fn force(
         &self,
         n: &Vector,
@@ -86,7 +86,7 @@ impl LinearSpring {
 }
 
 /// Removes the normal component of `f` and rescales it to its old magnitude.
-#[inline]
+#[inline(always)]
 pub fn rotate_onto_plane(f: &Vector, n: &Vector) -> Vector {
     let mag2 = f.norm_squared();
     if mag2 == 0.0 {

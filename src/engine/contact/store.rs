@@ -215,6 +215,11 @@ pub struct ContactStore {
     pub cross_start: Vec<u32>,
     /// Contact indices of the incoming cross-block contacts.
     pub cross: Vec<u32>,
+    /// The particles that have incoming cross-block contacts, ascending; block b's are
+    /// `cross_targets[block_targets[b]..block_targets[b + 1]]`.
+    pub cross_targets: Vec<u32>,
+    /// Offsets of each block's entries in [`ContactStore::cross_targets`].
+    pub block_targets: Vec<usize>,
     /// Per-particle sums of the last force pass.
     pub particle_sums: ParticleSums,
     out: Vec<ContactOut>,
@@ -281,6 +286,17 @@ impl ContactStore {
                 *at += 1;
             }
         }
+        self.cross_targets.clear();
+        self.cross_targets.extend(
+            (0..n as u32)
+                .filter(|&k| self.cross_start[k as usize + 1] > self.cross_start[k as usize]),
+        );
+        self.block_targets.clear();
+        for b in 0..=n_blocks {
+            let first = (b * BLOCK) as u32;
+            self.block_targets
+                .push(self.cross_targets.partition_point(|&k| k < first));
+        }
         self.dashpots_for = None;
     }
 
@@ -340,29 +356,32 @@ impl ContactStore {
             inp,
             &view,
         );
-        // Pass 2: each particle adds what earlier blocks left for it, in contact order.
+        // Pass 2: each particle adds what earlier blocks left for it, in contact order
+        // (blocks in parallel; only the particles that have such contacts).
         let (out, cross, start) = (&self.out, &self.cross, &self.cross_start);
+        let (targets, block_targets) = (&self.cross_targets, &self.block_targets);
         ps.elastic
-            .par_iter_mut()
-            .zip(ps.viscous.par_iter_mut())
-            .zip(ps.torque.par_iter_mut())
+            .par_chunks_mut(BLOCK)
+            .zip(ps.viscous.par_chunks_mut(BLOCK))
+            .zip(ps.torque.par_chunks_mut(BLOCK))
             .enumerate()
-            .with_min_len(BLOCK)
-            .for_each(|(k, ((fe, fv), tq))| {
-                let range = start[k] as usize..start[k + 1] as usize;
-                if range.is_empty() {
-                    return;
+            .for_each(|(b, ((fe, fv), tq))| {
+                let first = b * BLOCK;
+                for &k in &targets[block_targets[b]..block_targets[b + 1]] {
+                    let k = k as usize;
+                    let (mut ce, mut cv, mut ct) =
+                        (Vector::zeros(), Vector::zeros(), Vector::zeros());
+                    for &idx in &cross[start[k] as usize..start[k + 1] as usize] {
+                        let o = &out[idx as usize];
+                        ce += o.f_elastic;
+                        cv += o.f_viscous;
+                        ct -= o.n_cross_ft * view.r[k];
+                    }
+                    let l = k - first;
+                    fe[l] = ce + fe[l];
+                    fv[l] = cv + fv[l];
+                    tq[l] = ct + tq[l];
                 }
-                let (mut ce, mut cv, mut ct) = (Vector::zeros(), Vector::zeros(), Vector::zeros());
-                for &idx in &cross[range] {
-                    let o = &out[idx as usize];
-                    ce += o.f_elastic;
-                    cv += o.f_viscous;
-                    ct -= o.n_cross_ft * view.r[k];
-                }
-                *fe = ce + *fe;
-                *fv = cv + *fv;
-                *tq = ct + *tq;
             });
         let mut total = ContactSums::default();
         for s in &self.partials {

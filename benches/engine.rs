@@ -9,34 +9,17 @@
 //!   previous record (second-order work) and two percolation thresholds.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use jam::criteria::inertial::RateMeasure;
-use jam::criteria::quantities::{compute_row, RowContext};
-use jam::criteria::testing::{build_record, random_spheres, relax};
-use jam::engine::sample::{generate, Psd};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
-use jam::math::{Matrix, Vector};
+use jam::criteria::quantities::compute_row;
+use jam::criteria::testing::strained_record_pair;
+use jam::engine::sample::generate;
+use jam::engine::testing::{profile_setup, toyoura_psd};
+use jam::engine::{CellControl, Engine};
 
 /// 10,000 Toyoura spheres generated at φ0 = 0.62 and compressed for 400 steps: loaded contacts.
 fn loaded_engine() -> Engine {
-    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
-    )))
-    .expect("the Toyoura table reads");
+    let psd = toyoura_psd().expect("the Toyoura table reads");
     let packing = generate(10_000, &psd, 2650.0, 0.62, 2).expect("the packing generates");
-    let material = Material {
-        kn_n_per_m: 1e5,
-        ks_n_per_m: 0.5e5,
-        friction: 0.25,
-    };
-    let params = EngineParams {
-        time_step: TimeStep::Auto(0.1),
-        damping: Damping {
-            contact_viscous_ratio: 0.3,
-            ..Damping::default()
-        },
-        ..EngineParams::default()
-    };
+    let (material, params) = profile_setup();
     let mut e = Engine::new(&packing, material, params).expect("the engine starts");
     e.set_control(CellControl::isotropic_strain_rate(1e-6 / e.dt_s()))
         .expect("valid control");
@@ -55,23 +38,7 @@ fn engine_benches(c: &mut Criterion) {
 }
 
 fn criteria_benches(c: &mut Criterion) {
-    let mut cfg = random_spheres(20_000, 0.70, 0.2, 2026);
-    cfg.friction = 0.0;
-    relax(&mut cfg, 60, 1e-5);
-    let a = build_record(&cfg);
-    let b = build_record(&cfg.deformed(&Matrix::from_diagonal(&Vector::new(1.0, 1.0, 1.0 - 1e-6))));
-    let ctx = RowContext {
-        stage: 0,
-        stage_kind: "triaxial".into(),
-        stage_start_cell: a.cell,
-        q_target: None,
-        p_target: None,
-        cyclic: None,
-        percolation_k: vec![1.0, 2.2],
-        p_tol_pa: 1.0,
-        d50_m: 1e-3,
-        rate_measure: RateMeasure::Deviatoric,
-    };
+    let (a, b, ctx, _) = strained_record_pair(20_000, 60);
     let row_a = compute_row(&a, None, &ctx).expect("valid record");
     c.bench_function("criteria_row/20k", |bch| {
         bch.iter(|| compute_row(&b, Some((&a, &row_a)), &ctx).expect("valid record"))

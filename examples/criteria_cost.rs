@@ -10,39 +10,22 @@
 //!
 //! Run: `cargo run --release --example criteria_cost`.
 
-use jam::criteria::inertial::RateMeasure;
 use jam::criteria::order::bond_order_q6;
 use jam::criteria::percolation::{contact_force_norms, percolation};
-use jam::criteria::quantities::{compute_row, RowContext};
+use jam::criteria::quantities::compute_row;
 use jam::criteria::second_order_work::micro_second_order_work;
-use jam::criteria::testing::{build_record, random_spheres, relax};
-use jam::math::{Matrix, Vector};
+use jam::criteria::testing::strained_record_pair;
+use jam::math::Vector;
 use std::time::Instant;
 
 fn main() {
     let n = 20_000;
     let t0 = Instant::now();
-    let mut cfg = random_spheres(n, 0.70, 0.2, 2026);
-    cfg.friction = 0.0;
-    let left = relax(&mut cfg, 150, 1e-5);
+    let (a, b, ctx, left) = strained_record_pair(n, 150);
     println!(
         "packing: {n} spheres, phi = 0.70, relaxed in {:.1} s (largest force left {left:.2e} N)",
         t0.elapsed().as_secs_f64()
     );
-    let a = build_record(&cfg);
-    let b = build_record(&cfg.deformed(&Matrix::from_diagonal(&Vector::new(1.0, 1.0, 1.0 - 1e-6))));
-    let ctx = RowContext {
-        stage: 0,
-        stage_kind: "triaxial".into(),
-        stage_start_cell: a.cell,
-        q_target: None,
-        p_target: None,
-        cyclic: None,
-        percolation_k: vec![1.0, 2.2],
-        p_tol_pa: 1.0,
-        d50_m: 1e-3,
-        rate_measure: RateMeasure::Deviatoric,
-    };
     let row_a = compute_row(&a, None, &ctx).expect("valid record");
     println!(
         "record: {} contacts, C* = {:.3}, p = {:.3e} Pa, Q6 = {:.4}",

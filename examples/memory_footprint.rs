@@ -6,8 +6,9 @@
 //!
 //! `cargo run --release --example memory_footprint -- [N0] [k] [S]`
 
-use jam::engine::sample::{generate, read_lammps_data, write_lammps_data, Packing, Psd};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+use jam::engine::sample::Packing;
+use jam::engine::testing::{cached_toyoura_packing, profile_setup};
+use jam::engine::{CellControl, Engine};
 use jam::math::Vector;
 use std::time::Instant;
 
@@ -16,22 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n0: usize = args.next().map_or(Ok(10_000), |s| s.parse())?;
     let k: usize = args.next().map_or(Ok(1), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(5), |s| s.parse())?;
-    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
-    )))?;
-    let cache = std::path::PathBuf::from(format!(
-        "{}/target/step_profile_{n0}.data",
-        env!("CARGO_MANIFEST_DIR")
-    ));
-    let base = match read_lammps_data(&cache) {
-        Ok(p) => p,
-        Err(_) => {
-            let p = generate(n0, &psd, 2650.0, 0.62, 2)?;
-            write_lammps_data(&p, &cache)?;
-            p
-        }
-    };
+    let base = cached_toyoura_packing(n0)?;
     let mut tiled = Packing {
         cell: base.cell * (k as f64),
         positions: Vec::with_capacity(n0 * k * k * k),
@@ -55,19 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     drop(base);
     let n = tiled.radii.len();
-    let material = Material {
-        kn_n_per_m: 1e5,
-        ks_n_per_m: 0.5e5,
-        friction: 0.25,
-    };
-    let params = EngineParams {
-        time_step: TimeStep::Auto(0.1),
-        damping: Damping {
-            contact_viscous_ratio: 0.3,
-            ..Damping::default()
-        },
-        ..EngineParams::default()
-    };
+    let (material, params) = profile_setup();
     let t = Instant::now();
     let mut e = Engine::new(&tiled, material, params)?;
     drop(tiled);

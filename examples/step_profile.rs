@@ -5,44 +5,17 @@
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
 //!  target/release/examples/step_profile [N] [S]`
 
-use jam::engine::sample::{generate, read_lammps_data, write_lammps_data, Psd};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};
+use jam::engine::testing::{cached_toyoura_packing, profile_setup};
+use jam::engine::{CellControl, Engine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
-    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
-    )))?;
     // Generated once, then read back (so that a profile of the steps is not one of the
     // generator).
-    let cache = std::path::PathBuf::from(format!(
-        "{}/target/step_profile_{n}.data",
-        env!("CARGO_MANIFEST_DIR")
-    ));
-    let packing = match read_lammps_data(&cache) {
-        Ok(p) => p,
-        Err(_) => {
-            let p = generate(n, &psd, 2650.0, 0.62, 2)?;
-            write_lammps_data(&p, &cache)?;
-            p
-        }
-    };
-    let material = Material {
-        kn_n_per_m: 1e5,
-        ks_n_per_m: 0.5e5,
-        friction: 0.25,
-    };
-    let params = EngineParams {
-        time_step: TimeStep::Auto(0.1),
-        damping: Damping {
-            contact_viscous_ratio: 0.3,
-            ..Damping::default()
-        },
-        ..EngineParams::default()
-    };
+    let packing = cached_toyoura_packing(n)?;
+    let (material, params) = profile_setup();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     pool.install(|| -> Result<(), jam::engine::EngineError> {
         let mut e = Engine::new(&packing, material, params)?;

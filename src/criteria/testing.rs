@@ -448,3 +448,32 @@ pub fn decompress_towards_jamming(
     }
     ratio
 }
+
+/// The criteria workload of the benchmarks: `n` spheres (radii 0.5 mm ± 20 %) at φ = 0.70,
+/// frictionless, relaxed for `relax_iterations`; its record, the record of a copy strained by
+/// 1e-6 along z (so the second-order work has an increment), and a triaxial row context with
+/// two percolation thresholds (k = 1, 2.2). Returns also the largest force left by the
+/// relaxation (N).
+pub fn strained_record_pair(
+    n: usize,
+    relax_iterations: usize,
+) -> (Record, Record, super::quantities::RowContext, f64) {
+    let mut cfg = random_spheres(n, 0.70, 0.2, 2026);
+    cfg.friction = 0.0;
+    let left = relax(&mut cfg, relax_iterations, 1e-5);
+    let a = build_record(&cfg);
+    let b = build_record(&cfg.deformed(&Matrix::from_diagonal(&Vector::new(1.0, 1.0, 1.0 - 1e-6))));
+    let ctx = super::quantities::RowContext {
+        stage: 0,
+        stage_kind: "triaxial".into(),
+        stage_start_cell: a.cell,
+        q_target: None,
+        p_target: None,
+        cyclic: None,
+        percolation_k: vec![1.0, 2.2],
+        p_tol_pa: 1.0,
+        d50_m: 1e-3,
+        rate_measure: super::inertial::RateMeasure::Deviatoric,
+    };
+    (a, b, ctx, left)
+}

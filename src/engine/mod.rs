@@ -42,6 +42,7 @@ pub use material::Material;
 use neighbors::Neighbors;
 pub use params::{EngineParams, TimeStep};
 use particles::Particles;
+use rayon::prelude::*;
 use record::{ContactRecord, Record};
 use sample::Packing;
 use servo::{Deformation, ServoInputs};
@@ -523,7 +524,7 @@ impl Engine {
         let mut contacts: Vec<ContactRecord> = self
             .store
             .contacts
-            .iter()
+            .par_iter()
             .filter(|c| c.touching())
             .map(|c| {
                 let (fi, fj) = (floors[c.i as usize], floors[c.j as usize]);
@@ -549,7 +550,8 @@ impl Engine {
                 }
             })
             .collect();
-        contacts.sort_unstable_by_key(|c| (c.i, c.j));
+        // Keys are unique, so the parallel sort gives the same order on any thread count.
+        contacts.par_sort_unstable_by_key(|c| (c.i, c.j));
         let mut stress_kinetic = Matrix::zeros();
         for k in 0..n {
             stress_kinetic += p.v[k] * p.v[k].transpose() * p.m[k];

@@ -124,3 +124,50 @@ pub fn compress_frictionless(
     out.velocities = None;
     Ok(out)
 }
+
+/// The Toyoura grading of the repository (`experiments/data/toyoura_psd.csv`), for examples
+/// and benchmarks.
+pub fn toyoura_psd() -> Result<super::sample::Psd, Box<dyn std::error::Error>> {
+    Ok(super::sample::Psd::from_table_csv(std::path::Path::new(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/experiments/data/toyoura_psd.csv"
+        ),
+    ))?)
+}
+
+/// `n` Toyoura spheres (ρ = 2650 kg/m³) generated at φ0 = 0.62 with seed 2, cached as a LAMMPS
+/// data file in `target/step_profile_{n}.data` so that a profile or a memory measurement is of
+/// the steps, not of the generator.
+pub fn cached_toyoura_packing(n: usize) -> Result<Packing, Box<dyn std::error::Error>> {
+    use super::sample::{generate, read_lammps_data, write_lammps_data};
+    let cache = std::path::PathBuf::from(format!(
+        "{}/target/step_profile_{n}.data",
+        env!("CARGO_MANIFEST_DIR")
+    ));
+    if let Ok(p) = read_lammps_data(&cache) {
+        return Ok(p);
+    }
+    let p = generate(n, &toyoura_psd()?, 2650.0, 0.62, 2)?;
+    write_lammps_data(&p, &cache)?;
+    Ok(p)
+}
+
+/// The contact law and run parameters of the profiling examples and benchmarks: kn = 1e5 N/m,
+/// ks = kn/2, μ = 0.25, Δt = 0.1 sqrt(m_min/kn), normal dashpot ζ = 0.3.
+pub fn profile_setup() -> (Material, EngineParams) {
+    let material = Material {
+        kn_n_per_m: 1e5,
+        ks_n_per_m: 0.5e5,
+        friction: 0.25,
+    };
+    let params = EngineParams {
+        time_step: TimeStep::Auto(0.1),
+        damping: Damping {
+            contact_viscous_ratio: 0.3,
+            ..Damping::default()
+        },
+        ..EngineParams::default()
+    };
+    (material, params)
+}

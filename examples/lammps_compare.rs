@@ -3,7 +3,9 @@
 //! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
-//!  [--no-lammps] [--scaling-n N] [--scaling-steps S]`
+//!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S]`
+//!
+//! jam runs LAMMPS's conventions of the contact law unless `--jam-law` is given.
 //!
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
@@ -24,6 +26,7 @@ struct Args {
     work: PathBuf,
     lmp: String,
     no_lammps: bool,
+    jam_law: bool,
     scaling_n: usize,
     scaling_steps: u64,
     phi0: Option<f64>,
@@ -38,6 +41,7 @@ fn parse_args() -> Result<Args, String> {
         work: PathBuf::from("target/lammps-compare"),
         lmp: "lmp".into(),
         no_lammps: false,
+        jam_law: false,
         scaling_n: 0,
         scaling_steps: 1000,
         phi0: None,
@@ -50,6 +54,7 @@ fn parse_args() -> Result<Args, String> {
         match x.as_str() {
             "--smoke" => a.smoke = true,
             "--no-lammps" => a.no_lammps = true,
+            "--jam-law" => a.jam_law = true,
             "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
             "--work" => a.work = PathBuf::from(val("--work")?),
             "--lmp" => a.lmp = val("--lmp")?,
@@ -120,6 +125,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(x) = args.every {
         cfg.record_every = x;
     }
+    cfg.lammps_conventions = !args.jam_law;
     std::fs::create_dir_all(&args.work)?;
     let psd = Psd::from_table_csv(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -144,6 +150,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
         cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
+    );
+    println!(
+        "  jam's law: {}",
+        if cfg.lammps_conventions {
+            "LAMMPS gran/hooke/history conventions (history projected, cap on the total normal force, no affine contact velocity)"
+        } else {
+            "jam's own (history rotated keeping its magnitude, cap on the elastic normal force, affine contact velocity)"
+        }
     );
 
     let jam1 = run_jam(&s, 1, None)?;

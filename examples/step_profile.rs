@@ -27,6 +27,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         let o = e.observables();
+        // FNV-1a of the whole state, to check that an optimisation keeps every bit.
+        let state_hash = e
+            .checkpoint()
+            .iter()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+                (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+            });
+        println!("state hash {state_hash:016x}");
         println!(
             "N = {n}, {steps} steps: phi = {:.5}, p = {:.4e} Pa, z = {:.3}, {} neighbour builds, {} listed pairs, {} touching",
             o.phi,

@@ -414,6 +414,7 @@ impl Engine {
             solid_volume_m3,
             dashpot_rate_per_s: None,
             ids,
+            conventions: super::Conventions::Jam,
         })
     }
 }

@@ -15,14 +15,17 @@
 //! γ_n is chosen for a normal restitution e of two smallest spheres; no tangential damping, no
 //! local damping. The same Δt, skin (m), step counts and record interval are given to both.
 //!
-//! Known differences of the laws (small in a slow compression, so the p–φ curves must agree):
+//! By default jam runs LAMMPS's conventions of the law ([`super::Conventions::Lammps`],
+//! `CompareConfig::lammps_conventions`), so that both codes integrate the same equations; the
+//! differences below are those of jam's own law (`--jam-law` in the example), which the
+//! comparison then measures:
 //! LAMMPS caps `|f_t|` at μ times the total normal force (damping included), jam at μ times the
 //! elastic one; LAMMPS projects the tangential history onto the tangent plane without keeping
 //! its magnitude; LAMMPS's relative velocity has no affine part (`fix deform remap x` moves the
 //! positions affinely but the contact velocities are the fluctuations only), which in isotropic
 //! compression changes only the dashpot by `c ε̇ |l|`, but in triaxial shear also leaves the
-//! affine tangential motion out of LAMMPS's tangential spring — so only phase (a) is compared
-//! for physics; phase (b) is compared for speed (both numbers are printed).
+//! affine tangential motion out of LAMMPS's tangential spring. Phase (a) is compared for
+//! physics; phase (b) for speed (both codes' final stresses are printed).
 //!
 //! Owns: the protocol parameters, the jam side of the runs, the LAMMPS input text, the parser of
 //! LAMMPS's log and the agreement checks. May not touch: the engine's state beyond its public
@@ -77,6 +80,9 @@ pub struct CompareConfig {
     /// A record (jam: `Engine::record` + observables; LAMMPS: a thermo line) every this many
     /// steps.
     pub record_every: u64,
+    /// jam runs LAMMPS's conventions of the law ([`super::Conventions::Lammps`]): the same
+    /// physics in both codes. With jam's own law the known differences below remain.
+    pub lammps_conventions: bool,
 }
 
 impl CompareConfig {
@@ -101,6 +107,7 @@ impl CompareConfig {
             shear_strain_per_step: 1.0e-6,
             shear_steps: 10_000,
             record_every: 20,
+            lammps_conventions: true,
         }
     }
 
@@ -271,6 +278,9 @@ fn run_jam_here(
     };
     let mut e = Engine::new(&setup.packing, setup.material, params)?;
     e.set_contact_dashpot_rate(Some(setup.gamma_n_per_s))?;
+    if c.lammps_conventions {
+        e.set_conventions(super::Conventions::Lammps);
+    }
     e.set_control(CellControl::isotropic_strain_rate(
         c.compress_strain_per_step / setup.dt_s,
     ))?;

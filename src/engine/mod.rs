@@ -33,6 +33,7 @@ pub mod testing;
 
 use crate::math::{Image, Matrix, Vector};
 use cell::Cell;
+pub use contact::linear_spring::Conventions;
 use contact::linear_spring::LinearSpring;
 use contact::store::{ContactStore, ContactSums, ForceInputs};
 pub use control::{AxisControl, CellControl};
@@ -99,6 +100,7 @@ pub struct Engine {
     /// For each internal index, the particle's index in the packing the engine was built
     /// from (the particles are kept in a spatial order, [`ordering`]).
     ids: Vec<u32>,
+    conventions: Conventions,
 }
 
 impl Engine {
@@ -204,6 +206,7 @@ impl Engine {
             solid_volume_m3,
             dashpot_rate_per_s: None,
             ids: (0..n as u32).collect(),
+            conventions: Conventions::Jam,
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -305,6 +308,7 @@ impl Engine {
                 kn_n_per_m: self.material.kn_n_per_m,
                 ks_n_per_m: self.material.ks_n_per_m,
                 friction: self.material.friction,
+                conventions: self.conventions,
             },
             damping: self.params.damping,
             dt_s: self.dt_s,
@@ -315,6 +319,7 @@ impl Engine {
             } else {
                 0.0
             },
+            affine_contact_velocity: self.conventions == Conventions::Jam,
         };
         self.sums = self.store.compute_forces(&inp);
     }
@@ -369,6 +374,14 @@ impl Engine {
         }
         self.dashpot_rate_per_s = gamma_n_per_s;
         Ok(())
+    }
+
+    /// Switches the contact law to LAMMPS's `gran/hooke/history` conventions (history
+    /// projected without keeping its magnitude, Coulomb cap on the total normal force, no
+    /// affine part in the contact velocity) or back to jam's, for side-by-side runs with
+    /// LAMMPS. Not part of the language and not saved in checkpoints.
+    pub fn set_conventions(&mut self, conventions: Conventions) {
+        self.conventions = conventions;
     }
 
     /// Changes the friction coefficient μ (histories above the new limit are capped at the

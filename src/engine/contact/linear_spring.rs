@@ -15,6 +15,20 @@ use crate::math::Vector;
 /// Relative tolerance of the sliding flag on the Coulomb limit.
 pub const SLIDING_TOLERANCE: f64 = 1e-9;
 
+/// How the tangential history follows the contact plane and what caps it: jam's own law, or
+/// the conventions of LAMMPS's pair `gran/hooke/history` (for side-by-side runs only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Conventions {
+    /// jam: the history is rotated onto the new tangent plane keeping its magnitude, and
+    /// capped at μ times the elastic normal force.
+    #[default]
+    Jam,
+    /// LAMMPS `gran/hooke/history`: the history is projected onto the new tangent plane (its
+    /// normal component dropped, magnitude not restored), and capped at μ times the magnitude
+    /// of the total normal force, dashpot included.
+    Lammps,
+}
+
 /// Coefficients of the law for one contact.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearSpring {
@@ -24,6 +38,8 @@ pub struct LinearSpring {
     pub ks_n_per_m: f64,
     /// Coulomb coefficient μ.
     pub friction: f64,
+    /// History rotation and Coulomb limit conventions.
+    pub conventions: Conventions,
 }
 
 /// The force of one contact, on j (the opposite acts on i).
@@ -64,10 +80,16 @@ impl LinearSpring {
                 sliding: false,
             };
         }
-        let ft_rot = rotate_onto_plane(ft_prev, n);
+        let (ft_rot, normal_for_limit) = match self.conventions {
+            Conventions::Jam => (rotate_onto_plane(ft_prev, n), fn_elastic),
+            Conventions::Lammps => (
+                ft_prev - n * ft_prev.dot(n),
+                (fn_elastic - dashpot * vn).abs(),
+            ),
+        };
         let v_t = v_rel - n * vn;
         let mut ft = ft_rot - v_t * (self.ks_n_per_m * dt_s);
-        let limit = self.friction * fn_elastic;
+        let limit = self.friction * normal_for_limit;
         let mag = ft.norm();
         // The Coulomb cap without a branch: the scale is `min(1, μ f_n / |f_t|)`, which is 1
         // for a sticking contact and also when `|f_t| = 0` (`x/0` is ∞ or NaN, and
@@ -110,6 +132,7 @@ mod tests {
         kn_n_per_m: 1.0e5,
         ks_n_per_m: 5.0e4,
         friction: 0.5,
+        conventions: Conventions::Jam,
     };
 
     /// A sphere pressed with `f_n = k_n δ = 100 N` and moved tangentially by steps of
@@ -138,6 +161,32 @@ mod tests {
         // Reversing the motion unloads elastically from the limit: −50 + k_s · 1e-5 = −49.5.
         let c = LAW.force(&n, 1e-3, &(-v), &ft, 0.0, dt);
         assert!((c.ft.x + 49.5).abs() < 1e-9 && !c.sliding);
+    }
+
+    /// LAMMPS's conventions: a history tilted by θ out of the new tangent plane keeps only its
+    /// projection, |f_t| cos θ, and the cap is μ |k_n δ − c v_n| (dashpot included).
+    #[test]
+    fn lammps_conventions_project_the_history_and_cap_on_the_total_normal_force() {
+        let law = LinearSpring {
+            conventions: Conventions::Lammps,
+            ..LAW
+        };
+        let theta: f64 = 0.1;
+        let n = Vector::new(theta.sin(), 0.0, theta.cos());
+        let ft = Vector::new(3.0, 0.0, 0.0);
+        // No motion: only the projection acts; far below the cap (μ k_n δ = 50 N).
+        let c = law.force(&n, 1e-3, &Vector::zeros(), &ft, 0.0, 1e-5);
+        assert!((c.ft.norm() - 3.0 * theta.cos()).abs() < 1e-12);
+        assert!(c.ft.dot(&n).abs() < 1e-15);
+        // Approaching at v_n = −100 m/s with c = 0.5 N s/m: total normal force 100 + 50 N, cap
+        // μ · 150 = 75 N; a history of 60 N stays (jam's elastic cap would make it 50 N).
+        let n = Vector::new(0.0, 0.0, 1.0);
+        let big = Vector::new(60.0, 0.0, 0.0);
+        let v = Vector::new(0.0, 0.0, -100.0);
+        let c = law.force(&n, 1e-3, &v, &big, 0.5, 1e-5);
+        assert!((c.ft.x - 60.0).abs() < 1e-12 && !c.sliding);
+        let c = LAW.force(&n, 1e-3, &v, &big, 0.5, 1e-5);
+        assert!((c.ft.x - 50.0).abs() < 1e-12 && c.sliding);
     }
 
     #[test]

@@ -165,6 +165,9 @@ pub struct ForceInputs<'a> {
     pub half_inv_kn: f64,
     /// `1 / (2 k_s)` (m/N), 0 when `k_s = 0` (no tangential energy then).
     pub half_inv_ks: f64,
+    /// Whether the contact velocity includes the affine part `L l` (jam); LAMMPS's
+    /// `fix deform remap x` leaves it out (side-by-side runs only).
+    pub affine_contact_velocity: bool,
 }
 
 /// Each particle's share of the contact forces of the last force pass, summed in ascending
@@ -539,7 +542,12 @@ fn evaluate(
     let n = l * (1.0 / dist);
     // NOTE: the affine relative velocity L·l across the branch vector (image shift included)
     // enters the tangential spring and the dashpot; without it both are wrong under strain.
-    let v_rel = p.v[j] - p.v[i] + inp.l * l - (p.w[i] * ri + p.w[j] * rj).cross(&n);
+    let spin = (p.w[i] * ri + p.w[j] * rj).cross(&n);
+    let v_rel = if inp.affine_contact_velocity {
+        p.v[j] - p.v[i] + inp.l * l - spin
+    } else {
+        p.v[j] - p.v[i] - spin
+    };
     let f = inp
         .law
         .force(&n, overlap, &v_rel, &c.ft, c.dashpot_n_s_per_m, inp.dt_s);

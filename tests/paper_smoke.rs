@@ -157,6 +157,14 @@ fn paper_smoke_run_figures_table() {
         "k = 1 at {k1}, stress at {phi_j1}"
     );
 
+    // W2μ is the work of the contact-force increments: it vanishes when the contacts open, at
+    // the stress reference (the quick runs: within 1e-4 in φ).
+    let w2v = value(Group::GI, "w2_micro_vanish").expect("GI: W2μ vanishes");
+    assert!(
+        (w2v - phi_j1).abs() < 0.002,
+        "W2μ vanishes at {w2v}, stress at {phi_j1}"
+    );
+
     let phi_j2 = value(Group::GII, "stress").expect("GII unjams");
     assert!(
         phi_j2 < phi_j1,

@@ -51,7 +51,9 @@ fn g1_run(stress: f64, cr: f64, w2: Option<f64>) -> Vec<Transition> {
         t(2, Compress, Jamming, "coord_cr_6", Some(0.70)),
         t(3, Decompress, Unjamming, "stress", Some(stress)),
         t(3, Decompress, Unjamming, "coord_cr_6", Some(cr)),
-        t(3, Decompress, Unjamming, "w2_micro", w2),
+        // GI's W2 column reads the vanishing rule; a sign-rule value must not reach it.
+        t(3, Decompress, Unjamming, "w2_micro_vanish", w2),
+        t(3, Decompress, Unjamming, "w2_micro", Some(0.5)),
         t(3, Decompress, Unjamming, "percolation_k2p2", None),
         t(4, Decompress, Jamming, "stress", None),
         t(4, Decompress, Jamming, "coord_cr_6", Some(0.1)),
@@ -130,6 +132,7 @@ fn table3_means_spreads_groups_and_stages() {
     let w2 = gi.cells[2].stats.unwrap();
     assert_eq!(w2.fired, 3);
     assert!((w2.mean - 0.653).abs() < 1e-12); // (0.651 + 0.653 + 0.655) / 3
+    assert_eq!(gi.cells[2].detector, "w2_micro_vanish");
     assert!(gi.cells[3].stats.is_none());
     assert_eq!(gi.cells[7].paper, Some(0.6531));
 
@@ -162,6 +165,9 @@ fn table3_means_spreads_groups_and_stages() {
     assert!(md.contains("-1.4500"), "{md}");
     // ... and liquefies (stress reference) 0.4 % after it, in the extra "stress" column.
     assert!(md.contains("| +0.4000 |"), "{md}");
+    // The sign rule of GI seed 1 (0.5) is shown run by run in the extra "W2μ sign" column.
+    assert!(md.contains("| W2μ sign | W2μ vanish |"), "{md}");
+    assert!(md.contains("| -0.1500 |"), "{md}");
     // GI's own stress column is its reference: no difference printed there.
     assert!(
         md.contains("| g1_frictionless_isotropic/seed=1 | GI | 0.6500 | -0.0020 |"),

@@ -326,6 +326,7 @@ impl<'a> Runner<'a> {
             p_tol_pa: d.p_tol_pa,
             q_tol_pa: d.q_tol_pa,
             w_tol: d.w_tol,
+            w2_vanish_frac: d.w2_vanish_frac,
             persist: d.persist.max(1) as usize,
             percolation_k: d.percolation_k.clone(),
             pressure_scale: Some(PressureScale {

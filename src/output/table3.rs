@@ -70,10 +70,13 @@ pub const COLUMNS: [Table3Column; 8] = [
 ];
 
 /// Detectors shown beside Table 3's columns in the run-by-run part: the text's C* = 6 (Table 3
-/// uses C^r), the macro second-order work, and the stress reference (for GV, where the reference
-/// is the q peak, this is the liquefaction point).
-pub const EXTRA_RUN_COLUMNS: [(&str, &str); 3] = [
+/// uses C^r), both rules of the micro second-order work (sign change and vanishing; one of
+/// them is also the W2 column), the macro second-order work, and the stress reference (for GV,
+/// where the reference is the q peak, this is the liquefaction point).
+pub const EXTRA_RUN_COLUMNS: [(&str, &str); 5] = [
     ("C* = 6", "coord_star_6"),
+    ("W2μ sign", "w2_micro"),
+    ("W2μ vanish", "w2_micro_vanish"),
     ("W2 macro", "w2_macro"),
     ("stress", "stress"),
 ];
@@ -212,12 +215,25 @@ pub fn reference_detector(group: Group) -> &'static str {
     }
 }
 
-/// The detector that fills a column for a group (the stress–strain column of GV is `q_peak`).
+/// The detector of the "W2μ = 0" column for a group: in the isotropic decompressions (GI,
+/// GII) W2μ vanishes at unjamming instead of changing sign (paper §5.1: "the W2 = 0 condition
+/// is realized almost at the same time as C* drops below 6"), so their cells use the vanishing
+/// rule `w2_micro_vanish`; GIII–GV, where the paper reads a sign change ("suddenly drops below
+/// zero", §5.4), use `w2_micro`.
+pub fn w2_detector(group: Group) -> &'static str {
+    match group {
+        Group::GI | Group::GII => "w2_micro_vanish",
+        _ => "w2_micro",
+    }
+}
+
+/// The detector that fills a column for a group (the stress–strain column of GV is `q_peak`;
+/// the W2 column of GI, GII is `w2_micro_vanish`, see [`w2_detector`]).
 pub fn column_detector(group: Group, column: usize) -> &'static str {
-    if COLUMNS[column].detector == "stress" {
-        reference_detector(group)
-    } else {
-        COLUMNS[column].detector
+    match COLUMNS[column].detector {
+        "stress" => reference_detector(group),
+        "w2_micro" => w2_detector(group),
+        d => d,
     }
 }
 
@@ -487,7 +503,8 @@ impl Table3 {
         s.push_str(
             "\nValues: mean ± sample standard deviation over the runs where the detector fired, \
              (fired/runs); `–`: fired in no run. The stress–strain column is the stress \
-             reference (GV: the peak of q).\n",
+             reference (GV: the peak of q). The W2μ = 0 column is `w2_micro_vanish` (W2μ \
+             vanishes) for GI and GII, `w2_micro` (W2μ turns negative) for GIII–GV.\n",
         );
         s.push_str(
             "\n### Run by run: each detector minus the reference\n\n| run | group | reference |",
@@ -709,5 +726,10 @@ mod tests {
         assert_eq!(reference_detector(Group::GV), "q_peak");
         assert_eq!(column_detector(Group::GV, 7), "q_peak");
         assert_eq!(column_detector(Group::GI, 7), "stress");
+        assert_eq!(column_detector(Group::GI, 2), "w2_micro_vanish");
+        assert_eq!(column_detector(Group::GII, 2), "w2_micro_vanish");
+        assert_eq!(column_detector(Group::GIII, 2), "w2_micro");
+        assert_eq!(column_detector(Group::GIV1, 2), "w2_micro");
+        assert_eq!(column_detector(Group::GV, 2), "w2_micro");
     }
 }

@@ -118,7 +118,14 @@ const MATERIAL_KEYS: &[&str] = &[
     "timestep",
     "density_scale",
 ];
-const DETECT_KEYS: &[&str] = &["p_tol", "q_tol", "w_tol", "persist", "percolation"];
+const DETECT_KEYS: &[&str] = &[
+    "p_tol",
+    "q_tol",
+    "w_tol",
+    "w2_vanish",
+    "persist",
+    "percolation",
+];
 const SET_KEYS: &[&str] = &["friction", "kn", "ks", "damping"];
 
 /// What a numeric key accepts.
@@ -1582,6 +1589,19 @@ impl Compiler {
                 return None;
             }
             d.w_tol = x;
+        }
+        if let Some(v) = self.key_value(env, block, "w2_vanish") {
+            let (x, _, sv) = self.number_of(env, "w2_vanish", &v, DIMLESS)?;
+            if !(x > 0.0 && x < 1.0) {
+                self.range_err(
+                    "w2_vanish",
+                    &sv,
+                    x,
+                    "between 0 and 1 (a fraction of the stage maximum of |W2|/|de|^2)",
+                );
+                return None;
+            }
+            d.w2_vanish_frac = x;
         }
         if let Some(v) = self.key_value(env, block, "persist") {
             let (x, _, sv) = self.number_of(env, "persist", &v, DIMLESS)?;

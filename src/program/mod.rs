@@ -230,6 +230,10 @@ pub struct DetectSpec {
     pub q_tol_pa: f64,
     /// Threshold of the normalised second-order work; default 0.05.
     pub w_tol: f64,
+    /// Fraction of its stage maximum below which `|W2| / |Δε|²` counts as vanished (the
+    /// `w2_*_vanish` detectors); default 1e-3.
+    #[serde(default = "default_w2_vanish_frac")]
+    pub w2_vanish_frac: f64,
     /// Records a crossing must hold for; default 3.
     pub persist: u32,
     /// The k values of the strong-force networks; default [1.0, 1.5, 2.2].
@@ -242,10 +246,17 @@ impl Default for DetectSpec {
             p_tol_pa: 1000.0,
             q_tol_pa: 1000.0,
             w_tol: 0.05,
+            w2_vanish_frac: default_w2_vanish_frac(),
             persist: 3,
             percolation_k: vec![1.0, 1.5, 2.2],
         }
     }
+}
+
+/// The default `w2_vanish` of [`DetectSpec`] (also what a `run.toml` written before the key
+/// existed reads as).
+fn default_w2_vanish_frac() -> f64 {
+    1e-3
 }
 
 /// FNV-1a, 64 bits, of `text`, as 16 lowercase hex digits.

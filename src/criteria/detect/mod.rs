@@ -9,7 +9,7 @@
 //!
 //! | detector | stage kinds |
 //! | --- | --- |
-//! | `stress`, `coord_cr_6`, `coord_star_6`, `coord_mech_iso`, `coord_mech_thornton_iso`, `nonrattler_0.83`, `epot_zero`, `percolation_k{K}`, `percolation_k{K}_fragile`, `w2_micro`, `w2_macro` | every kind |
+//! | `stress`, `coord_cr_6`, `coord_star_6`, `coord_mech_iso`, `coord_mech_thornton_iso`, `nonrattler_0.83`, `epot_zero`, `percolation_k{K}`, `percolation_k{K}_fragile`, `w2_micro`, `w2_macro`, `w2_micro_vanish`, `w2_macro_vanish` | every kind (the vanishing rules fire in unjamming stages only) |
 //! | `q_peak`, `yield_stress` | `triaxial`, `shear` |
 //! | `energy_ratio` | `decompress` |
 //! | `pressure_fit` | `compress`, `decompress`, `consolidate` |
@@ -25,6 +25,7 @@ pub mod percolation;
 pub mod pressure_fit;
 pub mod q_peak;
 pub mod second_order_work;
+pub mod second_order_work_vanish;
 pub mod stress;
 pub mod yield_stress;
 
@@ -42,6 +43,9 @@ pub struct DetectConfig {
     pub q_tol_pa: f64,
     /// Threshold of the normalised second-order work, `w_tol` (default 0.05, paper §3).
     pub w_tol: f64,
+    /// Fraction of its running stage maximum below which `|W2| / |Δε|²` counts as vanished,
+    /// `w2_vanish` (default 1e-3; the `w2_*_vanish` detectors, an extension of the spec).
+    pub w2_vanish_frac: f64,
     /// Number of consecutive records a crossing must hold for.
     pub persist: usize,
     /// The k values of the strong-force networks (`|f| ≥ k ⟨|f|⟩`, paper §2.6).
@@ -61,12 +65,14 @@ pub struct PressureScale {
 }
 
 impl Default for DetectConfig {
-    /// The spec's example `detect` block: 1 kPa, 1 kPa, 0.05, 3 records, k = 1.0, 1.5, 2.2.
+    /// The spec's example `detect` block: 1 kPa, 1 kPa, 0.05, 3 records, k = 1.0, 1.5, 2.2;
+    /// `w2_vanish` = 1e-3.
     fn default() -> Self {
         DetectConfig {
             p_tol_pa: 1e3,
             q_tol_pa: 1e3,
             w_tol: 0.05,
+            w2_vanish_frac: 1e-3,
             persist: 3,
             percolation_k: vec![1.0, 1.5, 2.2],
             pressure_scale: None,
@@ -91,6 +97,12 @@ impl DetectConfig {
             return Err(format!(
                 "detect: w_tol = {} can never be reached by a normalised work in [-1, 1]",
                 self.w_tol
+            ));
+        }
+        if !(self.w2_vanish_frac > 0.0 && self.w2_vanish_frac < 1.0) {
+            return Err(format!(
+                "detect: w2_vanish must be between 0 and 1 (a fraction of the stage maximum), got {}",
+                self.w2_vanish_frac
             ));
         }
         if self.persist == 0 {
@@ -340,6 +352,8 @@ pub fn detectors_for(kind: StageKind, cfg: &DetectConfig) -> Vec<String> {
     }
     ids.push(second_order_work::ID_MICRO.into());
     ids.push(second_order_work::ID_MACRO.into());
+    ids.push(second_order_work_vanish::ID_MICRO.into());
+    ids.push(second_order_work_vanish::ID_MACRO.into());
     if kind.is_shearing() {
         ids.push(yield_stress::ID.into());
     }
@@ -376,6 +390,7 @@ pub fn detect_run(stages: &[StageSeries], cfg: &DetectConfig) -> Vec<Transition>
             out.push(percolation::detect(&view, k, true, cfg));
         }
         out.extend(second_order_work::detect(&view, cfg));
+        out.extend(second_order_work_vanish::detect(&view, cfg));
         if stage.kind.is_shearing() {
             out.push(yield_stress::detect(&view, cfg));
         }
@@ -384,6 +399,56 @@ pub fn detect_run(stages: &[StageSeries], cfg: &DetectConfig) -> Vec<Transition>
         }
     }
     out
+}
+
+/// A stress-free, motionless record of stage `stage` of kind `kind` at φ (unit tests).
+#[cfg(test)]
+pub(crate) fn test_row(stage: u32, kind: &str, step: u64, phi: f64) -> SeriesRow {
+    SeriesRow {
+        step,
+        time: 1e-4 * step as f64,
+        stage,
+        stage_kind: kind.into(),
+        phi,
+        p: 0.0,
+        q: 0.0,
+        sigma_xx: 0.0,
+        sigma_yy: 0.0,
+        sigma_zz: 0.0,
+        sigma_xy: 0.0,
+        sigma_yz: 0.0,
+        sigma_xz: 0.0,
+        q_target: None,
+        p_target: None,
+        eps_v: 0.0,
+        eps_a: 0.0,
+        eps_q: 0.0,
+        gamma: 0.0,
+        eps_v_stage: 0.0,
+        eps_a_stage: 0.0,
+        eps_q_stage: 0.0,
+        gamma_stage: 0.0,
+        cycle: None,
+        coord_cr: 0.0,
+        coord_star: 0.0,
+        coord_mech: None,
+        coord_mech_thornton: None,
+        sliding_fraction: 0.0,
+        coord_iso: 6.0,
+        n_rattlers: 0,
+        nonrattler_fraction: 0.0,
+        e_kin: 0.0,
+        e_pot: 0.0,
+        energy_ratio: None,
+        percolation: Vec::new(),
+        w2_micro: None,
+        w2_micro_norm: None,
+        w2_macro: None,
+        w2_macro_norm: None,
+        inertial_number: None,
+        unbalanced_force: None,
+        order_q6: None,
+    }
 }
 
 /// Whether a signal must rise above or fall below its threshold.

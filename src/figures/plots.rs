@@ -35,6 +35,7 @@ pub(crate) fn detector_colour(detector: &str) -> RGBColor {
         "stress" => RGBColor(0, 0, 0),
         "q_peak" | "yield_stress" => RGBColor(90, 90, 90),
         "w2_micro" | "w2_macro" => RGBColor(200, 0, 0),
+        "w2_micro_vanish" | "w2_macro_vanish" => RGBColor(120, 0, 40),
         "coord_cr_6" | "coord_star_6" => RGBColor(0, 70, 200),
         "coord_mech_iso" | "coord_mech_thornton_iso" | "nonrattler_0.83" => RGBColor(0, 140, 70),
         "energy_ratio" | "epot_zero" => RGBColor(150, 60, 170),
@@ -347,7 +348,7 @@ pub fn second_order_work(
         skipped(run, &stem, "w2_micro_norm", notes);
         return Ok(None);
     }
-    let wanted = |d: &str| d == "w2_macro";
+    let wanted = |d: &str| matches!(d, "w2_macro" | "w2_micro_vanish");
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {

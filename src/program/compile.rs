@@ -2439,6 +2439,19 @@ mod tests {
     }
 
     #[test]
+    fn w2_vanish_is_read_and_bounded() {
+        let src = |v: &str| format!("{HEAD}path {{ relax; }}\ndetect {{ w2_vanish = {v} }}\n");
+        let p = compile(&src("1e-2"), Path::new("t.jam")).unwrap();
+        assert_eq!(p.runs[0].detect.w2_vanish_frac, 1e-2);
+        let d = compile(&src("1.5"), Path::new("t.jam"))
+            .unwrap_err()
+            .remove(0);
+        assert!(d.message.contains("w2_vanish"), "{}", d.message);
+        let p = compile(&format!("{HEAD}path {{ relax; }}\n"), Path::new("t.jam")).unwrap();
+        assert_eq!(p.runs[0].detect.w2_vanish_frac, 1e-3);
+    }
+
+    #[test]
     fn phi_is_followed_through_relax_and_quench() {
         // 0.5 → 0.6, relax and quench keep it, so decompressing "to 0.65" is unreachable.
         let d = err(

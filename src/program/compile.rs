@@ -118,7 +118,14 @@ const MATERIAL_KEYS: &[&str] = &[
     "timestep",
     "density_scale",
 ];
-const DETECT_KEYS: &[&str] = &["p_tol", "q_tol", "w_tol", "persist", "percolation"];
+const DETECT_KEYS: &[&str] = &[
+    "p_tol",
+    "q_tol",
+    "w_tol",
+    "w2_vanish",
+    "persist",
+    "percolation",
+];
 const SET_KEYS: &[&str] = &["friction", "kn", "ks", "damping"];
 
 /// What a numeric key accepts.
@@ -1583,6 +1590,19 @@ impl Compiler {
             }
             d.w_tol = x;
         }
+        if let Some(v) = self.key_value(env, block, "w2_vanish") {
+            let (x, _, sv) = self.number_of(env, "w2_vanish", &v, DIMLESS)?;
+            if !(x > 0.0 && x < 1.0) {
+                self.range_err(
+                    "w2_vanish",
+                    &sv,
+                    x,
+                    "between 0 and 1 (a fraction of the stage maximum of |W2|/|de|^2)",
+                );
+                return None;
+            }
+            d.w2_vanish_frac = x;
+        }
         if let Some(v) = self.key_value(env, block, "persist") {
             let (x, _, sv) = self.number_of(env, "persist", &v, DIMLESS)?;
             d.persist = self.integer("persist", &sv, x, 1.0, 1e6)? as u32;
@@ -2416,6 +2436,19 @@ mod tests {
     fn err(path: &str) -> Diagnostic {
         let src = format!("{HEAD}path {{ {path} }}\n");
         compile(&src, Path::new("t.jam")).unwrap_err().remove(0)
+    }
+
+    #[test]
+    fn w2_vanish_is_read_and_bounded() {
+        let src = |v: &str| format!("{HEAD}path {{ relax; }}\ndetect {{ w2_vanish = {v} }}\n");
+        let p = compile(&src("1e-2"), Path::new("t.jam")).unwrap();
+        assert_eq!(p.runs[0].detect.w2_vanish_frac, 1e-2);
+        let d = compile(&src("1.5"), Path::new("t.jam"))
+            .unwrap_err()
+            .remove(0);
+        assert!(d.message.contains("w2_vanish"), "{}", d.message);
+        let p = compile(&format!("{HEAD}path {{ relax; }}\n"), Path::new("t.jam")).unwrap();
+        assert_eq!(p.runs[0].detect.w2_vanish_frac, 1e-3);
     }
 
     #[test]

@@ -283,6 +283,28 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
             pass &= c.pass();
         }
+        // How far one code is from itself: the same preparation with one sphere moved by
+        // 1e-9 d50 is another realisation of the same packing (the dynamics is chaotic), so the
+        // same checks against it measure the spread the comparison with LAMMPS cannot beat.
+        let mut twin = s.clone();
+        twin.packing.positions[0].x += 1e-9 * s.d50_m;
+        let jam_twin = run_jam(&twin, 1, Some(jam1.compress.steps))?;
+        println!();
+        println!(
+            "| same checks, jam against itself with sphere 0 moved by 1e-9 d50 | jam | jam (moved) | difference | tolerance | within |"
+        );
+        println!("| --- | --- | --- | --- | --- | --- |");
+        for c in compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series) {
+            println!(
+                "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
+                c.what,
+                c.jam,
+                c.lammps,
+                c.difference,
+                c.tolerance,
+                if c.pass() { "yes" } else { "no" }
+            );
+        }
     }
 
     if args.scaling_n > 0 {

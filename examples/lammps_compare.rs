@@ -264,7 +264,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(l) = &lammps {
         if let (Some(a), Some(b)) = (end(&l[1]), end(&l[0])) {
             println!(
-                "LAMMPS: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa (shear not compared: LAMMPS's tangential spring misses the affine motion)",
+                "LAMMPS: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa (shear compared for speed only)",
                 b.phi, b.p_pa, a.phi, a.p_pa, a.q_pa
             );
         }

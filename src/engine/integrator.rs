@@ -19,6 +19,9 @@ use rayon::prelude::*;
 /// any number of threads.
 const CHUNK: usize = 1024;
 
+/// At least this many chunks per rayon task (scheduling only; results are the same).
+const MIN_CHUNKS_PER_TASK: usize = 4;
+
 /// What the drift reports for the neighbour list and the stability check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drift {
@@ -63,6 +66,7 @@ pub fn kick_drift(
         .zip(w.par_chunks_mut(CHUNK))
         .zip(u_nonaffine.par_chunks_mut(CHUNK))
         .enumerate()
+        .with_min_len(MIN_CHUNKS_PER_TASK)
         .map(|(b, (((s, v), w), u))| {
             let first = b * CHUNK;
             let len = s.len();
@@ -128,6 +132,7 @@ pub fn assemble_and_kick(
         .zip(t.par_chunks_mut(CHUNK))
         .zip(f_contact.par_chunks_mut(CHUNK))
         .enumerate()
+        .with_min_len(MIN_CHUNKS_PER_TASK)
         .map(|(b, ((((v, w), f), t), fc))| {
             let first = b * CHUNK;
             let len = v.len();

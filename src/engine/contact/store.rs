@@ -37,6 +37,11 @@ use rayon::prelude::*;
 /// combined in block order.
 pub const BLOCK: usize = 1024;
 
+/// A run of blocks with fewer listed pairs than this is one task (its blocks in turn): below
+/// it, handing work to another thread costs more than it saves. Scheduling only: the work per
+/// block, and so every number, is the same.
+const MIN_CONTACTS_PER_TASK: usize = 16_384;
+
 /// One candidate pair and, if touching, its contact.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Contact {
@@ -368,6 +373,7 @@ impl ContactStore {
             .zip(ps.viscous.par_chunks_mut(BLOCK))
             .zip(ps.torque.par_chunks_mut(BLOCK))
             .enumerate()
+            .with_min_len(4)
             .for_each(|(b, ((fe, fv), tq))| {
                 let first = b * BLOCK;
                 for &k in &targets[block_targets[b]..block_targets[b + 1]] {
@@ -421,6 +427,38 @@ fn blocks(
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) {
+    if b1 - b0 > 1 && block_start[b1] - block_start[b0] < MIN_CONTACTS_PER_TASK {
+        // Too little work to share: the blocks one after the other (the same work per block).
+        let mut rest = st;
+        for b in b0..b1 {
+            let nc = block_start[b + 1] - block_start[b];
+            let np = BLOCK.min(rest.elastic.len());
+            let (c0, c1) = std::mem::take(&mut rest.contacts).split_at_mut(nc);
+            let (o0, o1) = std::mem::take(&mut rest.out).split_at_mut(nc);
+            let (e0, e1) = std::mem::take(&mut rest.elastic).split_at_mut(np);
+            let (v0, v1) = std::mem::take(&mut rest.viscous).split_at_mut(np);
+            let (t0, t1) = std::mem::take(&mut rest.torque).split_at_mut(np);
+            let (s0, s1) = std::mem::take(&mut rest.partials).split_at_mut(1);
+            let one = Blocks {
+                contacts: c0,
+                out: o0,
+                elastic: e0,
+                viscous: v0,
+                torque: t0,
+                partials: s0,
+            };
+            blocks(block_start, b, b + 1, one, inp, view);
+            rest = Blocks {
+                contacts: c1,
+                out: o1,
+                elastic: e1,
+                viscous: v1,
+                torque: t1,
+                partials: s1,
+            };
+        }
+        return;
+    }
     if b1 - b0 > 1 {
         let mid = (b0 + b1) / 2;
         let nc = block_start[mid] - block_start[b0];

@@ -416,6 +416,37 @@ struct Blocks<'a> {
     partials: &'a mut [ContactSums],
 }
 
+impl<'a> Blocks<'a> {
+    /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`.
+    fn split(self, block_start: &[usize], b0: usize, mid: usize) -> (Blocks<'a>, Blocks<'a>) {
+        let nc = block_start[mid] - block_start[b0];
+        let np = ((mid - b0) * BLOCK).min(self.elastic.len());
+        let (c0, c1) = self.contacts.split_at_mut(nc);
+        let (o0, o1) = self.out.split_at_mut(nc);
+        let (e0, e1) = self.elastic.split_at_mut(np);
+        let (v0, v1) = self.viscous.split_at_mut(np);
+        let (t0, t1) = self.torque.split_at_mut(np);
+        let (s0, s1) = self.partials.split_at_mut(mid - b0);
+        let first = Blocks {
+            contacts: c0,
+            out: o0,
+            elastic: e0,
+            viscous: v0,
+            torque: t0,
+            partials: s0,
+        };
+        let second = Blocks {
+            contacts: c1,
+            out: o1,
+            elastic: e1,
+            viscous: v1,
+            torque: t1,
+            partials: s1,
+        };
+        (first, second)
+    }
+}
+
 /// Pass 1 over blocks `b0..b1` (starting at particle `b0 * BLOCK`), split in halves with
 /// `rayon::join` down to single blocks: disjoint slices, no allocation, and the same work per
 /// block on any number of threads.
@@ -431,60 +462,15 @@ fn blocks(
         // Too little work to share: the blocks one after the other (the same work per block).
         let mut rest = st;
         for b in b0..b1 {
-            let nc = block_start[b + 1] - block_start[b];
-            let np = BLOCK.min(rest.elastic.len());
-            let (c0, c1) = std::mem::take(&mut rest.contacts).split_at_mut(nc);
-            let (o0, o1) = std::mem::take(&mut rest.out).split_at_mut(nc);
-            let (e0, e1) = std::mem::take(&mut rest.elastic).split_at_mut(np);
-            let (v0, v1) = std::mem::take(&mut rest.viscous).split_at_mut(np);
-            let (t0, t1) = std::mem::take(&mut rest.torque).split_at_mut(np);
-            let (s0, s1) = std::mem::take(&mut rest.partials).split_at_mut(1);
-            let one = Blocks {
-                contacts: c0,
-                out: o0,
-                elastic: e0,
-                viscous: v0,
-                torque: t0,
-                partials: s0,
-            };
+            let (one, others) = rest.split(block_start, b, b + 1);
             blocks(block_start, b, b + 1, one, inp, view);
-            rest = Blocks {
-                contacts: c1,
-                out: o1,
-                elastic: e1,
-                viscous: v1,
-                torque: t1,
-                partials: s1,
-            };
+            rest = others;
         }
         return;
     }
     if b1 - b0 > 1 {
         let mid = (b0 + b1) / 2;
-        let nc = block_start[mid] - block_start[b0];
-        let np = ((mid - b0) * BLOCK).min(st.elastic.len());
-        let (c0, c1) = st.contacts.split_at_mut(nc);
-        let (o0, o1) = st.out.split_at_mut(nc);
-        let (e0, e1) = st.elastic.split_at_mut(np);
-        let (v0, v1) = st.viscous.split_at_mut(np);
-        let (t0, t1) = st.torque.split_at_mut(np);
-        let (s0, s1) = st.partials.split_at_mut(mid - b0);
-        let left = Blocks {
-            contacts: c0,
-            out: o0,
-            elastic: e0,
-            viscous: v0,
-            torque: t0,
-            partials: s0,
-        };
-        let right = Blocks {
-            contacts: c1,
-            out: o1,
-            elastic: e1,
-            viscous: v1,
-            torque: t1,
-            partials: s1,
-        };
+        let (left, right) = st.split(block_start, b0, mid);
         rayon::join(
             || blocks(block_start, b0, mid, left, inp, view),
             || blocks(block_start, mid, b1, right, inp, view),

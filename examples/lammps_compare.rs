@@ -10,8 +10,8 @@
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
 use jam::engine::lammps_compare::{
-    compare_compression, lammps_input, parse_lammps_log, run_jam, setup, CompareConfig, Phase,
-    Point,
+    compare_compression, lammps_input, parse_lammps_log, run_jam, setup, Agreement, CompareConfig,
+    Phase, Point,
 };
 use jam::engine::sample::{generate, write_lammps_data, Psd};
 use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
@@ -96,6 +96,26 @@ fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
         writeln!(f, "{},{},{},{}", x.step, x.phi, x.p_pa, x.q_pa)?;
     }
     Ok(())
+}
+
+/// Prints agreement checks as a Markdown table under `header` (its cells joined by ` | `),
+/// the last cell `verdict[0]` where a check passes and `verdict[1]` where it fails; returns
+/// whether all pass.
+fn print_checks(header: &str, checks: &[Agreement], verdict: [&str; 2]) -> bool {
+    println!("| {header} |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for c in checks {
+        println!(
+            "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
+            c.what,
+            c.jam,
+            c.lammps,
+            c.difference,
+            c.tolerance,
+            verdict[usize::from(!c.pass())]
+        );
+    }
+    checks.iter().all(|c| c.pass())
 }
 
 fn main() {
@@ -269,20 +289,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         println!();
-        println!("| check (compression) | jam | LAMMPS | difference | tolerance | result |");
-        println!("| --- | --- | --- | --- | --- | --- |");
-        for c in compare_compression(&s, &jam1.compress.series, &l[0].series) {
-            println!(
-                "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
-                c.what,
-                c.jam,
-                c.lammps,
-                c.difference,
-                c.tolerance,
-                if c.pass() { "PASS" } else { "FAIL" }
-            );
-            pass &= c.pass();
-        }
+        pass &= print_checks(
+            "check (compression) | jam | LAMMPS | difference | tolerance | result",
+            &compare_compression(&s, &jam1.compress.series, &l[0].series),
+            ["PASS", "FAIL"],
+        );
         // How far one code is from itself: the same preparation with one sphere moved by
         // 1e-9 d50 is another realisation of the same packing (the dynamics is chaotic), so the
         // same checks against it measure the spread the comparison with LAMMPS cannot beat.
@@ -290,21 +301,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         twin.packing.positions[0].x += 1e-9 * s.d50_m;
         let jam_twin = run_jam(&twin, 1, Some(jam1.compress.steps))?;
         println!();
-        println!(
-            "| same checks, jam against itself with sphere 0 moved by 1e-9 d50 | jam | jam (moved) | difference | tolerance | within |"
+        print_checks(
+            "same checks, jam against itself with sphere 0 moved by 1e-9 d50 | jam | jam (moved) | difference | tolerance | within",
+            &compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series),
+            ["yes", "no"],
         );
-        println!("| --- | --- | --- | --- | --- | --- |");
-        for c in compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series) {
-            println!(
-                "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
-                c.what,
-                c.jam,
-                c.lammps,
-                c.difference,
-                c.tolerance,
-                if c.pass() { "yes" } else { "no" }
-            );
-        }
     }
 
     if args.scaling_n > 0 {

@@ -92,17 +92,24 @@ impl Contact {
         }
     }
 
-    /// Branch vector, distance and overlap from fractional positions `s` and radii `r`: the
-    /// expressions of the force pass, so a record recomputes its numbers bit for bit.
-    #[inline]
-    pub fn geometry(&self, h: &Matrix, s: &[Vector], r: &[f64]) -> Geometry {
+    /// Branch vector `l = H (s_j + image − s_i)` (m) from fractional positions `s`.
+    #[inline(always)]
+    pub fn branch_vector(&self, h: &Matrix, s: &[Vector]) -> Vector {
         let (i, j) = (self.i as usize, self.j as usize);
         let img = Vector::new(
             self.image[0] as f64,
             self.image[1] as f64,
             self.image[2] as f64,
         );
-        let branch = h * (s[j] + img - s[i]);
+        h * (s[j] + img - s[i])
+    }
+
+    /// Branch vector, distance and overlap from fractional positions `s` and radii `r`: the
+    /// expressions of the force pass, so a record recomputes its numbers bit for bit.
+    #[inline]
+    pub fn geometry(&self, h: &Matrix, s: &[Vector], r: &[f64]) -> Geometry {
+        let (i, j) = (self.i as usize, self.j as usize);
+        let branch = self.branch_vector(h, s);
         let dist_m = branch.norm_squared().sqrt();
         Geometry {
             branch,
@@ -546,8 +553,7 @@ fn evaluate(
         w: &view.w[..n],
         r: &view.r[..n],
     };
-    let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
-    let l = inp.h * (p.s[j] + img - p.s[i]);
+    let l = c.branch_vector(inp.h, p.s);
     let d2 = l.norm_squared();
     let (ri, rj) = (p.r[i], p.r[j]);
     let reach = ri + rj;

@@ -27,6 +27,7 @@
 //! the contact reductions (stress, energy, servo stiffness). May not touch: particle state (it
 //! only reads it).
 
+use super::lanes::{self, BlockState, View};
 use super::linear_spring::LinearSpring;
 use crate::engine::damping::Damping;
 use crate::engine::particles::Particles;
@@ -84,7 +85,7 @@ impl Contact {
     /// Marks the pair apart: no force and no history (kept zero while apart, so only a
     /// separation writes).
     #[inline(always)]
-    fn separate(&mut self) {
+    pub(super) fn separate(&mut self) {
         if self.touching {
             self.ft = Vector::zeros();
             self.touching = false;
@@ -205,13 +206,13 @@ impl ParticleSums {
 
 /// The forces one touching contact exerts on j (the opposite on i).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct ContactOut {
+pub(super) struct ContactOut {
     /// `f_n n̂ + f_t` (N).
-    f_elastic: Vector,
+    pub f_elastic: Vector,
     /// Normal dashpot force (N).
-    f_viscous: Vector,
+    pub f_viscous: Vector,
     /// `n̂ × f_t` (N): the torque of the tangential force is `−r (n̂ × f_t)` on both.
-    n_cross_ft: Vector,
+    pub n_cross_ft: Vector,
 }
 
 /// What the dashpot coefficients were computed with (bits of ζ, k_n, γ_n).
@@ -348,7 +349,7 @@ impl ContactStore {
         if self.block_start.len() != n.div_ceil(BLOCK).max(1) + 1 {
             self.build_index(n);
         }
-        let view = View::new(p);
+        let view = view(p);
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.reset(n);
         self.out.resize(self.contacts.len(), ContactOut::default());
@@ -484,122 +485,31 @@ fn blocks(
         );
         return;
     }
-    let first = b0 * BLOCK;
-    let end = first + st.elastic.len();
-    let mut sums = ContactSums::default();
-    for (c, o) in st.contacts.iter_mut().zip(st.out.iter_mut()) {
-        let (i, j) = (c.i as usize, c.j as usize);
-        let Some(f) = evaluate(c, inp, view, &mut sums) else {
-            if j >= end {
-                *o = ContactOut::default();
-            }
-            continue;
-        };
-        let li = i - first;
-        st.elastic[li] -= f.f_elastic;
-        st.viscous[li] -= f.f_viscous;
-        st.torque[li] -= f.n_cross_ft * view.r[i];
-        if j < end {
-            let lj = j - first;
-            st.elastic[lj] += f.f_elastic;
-            st.viscous[lj] += f.f_viscous;
-            st.torque[lj] -= f.n_cross_ft * view.r[j];
-        } else {
-            *o = f;
-        }
-    }
+    let sums = lanes::block_pass(
+        BlockState {
+            contacts: st.contacts,
+            out: st.out,
+            elastic: st.elastic,
+            viscous: st.viscous,
+            torque: st.torque,
+        },
+        b0 * BLOCK,
+        inp,
+        view,
+    );
     if let Some(slot) = st.partials.first_mut() {
         *slot = sums;
     }
 }
 
-/// The particle attributes the force pass reads, as slices of one common length n, so that
-/// one index check per contact covers all of them.
-struct View<'a> {
-    s: &'a [Vector],
-    v: &'a [Vector],
-    w: &'a [Vector],
-    r: &'a [f64],
-}
-
-impl<'a> View<'a> {
-    fn new(p: &'a Particles) -> View<'a> {
-        let n = p.len();
-        View {
-            s: &p.s[..n],
-            v: &p.v[..n],
-            w: &p.w[..n],
-            r: &p.r[..n],
-        }
+fn view(p: &Particles) -> View<'_> {
+    let n = p.len();
+    View {
+        s: &p.s[..n],
+        v: &p.v[..n],
+        w: &p.w[..n],
+        r: &p.r[..n],
     }
-}
-
-/// One contact: geometry, relative velocity (with the affine part `L l`), the law, the sums.
-/// Returns the forces on j when the spheres touch.
-#[inline(always)]
-fn evaluate(
-    c: &mut Contact,
-    inp: &ForceInputs<'_>,
-    view: &View<'_>,
-    sums: &mut ContactSums,
-) -> Option<ContactOut> {
-    let (i, j) = (c.i as usize, c.j as usize);
-    let n = view.r.len();
-    // The store holds i < j < n (merge); one check, and the slices below have length n.
-    assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
-    let p = View {
-        s: &view.s[..n],
-        v: &view.v[..n],
-        w: &view.w[..n],
-        r: &view.r[..n],
-    };
-    let l = c.branch_vector(inp.h, p.s);
-    let d2 = l.norm_squared();
-    let (ri, rj) = (p.r[i], p.r[j]);
-    let reach = ri + rj;
-    // Clearly apart (by far more than the round-off of the square root): no square root.
-    if d2 > reach * reach * (1.0 + 1e-12) {
-        c.separate();
-        return None;
-    }
-    // The expressions of `Contact::geometry`, so a record recomputes these bit for bit.
-    let dist = d2.sqrt();
-    let overlap = ri + rj - dist;
-    if overlap <= 0.0 || dist == 0.0 {
-        c.separate();
-        return None;
-    }
-    let n = l * (1.0 / dist);
-    // NOTE: the affine relative velocity L·l across the branch vector (image shift included)
-    // enters the tangential spring and the dashpot; without it both are wrong under strain.
-    let spin = (p.w[i] * ri + p.w[j] * rj).cross(&n);
-    let v_rel = if inp.affine_contact_velocity {
-        p.v[j] - p.v[i] + inp.l * l - spin
-    } else {
-        p.v[j] - p.v[i] - spin
-    };
-    let f = inp
-        .law
-        .force(&n, overlap, &v_rel, &c.ft, c.dashpot_n_s_per_m, inp.dt_s);
-    c.ft = f.ft;
-    c.touching = true;
-    c.sliding = f.sliding;
-    let fe = n * f.fn_elastic + f.ft;
-    sums.fl += fe * l.transpose();
-    sums.e_pot_j += f.fn_elastic * f.fn_elastic * inp.half_inv_kn;
-    sums.e_pot_j += f.ft.norm_squared() * inp.half_inv_ks;
-    sums.n_touching += 1;
-    sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
-    // The ratio δ / min(r_i, r_j) only when it may be a new maximum (a division saved).
-    let r_min = ri.min(rj);
-    if overlap > sums.max_overlap_ratio * r_min {
-        sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
-    }
-    Some(ContactOut {
-        f_elastic: fe,
-        f_viscous: f.f_viscous,
-        n_cross_ft: n.cross(&f.ft),
-    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,759 @@
+//! The force pass of one block of contacts, with the contact law evaluated in SIMD lanes.
+//!
+//! A block's contacts are taken [`CHUNK`] at a time, in three phases:
+//! 1. **screen** (one contact at a time): the branch vector `l = H (s_j + image − s_i)` and
+//!    `|l|²`; a pair clearly apart is marked apart at once, any other is *hot*: its inputs are
+//!    copied into structure-of-arrays buffers (`l`, `|l|²`, radii, `v_j − v_i`,
+//!    `r_i ω_i + r_j ω_j`, the history `f_t`, the dashpot coefficient);
+//! 2. **law** (all hot contacts at once): the contact law of [`super::linear_spring`] as one loop
+//!    over those buffers, without a branch, so that the compiler runs it in vector lanes (four
+//!    contacts per AVX2 instruction where the processor has it, chosen at run time);
+//! 3. **scatter** (one contact at a time, in ascending contact order): the new history and
+//!    flags, the forces on the block's own particles, the cross-block shares and the
+//!    reductions.
+//!
+//! Every expression of phase 2 is the one of the scalar law (`LinearSpring::force`,
+//! `rotate_onto_plane`), operation for operation: IEEE arithmetic is exact per lane and Rust
+//! never fuses a multiply and an add, so the lanes give the scalar law's numbers bit for bit,
+//! on any processor (with or without AVX2). Phase 3 sums in contact order, as before: the
+//! result does not depend on the number of threads either.
+//!
+//! Owns: the evaluation of one block's contacts. May not touch: particle state (read only),
+//! other blocks' particles (their shares go to the cross-block buffer).
+
+use super::linear_spring::{Conventions, SLIDING_TOLERANCE};
+use super::store::{Contact, ContactOut, ContactSums, ForceInputs};
+use crate::math::Vector;
+
+/// Contacts per screen–law–scatter round: the buffers (about 30 arrays of this length) stay
+/// in the L1 cache.
+const CHUNK: usize = 64;
+const _: () = assert!(CHUNK.is_multiple_of(W));
+
+/// The particle attributes the force pass reads, as slices of one common length n.
+pub(super) struct View<'a> {
+    /// Fractional positions.
+    pub s: &'a [Vector],
+    /// Fluctuating velocities (m/s).
+    pub v: &'a [Vector],
+    /// Spins (rad/s).
+    pub w: &'a [Vector],
+    /// Radii (m).
+    pub r: &'a [f64],
+}
+
+/// The mutable state of one block: its contacts, the cross-block buffer beside them and its
+/// particles' sums (indices from `first`).
+pub(super) struct BlockState<'a> {
+    /// The block's contacts (its particles as i).
+    pub contacts: &'a mut [Contact],
+    /// Cross-block shares, one per contact.
+    pub out: &'a mut [ContactOut],
+    /// Elastic resultants of the block's particles (N).
+    pub elastic: &'a mut [Vector],
+    /// Dashpot resultants (N).
+    pub viscous: &'a mut [Vector],
+    /// Torques (N m).
+    pub torque: &'a mut [Vector],
+}
+
+/// Structure-of-arrays buffers of one chunk's hot contacts: inputs, then the law's outputs.
+struct Buffers {
+    /// Index of the contact in the block's slice.
+    idx: [u32; CHUNK],
+    lx: [f64; CHUNK],
+    ly: [f64; CHUNK],
+    lz: [f64; CHUNK],
+    d2: [f64; CHUNK],
+    ri: [f64; CHUNK],
+    rj: [f64; CHUNK],
+    /// `v_j − v_i`.
+    dvx: [f64; CHUNK],
+    dvy: [f64; CHUNK],
+    dvz: [f64; CHUNK],
+    /// `ω_i r_i + ω_j r_j`.
+    wrx: [f64; CHUNK],
+    wry: [f64; CHUNK],
+    wrz: [f64; CHUNK],
+    /// History on input, new history on output.
+    ftx: [f64; CHUNK],
+    fty: [f64; CHUNK],
+    ftz: [f64; CHUNK],
+    dashpot: [f64; CHUNK],
+    /// Outputs: touching, sliding (0 or 1).
+    touching: [u8; CHUNK],
+    sliding: [u8; CHUNK],
+    /// Elastic force on j, `f_n n̂ + f_t`.
+    fex: [f64; CHUNK],
+    fey: [f64; CHUNK],
+    fez: [f64; CHUNK],
+    /// Dashpot force on j.
+    fvx: [f64; CHUNK],
+    fvy: [f64; CHUNK],
+    fvz: [f64; CHUNK],
+    /// `n̂ × f_t`.
+    cx: [f64; CHUNK],
+    cy: [f64; CHUNK],
+    cz: [f64; CHUNK],
+    /// `f_n² / 2k_n`, `|f_t|² / 2k_s`, `k_n |l|²`, `δ`.
+    e_n: [f64; CHUNK],
+    e_t: [f64; CHUNK],
+    kn_l2: [f64; CHUNK],
+    overlap: [f64; CHUNK],
+}
+
+impl Buffers {
+    fn new() -> Buffers {
+        let z = [0.0; CHUNK];
+        Buffers {
+            idx: [0; CHUNK],
+            lx: z,
+            ly: z,
+            lz: z,
+            d2: z,
+            ri: z,
+            rj: z,
+            dvx: z,
+            dvy: z,
+            dvz: z,
+            wrx: z,
+            wry: z,
+            wrz: z,
+            ftx: z,
+            fty: z,
+            ftz: z,
+            dashpot: z,
+            touching: [0; CHUNK],
+            sliding: [0; CHUNK],
+            fex: z,
+            fey: z,
+            fez: z,
+            fvx: z,
+            fvy: z,
+            fvz: z,
+            cx: z,
+            cy: z,
+            cz: z,
+            e_n: z,
+            e_t: z,
+            kn_l2: z,
+            overlap: z,
+        }
+    }
+}
+
+/// Evaluates the contacts of the block whose first particle is `first`, adds their forces to
+/// the block's particles (and leaves the shares of particles beyond the block in `out`), and
+/// returns the block's reductions.
+pub(super) fn block_pass(
+    st: BlockState<'_>,
+    first: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) -> ContactSums {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above), the only requirement of a
+            // `target_feature` function.
+            return unsafe { block_pass_avx2(st, first, inp, view) };
+        }
+    }
+    block_pass_any(st, first, inp, view)
+}
+
+/// [`block_pass`] compiled for AVX2 (four f64 lanes).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_pass_avx2(
+    st: BlockState<'_>,
+    first: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) -> ContactSums {
+    block_pass_any(st, first, inp, view)
+}
+
+/// [`block_pass`] for the baseline instruction set.
+#[inline(always)]
+fn block_pass_any(
+    mut st: BlockState<'_>,
+    first: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) -> ContactSums {
+    let end = first + st.elastic.len();
+    let mut sums = ContactSums::default();
+    let mut b = Buffers::new();
+    let n_contacts = st.contacts.len();
+    let mut start = 0;
+    while start < n_contacts {
+        let stop = (start + CHUNK).min(n_contacts);
+        let m = screen(st.contacts, st.out, start, stop, end, inp, view, &mut b);
+        law(&mut b, m, inp);
+        scatter(&mut st, &b, m, first, view.r, &mut sums);
+        start = stop;
+    }
+    sums
+}
+
+/// Phase 1 over `contacts[start..stop]`: pairs clearly apart are marked apart; the others
+/// are copied into the buffers. Returns their number.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn screen(
+    contacts: &mut [Contact],
+    out: &mut [ContactOut],
+    start: usize,
+    stop: usize,
+    end: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+    b: &mut Buffers,
+) -> usize {
+    let n = view.r.len();
+    let (s, v, w, r) = (&view.s[..n], &view.v[..n], &view.w[..n], &view.r[..n]);
+    let mut m = 0;
+    for k in start..stop {
+        let c = &mut contacts[k];
+        let (i, j) = (c.i as usize, c.j as usize);
+        // The store holds i < j < n (merge); one check, and the slices above have length n.
+        assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
+        let l = c.branch_vector(inp.h, s);
+        let d2 = l.norm_squared();
+        let (ri, rj) = (r[i], r[j]);
+        let reach = ri + rj;
+        // Clearly apart (by far more than the round-off of the square root). Touching or not
+        // is a coin toss for the branch predictor, so no branch: every pair is written to the
+        // buffers at position m, and m moves on only for the others.
+        // (Written as a negation so that a NaN distance goes on to the law, as before.)
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        let hot = !(d2 > reach * reach * (1.0 + 1e-12));
+        // A touching pair now clearly apart loses its force and history
+        // (`Contact::separate` without its branch: an AND with all-ones or zero bits keeps or
+        // clears the history exactly).
+        let clear = !hot & c.touching;
+        let keep = (clear as u64).wrapping_sub(1);
+        c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
+        c.touching &= !clear;
+        c.sliding &= !clear;
+        let mut sink = ContactOut::default();
+        let share = if j >= end { &mut out[k] } else { &mut sink };
+        *share = ContactOut::default();
+        let dv = v[j] - v[i];
+        let wr = w[i] * ri + w[j] * rj;
+        b.idx[m] = k as u32;
+        (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
+        (b.ri[m], b.rj[m]) = (ri, rj);
+        (b.dvx[m], b.dvy[m], b.dvz[m]) = (dv.x, dv.y, dv.z);
+        (b.wrx[m], b.wry[m], b.wrz[m]) = (wr.x, wr.y, wr.z);
+        (b.ftx[m], b.fty[m], b.ftz[m]) = (c.ft.x, c.ft.y, c.ft.z);
+        b.dashpot[m] = c.dashpot_n_s_per_m;
+        m += hot as usize;
+    }
+    m
+}
+
+/// Lanes of one vector operation: four f64 (one AVX2 register).
+const W: usize = 4;
+
+/// W numbers handled together; every operation is the scalar one lane by lane (the compiler
+/// turns these loops into vector instructions).
+#[derive(Clone, Copy)]
+struct F([f64; W]);
+
+/// W conditions.
+#[derive(Clone, Copy)]
+struct M([bool; W]);
+
+impl F {
+    #[inline(always)]
+    fn splat(x: f64) -> F {
+        F([x; W])
+    }
+    #[inline(always)]
+    fn load(a: &[f64; CHUNK], at: usize) -> F {
+        F(std::array::from_fn(|l| a[at + l]))
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f64; CHUNK], at: usize) {
+        a[at..at + W].copy_from_slice(&self.0);
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> F {
+        F(std::array::from_fn(|l| f(self.0[l])))
+    }
+    #[inline(always)]
+    fn zip(self, o: F, f: impl Fn(f64, f64) -> f64) -> F {
+        F(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+    #[inline(always)]
+    fn test(self, o: F, f: impl Fn(f64, f64) -> bool) -> M {
+        M(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn abs(self) -> F {
+        self.map(f64::abs)
+    }
+    /// `f64::min` lane by lane (the other operand where one is NaN).
+    #[inline(always)]
+    fn min(self, o: F) -> F {
+        self.zip(o, f64::min)
+    }
+}
+
+impl M {
+    #[inline(always)]
+    fn and(self, o: M) -> M {
+        M(std::array::from_fn(|l| self.0[l] && o.0[l]))
+    }
+    /// `a` where the condition holds, `b` elsewhere.
+    #[inline(always)]
+    fn select(self, a: F, b: F) -> F {
+        F(std::array::from_fn(
+            |l| if self.0[l] { a.0[l] } else { b.0[l] },
+        ))
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [u8; CHUNK], at: usize) {
+        for l in 0..W {
+            a[at + l] = self.0[l] as u8;
+        }
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl std::ops::$tr for F {
+            type Output = F;
+            #[inline(always)]
+            fn $f(self, o: F) -> F {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+/// `((a0 b0 + a1 b1) + a2 b2)`: nalgebra's order for a 3-vector dot product and for a row of
+/// a 3×3 matrix times a vector.
+#[inline(always)]
+fn dot3(a0: F, a1: F, a2: F, b0: F, b1: F, b2: F) -> F {
+    a0 * b0 + a1 * b1 + a2 * b2
+}
+
+/// Phase 2: the law for the first `m` buffered contacts, [`W`] at a time (no branch on the
+/// data; the branches below are on parameters shared by all contacts; lanes past `m` compute
+/// on stale inputs and are never read). The expressions are those of `store::evaluate`,
+/// `LinearSpring::force` and `rotate_onto_plane`, operation for operation.
+#[inline(always)]
+fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
+    let lm = inp.l;
+    let e = |r: usize, c: usize| F::splat(lm[(r, c)]);
+    let (l00, l01, l02) = (e(0, 0), e(0, 1), e(0, 2));
+    let (l10, l11, l12) = (e(1, 0), e(1, 1), e(1, 2));
+    let (l20, l21, l22) = (e(2, 0), e(2, 1), e(2, 2));
+    let affine = inp.affine_contact_velocity;
+    let kn = F::splat(inp.law.kn_n_per_m);
+    let ks_dt = F::splat(inp.law.ks_n_per_m * inp.dt_s);
+    let mu = F::splat(inp.law.friction);
+    let tangential = !(inp.law.friction == 0.0 || inp.law.ks_n_per_m == 0.0);
+    let lammps = inp.law.conventions == Conventions::Lammps;
+    let (half_inv_kn, half_inv_ks) = (F::splat(inp.half_inv_kn), F::splat(inp.half_inv_ks));
+    let (zero, one) = (F::splat(0.0), F::splat(1.0));
+    let sliding_from = F::splat(1.0 - SLIDING_TOLERANCE);
+    for at in (0..m.min(CHUNK)).step_by(W) {
+        let (lx, ly, lz) = (F::load(&b.lx, at), F::load(&b.ly, at), F::load(&b.lz, at));
+        let dist = F::load(&b.d2, at).sqrt();
+        let overlap = F::load(&b.ri, at) + F::load(&b.rj, at) - dist;
+        let touching = overlap
+            .test(zero, |a, z| a > z)
+            .and(dist.test(zero, |d, z| d != z));
+        let inv = one / dist;
+        let (nx, ny, nz) = (lx * inv, ly * inv, lz * inv);
+        // spin = (ω_i r_i + ω_j r_j) × n̂
+        let (ax, ay, az) = (
+            F::load(&b.wrx, at),
+            F::load(&b.wry, at),
+            F::load(&b.wrz, at),
+        );
+        let (sx, sy, sz) = (ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx);
+        let (mut vx, mut vy, mut vz) = (
+            F::load(&b.dvx, at),
+            F::load(&b.dvy, at),
+            F::load(&b.dvz, at),
+        );
+        if affine {
+            vx = vx + dot3(l00, l01, l02, lx, ly, lz);
+            vy = vy + dot3(l10, l11, l12, lx, ly, lz);
+            vz = vz + dot3(l20, l21, l22, lx, ly, lz);
+        }
+        let (vx, vy, vz) = (vx - sx, vy - sy, vz - sz);
+        // LinearSpring::force
+        let fn_elastic = kn * overlap;
+        let vn = dot3(vx, vy, vz, nx, ny, nz);
+        let dashpot = F::load(&b.dashpot, at);
+        let fvs = dashpot.map(|c| -c) * vn;
+        let (fvx, fvy, fvz) = (nx * fvs, ny * fvs, nz * fvs);
+        let (mut ftx, mut fty, mut ftz) = (zero, zero, zero);
+        let mut sliding = M([false; W]);
+        if tangential {
+            let (px, py, pz) = (
+                F::load(&b.ftx, at),
+                F::load(&b.fty, at),
+                F::load(&b.ftz, at),
+            );
+            let pn = dot3(px, py, pz, nx, ny, nz);
+            let (qx, qy, qz) = (px - nx * pn, py - ny * pn, pz - nz * pn);
+            let (rx, ry, rz, normal_for_limit) = if lammps {
+                (qx, qy, qz, (fn_elastic - dashpot * vn).abs())
+            } else {
+                // rotate_onto_plane: |f| / |p| times p, zero when f or p is zero.
+                let mag2 = dot3(px, py, pz, px, py, pz);
+                let pm2 = dot3(qx, qy, qz, qx, qy, qz);
+                let scale = (mag2 / pm2).sqrt();
+                let keep = mag2
+                    .test(zero, |a, z| a != z)
+                    .and(pm2.test(zero, |a, z| a != z));
+                (
+                    keep.select(qx * scale, zero),
+                    keep.select(qy * scale, zero),
+                    keep.select(qz * scale, zero),
+                    fn_elastic,
+                )
+            };
+            let (tx, ty, tz) = (vx - nx * vn, vy - ny * vn, vz - nz * vn);
+            let (ux, uy, uz) = (rx - tx * ks_dt, ry - ty * ks_dt, rz - tz * ks_dt);
+            let limit = mu * normal_for_limit;
+            let mag = dot3(ux, uy, uz, ux, uy, uz).sqrt();
+            let cap = (limit / mag).min(one);
+            (ftx, fty, ftz) = (ux * cap, uy * cap, uz * cap);
+            sliding = mag.test(sliding_from * limit, |a, b| a >= b);
+        }
+        // store::evaluate: the elastic force, n̂ × f_t and the reduction terms.
+        touching.store(&mut b.touching, at);
+        sliding.store(&mut b.sliding, at);
+        ftx.store(&mut b.ftx, at);
+        fty.store(&mut b.fty, at);
+        ftz.store(&mut b.ftz, at);
+        fvx.store(&mut b.fvx, at);
+        fvy.store(&mut b.fvy, at);
+        fvz.store(&mut b.fvz, at);
+        (nx * fn_elastic + ftx).store(&mut b.fex, at);
+        (ny * fn_elastic + fty).store(&mut b.fey, at);
+        (nz * fn_elastic + ftz).store(&mut b.fez, at);
+        (ny * ftz - nz * fty).store(&mut b.cx, at);
+        (nz * ftx - nx * ftz).store(&mut b.cy, at);
+        (nx * fty - ny * ftx).store(&mut b.cz, at);
+        (fn_elastic * fn_elastic * half_inv_kn).store(&mut b.e_n, at);
+        (dot3(ftx, fty, ftz, ftx, fty, ftz) * half_inv_ks).store(&mut b.e_t, at);
+        (kn * dist * dist).store(&mut b.kn_l2, at);
+        overlap.store(&mut b.overlap, at);
+    }
+}
+
+/// Phase 3: the results of the first `m` buffered contacts into the contacts, the block's
+/// particles (or the cross-block buffer) and the reductions, in ascending contact order: the
+/// expressions and the order of `store::evaluate` and of the block loop before it.
+#[inline(always)]
+fn scatter(
+    st: &mut BlockState<'_>,
+    b: &Buffers,
+    m: usize,
+    first: usize,
+    r: &[f64],
+    sums: &mut ContactSums,
+) {
+    let end = first + st.elastic.len();
+    for k in 0..m.min(CHUNK) {
+        let at = b.idx[k] as usize;
+        let c = &mut st.contacts[at];
+        let (i, j) = (c.i as usize, c.j as usize);
+        if b.touching[k] == 0 {
+            // (its cross-block share, if any, was cleared by the screen)
+            c.separate();
+            continue;
+        }
+        c.ft = Vector::new(b.ftx[k], b.fty[k], b.ftz[k]);
+        c.touching = true;
+        c.sliding = b.sliding[k] != 0;
+        let fe = Vector::new(b.fex[k], b.fey[k], b.fez[k]);
+        let fv = Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]);
+        let n_cross_ft = Vector::new(b.cx[k], b.cy[k], b.cz[k]);
+        let l = Vector::new(b.lx[k], b.ly[k], b.lz[k]);
+        sums.fl += fe * l.transpose();
+        sums.e_pot_j += b.e_n[k];
+        sums.e_pot_j += b.e_t[k];
+        sums.n_touching += 1;
+        sums.kn_l2 += b.kn_l2[k];
+        // The ratio δ / min(r_i, r_j) only when it may be a new maximum (a division saved).
+        let (overlap, r_min) = (b.overlap[k], b.ri[k].min(b.rj[k]));
+        if overlap > sums.max_overlap_ratio * r_min {
+            sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
+        }
+        let li = i - first;
+        st.elastic[li] -= fe;
+        st.viscous[li] -= fv;
+        st.torque[li] -= n_cross_ft * r[i];
+        // j's share goes to j when j is in the block, else to the cross-block buffer; both
+        // writes happen, one of them into a sink (a select, not a branch).
+        let inside = j < end;
+        let (mut sink_e, mut sink_v, mut sink_t) =
+            (Vector::zeros(), Vector::zeros(), Vector::zeros());
+        let mut sink_o = ContactOut::default();
+        let lj = if inside { j - first } else { 0 };
+        let (ej, vj, tj) = if inside {
+            (&mut st.elastic[lj], &mut st.viscous[lj], &mut st.torque[lj])
+        } else {
+            (&mut sink_e, &mut sink_v, &mut sink_t)
+        };
+        *ej += fe;
+        *vj += fv;
+        *tj -= n_cross_ft * r[j];
+        let o = if inside { &mut sink_o } else { &mut st.out[at] };
+        *o = ContactOut {
+            f_elastic: fe,
+            f_viscous: fv,
+            n_cross_ft,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::contact::linear_spring::LinearSpring;
+    use crate::engine::damping::Damping;
+    use crate::engine::particles::Particles;
+    use crate::math::Matrix;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Forces of one block as (contacts, out, elastic, viscous, torque, sums).
+    type Result = (
+        Vec<Contact>,
+        Vec<ContactOut>,
+        Vec<Vector>,
+        Vec<Vector>,
+        Vec<Vector>,
+        ContactSums,
+    );
+
+    /// 40 spheres of radius 0.2–0.3 in a unit cell (a third of all pairs overlap), random
+    /// velocities, spins and histories, every pair a contact; the block holds the first 30
+    /// spheres, so pairs with j ≥ 30 cross.
+    fn scene(seed: u64) -> (Particles, Vec<Contact>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = 40;
+        let mut p = Particles::default();
+        let rv = |rng: &mut ChaCha8Rng, a: f64| {
+            Vector::new(
+                rng.gen_range(-a..a),
+                rng.gen_range(-a..a),
+                rng.gen_range(-a..a),
+            )
+        };
+        for _ in 0..n {
+            p.s.push(rv(&mut rng, 0.5).add_scalar(0.5));
+            p.v.push(rv(&mut rng, 1.0));
+            p.w.push(rv(&mut rng, 10.0));
+            p.r.push(rng.gen_range(0.2..0.3));
+        }
+        let mut contacts = Vec::new();
+        for i in 0..n as u32 {
+            for j in i + 1..n as u32 {
+                let touching = rng.gen_bool(0.5);
+                contacts.push(Contact {
+                    i,
+                    j,
+                    image: [0; 3],
+                    touching,
+                    sliding: touching && rng.gen_bool(0.3),
+                    ft: if touching {
+                        rv(&mut rng, 5.0)
+                    } else {
+                        Vector::zeros()
+                    },
+                    dashpot_n_s_per_m: rng.gen_range(0.0..2.0),
+                });
+            }
+        }
+        // Exact zeros of the history (rotate_onto_plane's zero branches) on some contacts.
+        contacts[3].ft = Vector::zeros();
+        (p, contacts)
+    }
+
+    fn inputs<'a>(
+        p: &'a Particles,
+        h: &'a Matrix,
+        l: &'a Matrix,
+        law: LinearSpring,
+    ) -> ForceInputs<'a> {
+        ForceInputs {
+            particles: p,
+            h,
+            l,
+            law,
+            damping: Damping {
+                local_alpha: 0.0,
+                contact_viscous_ratio: 0.1,
+                background_drag: 0.0,
+            },
+            dt_s: 1e-3,
+            dashpot_rate_per_s: None,
+            half_inv_kn: 0.5 / law.kn_n_per_m,
+            half_inv_ks: 0.5 / law.ks_n_per_m,
+            affine_contact_velocity: law.conventions == Conventions::Jam,
+        }
+    }
+
+    const BLOCK_END: usize = 30;
+
+    /// The pass of one block, by `pass`.
+    fn run(
+        p: &Particles,
+        contacts: &[Contact],
+        inp: &ForceInputs<'_>,
+        pass: impl Fn(BlockState<'_>, &View<'_>) -> ContactSums,
+    ) -> Result {
+        let (mut c, mut out) = (
+            contacts.to_vec(),
+            vec![ContactOut::default(); contacts.len()],
+        );
+        let (mut e, mut v, mut t) = (
+            vec![Vector::zeros(); BLOCK_END],
+            vec![Vector::zeros(); BLOCK_END],
+            vec![Vector::zeros(); BLOCK_END],
+        );
+        let view = View {
+            s: &p.s,
+            v: &p.v,
+            w: &p.w,
+            r: &p.r,
+        };
+        let _ = inp;
+        let sums = pass(
+            BlockState {
+                contacts: &mut c,
+                out: &mut out,
+                elastic: &mut e,
+                viscous: &mut v,
+                torque: &mut t,
+            },
+            &view,
+        );
+        (c, out, e, v, t, sums)
+    }
+
+    /// The reference: each contact on its own with the scalar law `LinearSpring::force`, in
+    /// contact order (the force pass before the lanes).
+    fn scalar(p: &Particles, contacts: &[Contact], inp: &ForceInputs<'_>) -> Result {
+        run(p, contacts, inp, |st, view| {
+            let mut sums = ContactSums::default();
+            for (k, c) in st.contacts.iter_mut().enumerate() {
+                let (i, j) = (c.i as usize, c.j as usize);
+                let l = c.branch_vector(inp.h, view.s);
+                let d2 = l.norm_squared();
+                let (ri, rj) = (view.r[i], view.r[j]);
+                let dist = d2.sqrt();
+                let overlap = ri + rj - dist;
+                if d2 > (ri + rj) * (ri + rj) * (1.0 + 1e-12) || overlap <= 0.0 {
+                    c.separate();
+                    continue;
+                }
+                let n = l * (1.0 / dist);
+                let spin = (view.w[i] * ri + view.w[j] * rj).cross(&n);
+                let v_rel = if inp.affine_contact_velocity {
+                    view.v[j] - view.v[i] + inp.l * l - spin
+                } else {
+                    view.v[j] - view.v[i] - spin
+                };
+                let f = inp
+                    .law
+                    .force(&n, overlap, &v_rel, &c.ft, c.dashpot_n_s_per_m, inp.dt_s);
+                (c.ft, c.touching, c.sliding) = (f.ft, true, f.sliding);
+                let fe = n * f.fn_elastic + f.ft;
+                sums.fl += fe * l.transpose();
+                sums.e_pot_j += f.fn_elastic * f.fn_elastic * inp.half_inv_kn;
+                sums.e_pot_j += f.ft.norm_squared() * inp.half_inv_ks;
+                sums.n_touching += 1;
+                sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
+                sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / ri.min(rj));
+                let nxft = n.cross(&f.ft);
+                st.elastic[i] -= fe;
+                st.viscous[i] -= f.f_viscous;
+                st.torque[i] -= nxft * ri;
+                if j < BLOCK_END {
+                    st.elastic[j] += fe;
+                    st.viscous[j] += f.f_viscous;
+                    st.torque[j] -= nxft * rj;
+                } else {
+                    st.out[k] = ContactOut {
+                        f_elastic: fe,
+                        f_viscous: f.f_viscous,
+                        n_cross_ft: nxft,
+                    };
+                }
+            }
+            sums
+        })
+    }
+
+    /// Only the block's contacts (i in the block).
+    fn block_contacts(contacts: &[Contact]) -> Vec<Contact> {
+        contacts
+            .iter()
+            .filter(|c| (c.i as usize) < BLOCK_END)
+            .copied()
+            .collect()
+    }
+
+    /// The lanes give the scalar law's numbers bit for bit — forces, torques, histories,
+    /// flags, cross-block shares and reductions — for both conventions, with and without
+    /// friction, under a velocity gradient, on the baseline instruction set and with AVX2.
+    #[test]
+    fn lanes_reproduce_the_scalar_law_bit_for_bit() {
+        let h = Matrix::new(1.0, 0.02, 0.0, 0.0, 0.97, 0.01, 0.0, 0.0, 1.03);
+        let lg = Matrix::new(-0.3, 0.1, 0.0, 0.05, 0.2, 0.0, 0.0, -0.1, 0.1);
+        for seed in 0..4 {
+            let (p, all) = scene(seed);
+            let contacts = block_contacts(&all);
+            for (friction, conventions) in [
+                (0.5, Conventions::Jam),
+                (0.5, Conventions::Lammps),
+                (0.0, Conventions::Jam),
+            ] {
+                let law = LinearSpring {
+                    // soft: μ k_n δ is of the order of the histories, so some contacts slide
+                    kn_n_per_m: 20.0,
+                    ks_n_per_m: 14.0,
+                    friction,
+                    conventions,
+                };
+                let inp = inputs(&p, &h, &lg, law);
+                let want = scalar(&p, &contacts, &inp);
+                assert!(want.5.n_touching > 50, "too few touching pairs to test");
+                assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
+                let got = run(&p, &contacts, &inp, |st, view| {
+                    block_pass_any(st, 0, &inp, view)
+                });
+                assert_eq!(got, want, "seed {seed}, mu {friction}, {conventions:?}");
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let avx = run(&p, &contacts, &inp, |st, view| {
+                        // SAFETY: AVX2 is present (checked above).
+                        unsafe { block_pass_avx2(st, 0, &inp, view) }
+                    });
+                    assert_eq!(avx, want, "AVX2, seed {seed}, mu {friction}");
+                }
+            }
+        }
+    }
+}

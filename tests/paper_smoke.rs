@@ -7,9 +7,8 @@
 //!   above random close packing (0.60 < φ_J < 0.68), and C* = 6 (non-rattler coordination) and
 //!   the k = 1 percolation fall within 0.01 of it;
 //! - GII (μ = 0.25): it unjams below GI's φ_J (friction lowers φ_J);
-//! - GIII: the sample read from GII's save (below GII's unjamming point) starts its shearing
-//!   stress-free (whether it then shear-jams is a quick-variant question: it does not at these
-//!   rates, docs/reproduction.md);
+//! - GIII: the sample prepared frictionless below the frictionless φ_J starts its shearing
+//!   at μ = 0.25 stress-free and shear-jams (the stress reference fires) inside the stage;
 //! - GIV: the loose jammed sample liquefies under cyclic loading within the stage;
 //! - GV: q peaks (q_peak fires) and p falls below p_tol (static liquefaction) after the peak.
 
@@ -171,14 +170,21 @@ fn paper_smoke_run_figures_table() {
         "friction lowers phi_J: {phi_j2} vs {phi_j1}"
     );
 
-    // GIII reads GII's save, taken below GII's unjamming point: its shearing starts stress-free
-    // (p < p_tol at the first record, so its detectors look for jamming).
+    // GIII: prepared frictionless below the frictionless phi_J, then sheared at constant volume
+    // with mu = 0.25 (docs/reproduction.md): it starts stress-free (p < p_tol at the first
+    // record, so its detectors look for jamming) and shear-jams within the stage, not at its
+    // first records (the smoke file's seed: 2.8 % of 8.5 %).
     let giii = &row(Group::GIII).runs[0];
     let stress3 = giii.transitions.iter().find(|t| t.detector == "stress");
     assert_eq!(
         stress3.map(|t| t.direction),
         Some(Direction::Jamming),
         "GIII starts unjammed"
+    );
+    let sj = value(Group::GIII, "stress").expect("GIII shear-jams (p rises above p_tol)");
+    assert!(
+        (0.5..8.5).contains(&sj),
+        "GIII shear-jams at eps_a = {sj} %, not at the start or the end of the stage"
     );
 
     let liq = value(Group::GIV1, "stress").expect("GIV liquefies");

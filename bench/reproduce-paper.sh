@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce the paper's Groups I–V from a clean checkout: build the release binary, run the
-# quick variants (experiments/paper/quick/, four seeds each: a sweep in the files, since
-# GIII reads its sample from GII and a seed sweep on it is refused), draw the figures and regenerate
-# Table 3. Prints the wall time of each step and of the whole.
+# quick variants (experiments/paper/quick/, four seeds each: a sweep in the files), draw the
+# figures and regenerate Table 3. Prints the wall time of each step and of the whole.
 #
 #   bench/reproduce-paper.sh [RESULTS_DIR] [JOBS]     (defaults: results/paper-quick, all cores)
 #
@@ -19,8 +18,8 @@ cargo build --release --locked
 t1=$(date +%s)
 echo "build: $((t1 - t0)) s"
 
-# One invocation: jam orders producers (GII) before their consumers (GIII) and runs the rest
-# in parallel.
+# One invocation: jam orders producers of saved samples before their consumers (none in the
+# quick set since GIII prepares its own sample) and runs the rest in parallel.
 target/release/jam run experiments/paper/quick/g*.jam --out "$out" --jobs "$jobs" \
     "${force[@]}"
 t2=$(date +%s)

@@ -504,7 +504,8 @@ impl Table3 {
             "\nValues: mean ± sample standard deviation over the runs where the detector fired, \
              (fired/runs); `–`: fired in no run. The stress–strain column is the stress \
              reference (GV: the peak of q). The W2μ = 0 column is `w2_micro_vanish` (W2μ \
-             vanishes) for GI and GII, `w2_micro` (W2μ turns negative) for GIII–GV.\n",
+             vanishes) for GI and GII, `w2_micro` (the sign rule: W2μ turns positive in GIII's \
+             shear jamming, negative in GIV's and GV's unjamming) for GIII–GV.\n",
         );
         s.push_str(
             "\n### Run by run: each detector minus the reference\n\n| run | group | reference |",

@@ -1,20 +1,21 @@
 //! A fixed workload for instruction-count profiling of the step (`valgrind --tool=callgrind`):
-//! N Toyoura spheres generated at φ0 = 0.62 (cached in target/step_profile_N.data), compressed isotropically (contacts loaded), S steps
+//! N Toyoura spheres generated at φ0 (default 0.62; cached in target/step_profile_N*.data), compressed isotropically (contacts loaded), S steps
 //! in one thread, with a record every 100 steps.
 //!
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
-//!  target/release/examples/step_profile [N] [S]`
+//!  target/release/examples/step_profile [N] [S] [PHI0]`
 
-use jam::engine::testing::{cached_toyoura_packing, profile_setup};
+use jam::engine::testing::{cached_toyoura_packing_at, profile_setup};
 use jam::engine::{CellControl, Engine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
+    let phi0: f64 = args.next().map_or(Ok(0.62), |s| s.parse())?;
     // Generated once, then read back (so that a profile of the steps is not one of the
     // generator).
-    let packing = cached_toyoura_packing(n)?;
+    let packing = cached_toyoura_packing_at(n, phi0)?;
     let (material, params) = profile_setup();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     pool.install(|| -> Result<(), jam::engine::EngineError> {

@@ -140,15 +140,26 @@ pub fn toyoura_psd() -> Result<super::sample::Psd, Box<dyn std::error::Error>> {
 /// data file in `target/step_profile_{n}.data` so that a profile or a memory measurement is of
 /// the steps, not of the generator.
 pub fn cached_toyoura_packing(n: usize) -> Result<Packing, Box<dyn std::error::Error>> {
+    cached_toyoura_packing_at(n, 0.62)
+}
+
+/// [`cached_toyoura_packing`] generated at solid fraction `phi0` (cached per φ0 other than
+/// 0.62 as `target/step_profile_{n}_{phi0}.data`).
+pub fn cached_toyoura_packing_at(
+    n: usize,
+    phi0: f64,
+) -> Result<Packing, Box<dyn std::error::Error>> {
     use super::sample::{generate, read_lammps_data, write_lammps_data};
-    let cache = std::path::PathBuf::from(format!(
-        "{}/target/step_profile_{n}.data",
-        env!("CARGO_MANIFEST_DIR")
-    ));
+    let name = if phi0 == 0.62 {
+        format!("step_profile_{n}.data")
+    } else {
+        format!("step_profile_{n}_{phi0}.data")
+    };
+    let cache = std::path::PathBuf::from(format!("{}/target/{name}", env!("CARGO_MANIFEST_DIR")));
     if let Ok(p) = read_lammps_data(&cache) {
         return Ok(p);
     }
-    let p = generate(n, &toyoura_psd()?, 2650.0, 0.62, 2)?;
+    let p = generate(n, &toyoura_psd()?, 2650.0, phi0, 2)?;
     write_lammps_data(&p, &cache)?;
     Ok(p)
 }

@@ -9,6 +9,8 @@
 #
 #   bench/lammps-compare.sh            # the full comparison (3 to 8 min on 2 shared cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
+#   bench/lammps-compare.sh --ensemble 8   # the compression for seeds 1..8 in both codes: the p-phi
+#                                          # checks on the means over the seeds (about 10 min)
 #
 # Extra arguments go to the harness (examples/lammps_compare.rs), e.g. --n 20000, --no-lammps,
 # --scaling-n 0. Work files (packing.data, in.compare, log.lammps, *.csv): target/lammps-compare.
@@ -25,7 +27,9 @@ if ! command -v lmp >/dev/null 2>&1; then
         bench/lammps/install.sh
     fi
 fi
-if [ "$smoke" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400); fi
+ensemble=0
+for a in "$@"; do [ "$a" = "--ensemble" ] && ensemble=1; done
+if [ "$smoke" = 0 ] && [ "$ensemble" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400); fi
 cargo build --release --locked --quiet --example lammps_compare
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; lmp: $(command -v lmp || echo none)"
 export OMP_NUM_THREADS=1

@@ -3,15 +3,19 @@
 //! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
-//!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S]`
+//!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]`
+//!
+//! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
+//! means over the seeds (no timing table, no scaling).
 //!
 //! jam runs LAMMPS's conventions of the contact law unless `--jam-law` is given.
 //!
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
 use jam::engine::lammps_compare::{
-    compare_compression, lammps_input, parse_lammps_log, run_jam, setup, Agreement, CompareConfig,
-    Phase, Point,
+    compare_compression, compare_ensemble, fraction_at_pressure, jamming_branch, lammps_input,
+    parse_lammps_log, run_jam, setup, Agreement, CompareConfig, Phase, Point, Setup,
+    UPPER_LEVEL_OF_TARGET,
 };
 use jam::engine::sample::{generate, write_lammps_data, Psd};
 use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
@@ -32,6 +36,7 @@ struct Args {
     phi0: Option<f64>,
     rate: Option<f64>,
     every: Option<u64>,
+    ensemble: usize,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -47,6 +52,7 @@ fn parse_args() -> Result<Args, String> {
         phi0: None,
         rate: None,
         every: None,
+        ensemble: 0,
     };
     let mut it = std::env::args().skip(1);
     while let Some(x) = it.next() {
@@ -77,6 +83,11 @@ fn parse_args() -> Result<Args, String> {
                         .parse()
                         .map_err(|e| format!("--record-every: {e}"))?,
                 )
+            }
+            "--ensemble" => {
+                a.ensemble = val("--ensemble")?
+                    .parse()
+                    .map_err(|e| format!("--ensemble: {e}"))?
             }
             "--scaling-steps" => {
                 a.scaling_steps = val("--scaling-steps")?
@@ -118,6 +129,102 @@ fn print_checks(header: &str, checks: &[Agreement], verdict: [&str; 2]) -> bool 
     checks.iter().all(|c| c.pass())
 }
 
+/// Runs the protocol in LAMMPS (serial) for `compress_steps` of compression, in `args.work`
+/// (the packing must be there as `packing.data`); its compression and shear phases.
+fn run_lammps(
+    args: &Args,
+    s: &Setup,
+    compress_steps: u64,
+) -> Result<Vec<Phase>, Box<dyn std::error::Error>> {
+    let input = lammps_input(s, compress_steps, "packing.data");
+    std::fs::write(args.work.join("in.compare"), input)?;
+    let out = Command::new(&args.lmp)
+        .current_dir(&args.work)
+        .env("OMP_NUM_THREADS", "1")
+        .args(["-in", "in.compare", "-log", "log.lammps", "-screen", "none"])
+        .output()?;
+    if !out.status.success() {
+        return Err(format!(
+            "LAMMPS failed ({}); see {}",
+            out.status,
+            args.work.join("log.lammps").display()
+        )
+        .into());
+    }
+    let log = std::fs::read_to_string(args.work.join("log.lammps"))?;
+    Ok(parse_lammps_log(&log)?)
+}
+
+/// `--ensemble K`: the compression alone (a token shear) for seeds 1..=K in both codes (jam on
+/// one thread), and the p–φ checks on the means over the seeds, at distances above φ_J fixed
+/// by the first seed. Returns whether every check passes.
+fn run_ensemble(
+    args: &Args,
+    mut cfg: CompareConfig,
+    psd: &Psd,
+) -> Result<bool, Box<dyn std::error::Error>> {
+    cfg.shear_steps = cfg.record_every;
+    let mut runs = Vec::new();
+    let mut d50 = 0.0;
+    println!("| seed | N | phi0 | jam steps | jam wall s | LAMMPS wall s |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for seed in 1..=args.ensemble as u64 {
+        cfg.seed = seed;
+        let s = setup(&cfg, psd)?;
+        d50 = s.d50_m;
+        write_lammps_data(&s.packing, &args.work.join("packing.data"))?;
+        let jam = run_jam(&s, 1, None)?;
+        if !jam.reached_target {
+            return Err(format!("seed {seed}: jam did not reach the target pressure").into());
+        }
+        let lmp = run_lammps(args, &s, jam.compress.steps)?;
+        println!(
+            "| {seed} | {} | {:.4} | {} | {:.1} | {:.1} |",
+            s.packing.radii.len(),
+            s.packing.solid_fraction(),
+            jam.compress.steps,
+            jam.compress.wall_s,
+            lmp[0].wall_s
+        );
+        runs.push((jam.compress.series, lmp[0].series.clone()));
+    }
+    // The distances above φ_J: 0.3, 0.6 and 0.9 of the first seed's jam branch from φ_J to φ at
+    // 0.8 of the target pressure (as in the single comparison).
+    let p_of = |reduced: f64| reduced * cfg.kn_n_per_m / d50;
+    let first = jamming_branch(&runs[0].0, p_of(cfg.unjammed_reduced_pressure));
+    let j0 = fraction_at_pressure(first, p_of(cfg.jamming_reduced_pressure)).unwrap_or(f64::NAN);
+    let j1 = fraction_at_pressure(
+        first,
+        p_of(cfg.target_reduced_pressure) * UPPER_LEVEL_OF_TARGET,
+    )
+    .unwrap_or(f64::NAN);
+    let dphi: Vec<f64> = [0.3, 0.6, 0.9].iter().map(|k| k * (j1 - j0)).collect();
+    let checks = compare_ensemble(&cfg, d50, &runs, &dphi);
+    println!();
+    println!(
+        "| check over {} seeds (mean ± standard error) | jam | LAMMPS | difference | its standard error | tolerance | result |",
+        args.ensemble
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let mut pass = true;
+    for c in &checks {
+        println!(
+            "| {} | {:.6} ± {:.6} | {:.6} ± {:.6} | {:+.4} | {:.4} | {} | {} |",
+            c.what,
+            c.jam.0,
+            c.jam.1,
+            c.lammps.0,
+            c.lammps.1,
+            c.difference,
+            c.difference_se,
+            c.tolerance,
+            if c.pass() { "PASS" } else { "FAIL" }
+        );
+        pass &= c.pass();
+    }
+    Ok(pass)
+}
+
 fn main() {
     if let Err(e) = run() {
         eprintln!("lammps_compare: {e}");
@@ -151,6 +258,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         env!("CARGO_MANIFEST_DIR"),
         "/experiments/data/toyoura_psd.csv"
     )))?;
+    if args.ensemble > 0 {
+        let pass = run_ensemble(&args, cfg, &psd)?;
+        println!();
+        println!("overall: {}", if pass { "PASS" } else { "FAIL" });
+        if !pass {
+            std::process::exit(1);
+        }
+        return Ok(());
+    }
     let t = Instant::now();
     let s = setup(&cfg, &psd)?;
     let n = s.packing.radii.len();
@@ -203,23 +319,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             .map(|o| o.status.success())
             .unwrap_or(false);
     let lammps: Option<Vec<Phase>> = if lmp_ok {
-        let input = lammps_input(&s, steps_a, "packing.data");
-        std::fs::write(args.work.join("in.compare"), input)?;
-        let out = Command::new(&args.lmp)
-            .current_dir(&args.work)
-            .env("OMP_NUM_THREADS", "1")
-            .args(["-in", "in.compare", "-log", "log.lammps", "-screen", "none"])
-            .output()?;
-        if !out.status.success() {
-            return Err(format!(
-                "LAMMPS failed ({}); see {}",
-                out.status,
-                args.work.join("log.lammps").display()
-            )
-            .into());
-        }
-        let log = std::fs::read_to_string(args.work.join("log.lammps"))?;
-        let phases = parse_lammps_log(&log)?;
+        let phases = run_lammps(&args, &s, steps_a)?;
         write_series(&args.work.join("lammps_compress.csv"), &phases[0].series)?;
         write_series(&args.work.join("lammps_shear.csv"), &phases[1].series)?;
         Some(phases)

@@ -613,6 +613,106 @@ pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Ve
     out
 }
 
+/// One check of an ensemble comparison: the mean and standard error of the mean of a quantity
+/// over the seeds, for each code.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnsembleCheck {
+    /// What is compared.
+    pub what: String,
+    /// jam's mean and standard error of the mean.
+    pub jam: (f64, f64),
+    /// LAMMPS's mean and standard error of the mean.
+    pub lammps: (f64, f64),
+    /// Difference of the means (absolute for φ, relative to their average for p).
+    pub difference: f64,
+    /// Standard error of that difference.
+    pub difference_se: f64,
+    /// The tolerance.
+    pub tolerance: f64,
+}
+
+impl EnsembleCheck {
+    /// Whether the difference of the means is within the tolerance.
+    pub fn pass(&self) -> bool {
+        self.difference.abs() <= self.tolerance
+    }
+}
+
+/// Mean and standard error of the mean (sample standard deviation / √n; 0 for one value).
+fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    if x.len() < 2 {
+        return (mean, 0.0);
+    }
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// Compares the compressions of an ensemble of seeds, one `(jam, LAMMPS)` pair of series per
+/// seed: φ_J (φ at `p d50/k_n` = the jamming level) of each code, and p at the distances
+/// `dphi` above each run's own φ_J (the same distances for every seed). Seeds where a code
+/// never reaches a level are left out of that check's mean.
+pub fn compare_ensemble(
+    config: &CompareConfig,
+    d50_m: f64,
+    runs: &[(Vec<Point>, Vec<Point>)],
+    dphi: &[f64],
+) -> Vec<EnsembleCheck> {
+    let p_of = |reduced: f64| reduced * config.kn_n_per_m / d50_m;
+    let p_j = p_of(config.jamming_reduced_pressure);
+    let branches: Vec<(&[Point], &[Point])> = runs
+        .iter()
+        .map(|(a, b)| {
+            let u = p_of(config.unjammed_reduced_pressure);
+            (jamming_branch(a, u), jamming_branch(b, u))
+        })
+        .collect();
+    let phi_j = |s: &[Point]| fraction_at_pressure(s, p_j);
+    let collect = |f: &dyn Fn(&[Point]) -> Option<f64>, code: usize| -> Vec<f64> {
+        branches
+            .iter()
+            .filter_map(|(a, b)| f(if code == 0 { a } else { b }))
+            .filter(|x| x.is_finite())
+            .collect()
+    };
+    let mut out = Vec::new();
+    let (js, ls) = (collect(&phi_j, 0), collect(&phi_j, 1));
+    let (jm, lm) = (mean_se(&js), mean_se(&ls));
+    out.push(EnsembleCheck {
+        what: format!(
+            "phi_J (p d50/kn = {:.1e}), {} + {} runs",
+            config.jamming_reduced_pressure,
+            js.len(),
+            ls.len()
+        ),
+        jam: jm,
+        lammps: lm,
+        difference: jm.0 - lm.0,
+        difference_se: (jm.1 * jm.1 + lm.1 * lm.1).sqrt(),
+        tolerance: PHI_TOLERANCE,
+    });
+    for &d in dphi {
+        let p_above = |s: &[Point]| phi_j(s).and_then(|f| pressure_at_fraction(s, f + d));
+        let (js, ls) = (collect(&p_above, 0), collect(&p_above, 1));
+        let (jm, lm) = (mean_se(&js), mean_se(&ls));
+        let avg = 0.5 * (jm.0 + lm.0);
+        out.push(EnsembleCheck {
+            what: format!(
+                "p (Pa) at phi - phi_J = {d:.3e}, {} + {} runs",
+                js.len(),
+                ls.len()
+            ),
+            jam: jm,
+            lammps: lm,
+            difference: (jm.0 - lm.0) / avg,
+            difference_se: (jm.1 * jm.1 + lm.1 * lm.1).sqrt() / avg,
+            tolerance: PRESSURE_TOLERANCE,
+        });
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -674,5 +774,45 @@ Neighbor list builds = 2
             self.q_pa = q;
             self
         }
+    }
+
+    /// Two seeds, each code's p(φ) exponential through its own jamming point φ_c (ln p linear
+    /// in φ, as `fraction_at_pressure` interpolates): jam's with rates 300 and 400 per unit φ,
+    /// LAMMPS's 300 both times, jamming points 0.600/0.610 and 0.602/0.608. The means, their
+    /// standard errors (two values: half their difference) and p at 2e-3 above each own φ_J
+    /// (p_J e^{2e-3 s}) come out as computed by hand.
+    #[test]
+    fn ensemble_compares_means_at_the_same_distance_above_each_jamming_point() {
+        let cfg = CompareConfig::full();
+        let d50 = 1.0;
+        let p_j = cfg.jamming_reduced_pressure * cfg.kn_n_per_m / d50;
+        let branch = |phi_c: f64, rate: f64| -> Vec<Point> {
+            (0..400)
+                .map(|k| {
+                    let phi = phi_c - 0.02 + k as f64 * 1e-4;
+                    pt(k, phi, p_j * (rate * (phi - phi_c)).exp())
+                })
+                .collect()
+        };
+        let runs = vec![
+            (branch(0.600, 300.0), branch(0.602, 300.0)),
+            (branch(0.610, 400.0), branch(0.608, 300.0)),
+        ];
+        let d = 2e-3;
+        let checks = compare_ensemble(&cfg, d50, &runs, &[d]);
+        assert!((checks[0].jam.0 - 0.605).abs() < 1e-9, "{:?}", checks[0]);
+        assert!((checks[0].lammps.0 - 0.605).abs() < 1e-9);
+        assert!((checks[0].jam.1 - 0.005).abs() < 1e-9);
+        assert!((checks[0].lammps.1 - 0.003).abs() < 1e-9);
+        assert!(checks[0].difference.abs() < 1e-9 && checks[0].pass());
+        // p at φ_J + d (linear interpolation between records 1e-4 apart: 1e-5 relative).
+        let jm = 0.5 * p_j * ((300.0 * d).exp() + (400.0 * d).exp());
+        let lm = p_j * (300.0 * d).exp();
+        assert!((checks[1].jam.0 / jm - 1.0).abs() < 1e-4, "{:?}", checks[1]);
+        assert!((checks[1].lammps.0 / lm - 1.0).abs() < 1e-4);
+        assert!(checks[1].lammps.1 < 1e-4 * lm);
+        let rel = (jm - lm) / (0.5 * (jm + lm));
+        assert!((checks[1].difference - rel).abs() < 1e-4);
+        assert!(!checks[1].pass(), "a {rel:.3} difference is beyond 5 %");
     }
 }

@@ -4,6 +4,7 @@
 
 use jam::criteria::inertial::RateMeasure;
 use jam::criteria::quantities::{compute_row, CyclicClock, RowContext};
+use jam::criteria::second_order_work::micro_second_order_work;
 use jam::criteria::series::SeriesRow;
 use jam::criteria::testing::{
     build_record, decompress_towards_jamming, fcc, random_spheres, refresh, relax, set_tangential,
@@ -722,12 +723,14 @@ fn percolation_and_work_do_not_depend_on_where_the_cell_boundary_falls() {
 }
 
 #[test]
-fn normalised_micro_work_stays_in_the_unit_interval() {
-    // Cauchy–Schwarz: |W2μ| ≤ Σ_c |δf||δl| + Σ_p |δF||δu| for any increment: random affine
-    // strains (all directions, loading and unloading) plus random non-affine displacements of
-    // a jammed packing, 20 seeded draws. Hill's condition: a jammed elastic packing is stable,
-    // its stiffness positive definite, so a purely affine increment in any direction has
-    // W2μ > 0.
+fn normalised_micro_work_of_affine_and_non_affine_increments() {
+    // Random affine strains (all directions, loading and unloading) plus random non-affine
+    // displacements of a jammed packing, 20 seeded draws. Hill's condition: a jammed elastic
+    // packing is stable, its stiffness positive definite, so a purely affine increment in any
+    // direction has W2μ > 0; with no non-affine motion the particle term vanishes and
+    // Cauchy–Schwarz puts W2μ / Σ_c |δf||δl| in (0, 1]. With non-affine motion the
+    // normaliser is still the contact sum alone (criteria spec), which need not bound W2μ;
+    // Cauchy–Schwarz bounds it by both sums, |W2μ| ≤ Σ_c |δf||δl| + Σ_p |δF||δu|.
     use rand::{Rng, SeedableRng};
     let base = jammed_packing();
     let a = build_record(&base);
@@ -750,11 +753,15 @@ fn normalised_micro_work_stays_in_the_unit_interval() {
         }
         let mut b = later(&a, &moved);
         b.nonaffine_displacement = du;
-        let norm = increment(&a, &b).w2_micro_norm.unwrap();
+        let row = increment(&a, &b);
+        let w = micro_second_order_work(&a, &b).unwrap();
+        assert!(w.particle_scale_j > 0.0);
         assert!(
-            (-1.0..=1.0).contains(&norm),
-            "with non-affine motion: {norm}"
+            w.w2.abs() <= (w.contact_scale_j + w.particle_scale_j) * (1.0 + 1e-12),
+            "with non-affine motion: {w:?}"
         );
+        assert_eq!(row.w2_micro, Some(w.w2));
+        assert_eq!(row.w2_micro_norm, Some(w.w2 / w.contact_scale_j));
     }
 }
 

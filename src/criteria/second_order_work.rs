@@ -15,6 +15,13 @@
 //! in sorted order (deterministic), and each pair's branch is computed from the unwrapped
 //! positions with the same U at both ends, so `δl` is never polluted by a wrap. A pair out of
 //! contact at one end has zero force there.
+//!
+//! Normaliser (criteria spec, `w2_micro_norm`): `W2μ / Σ_c |δf^c||δl^c|`, the contacts only.
+//! Until paper5 (Dec 2026) the particle sum `Σ_p |δF^p||δu^p|` was added to the denominator
+//! (to keep the value in [−1, 1]); it was removed to follow the contract. The spec's
+//! "in [−1, 1]" holds only when the particle term vanishes (an affine increment); the value is
+//! not clamped, and `docs/outputs.md` documents that correction of the spec. (In the quick runs
+//! the particle sum was 0.06–0.8 of the contact sum: `docs/reproduction.md`.)
 
 use super::error::CriteriaError;
 use crate::criteria::series::SeriesRow;
@@ -24,13 +31,19 @@ use crate::math::{Image, Vector};
 /// Micro second-order work of one increment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MicroWork {
-    /// `W2μ` (J).
+    /// `W2μ = − Σ_c δf^c · δl^c + Σ_p δF^p · δu^p` (J), paper Eq. 2: both terms.
     pub w2: f64,
-    /// `W2μ / (Σ_c |δf^c||δl^c| + Σ_p |δF^p||δu^p|)`, in [−1, 1] by Cauchy–Schwarz; `None`
-    /// when nothing changed. NOTE: the spec writes only the contact sum in the denominator;
-    /// the particle sum is added so that the bound holds also away from equilibrium (in a
-    /// quasi-static packing `F^p ≈ 0` and both agree).
+    /// `W2μ / Σ_c |δf^c||δl^c|`, the criteria spec's `w2_micro_norm`: the contact sum alone in
+    /// the denominator; `None` when no contact force or branch changed (denominator 0).
+    /// Not bounded by 1 in general: the particle term `Σ_p δF^p · δu^p` is in the numerator
+    /// but not the denominator, so `|norm|` may exceed 1 (it is ≤ 1 when the particle term
+    /// vanishes, e.g. an affine increment). Not clamped.
     pub norm: Option<f64>,
+    /// `Σ_c |δf^c||δl^c|` (J), over the union of both records' contacts: the normaliser.
+    pub contact_scale_j: f64,
+    /// `Σ_p |δF^p||δu^p|` (J): the particle sum's Cauchy–Schwarz bound, so that
+    /// `|w2| ≤ contact_scale_j + particle_scale_j` always. Reported, not used by `norm`.
+    pub particle_scale_j: f64,
 }
 
 /// A contact keyed by its time-invariant pair image (see the module docs), with its force on j.
@@ -103,12 +116,12 @@ pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, Crit
     let ka = keyed_contacts(a);
     let kb = keyed_contacts(b);
     let (xa, xb) = (unwrapped_positions(a), unwrapped_positions(b));
-    let (mut w2, mut scale) = (0.0, 0.0);
+    let (mut w2, mut contact_scale) = (0.0, 0.0);
     let mut add = |i: u32, j: u32, u: Image, fa: Vector, fb: Vector| {
         let dl = branch(&xb, &b.cell, i, j, u) - branch(&xa, &a.cell, i, j, u);
         let df = fb - fa;
         w2 -= df.dot(&dl);
-        scale += df.norm() * dl.norm();
+        contact_scale += df.norm() * dl.norm();
     };
     let (mut p, mut q) = (0, 0);
     while p < ka.len() || q < kb.len() {
@@ -136,15 +149,18 @@ pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, Crit
             }
         }
     }
+    let mut particle_scale = 0.0;
     for k in 0..n {
         let df = b.contact_force[k] - a.contact_force[k];
         let du = b.nonaffine_displacement[k] - a.nonaffine_displacement[k];
         w2 += df.dot(&du);
-        scale += df.norm() * du.norm();
+        particle_scale += df.norm() * du.norm();
     }
     Ok(MicroWork {
         w2,
-        norm: (scale > 0.0).then(|| w2 / scale),
+        norm: (contact_scale > 0.0).then(|| w2 / contact_scale),
+        contact_scale_j: contact_scale,
+        particle_scale_j: particle_scale,
     })
 }
 
@@ -168,5 +184,90 @@ pub fn macro_second_order_work(a: &SeriesRow, b: &SeriesRow, volume_m3: f64) -> 
     MacroWork {
         w2,
         norm: (scale > 0.0).then(|| w2 / scale),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::criteria::testing::{build_record, Config};
+    use crate::math::Matrix;
+
+    /// Three spheres r = 1 mm on a line along x in a 1 cm cube, at x = 3, 4.9, 6.8 mm: two
+    /// contacts (0, 1) and (1, 2), branch 1.9 mm, overlap 0.1 mm, f_n = 10 N.
+    fn chain_of_three() -> Record {
+        let cell = Matrix::identity() * 1e-2;
+        let cfg = Config::new(
+            cell,
+            vec![
+                Vector::new(3.0e-3, 5e-3, 5e-3),
+                Vector::new(4.9e-3, 5e-3, 5e-3),
+                Vector::new(6.8e-3, 5e-3, 5e-3),
+            ],
+            vec![1e-3; 3],
+        );
+        let rec = build_record(&cfg);
+        assert_eq!(rec.contacts.len(), 2);
+        assert!(rec.contacts.iter().all(|c| c.i < c.j));
+        rec
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn two_contacts_by_hand_with_the_contact_sum_as_normaliser() {
+        // Increment set by hand (the function takes forces and positions as given):
+        //  contact (0,1): sphere 0 moves +10 µm along x, so δl¹ = (−1e-5, 0, 0) m, and
+        //                 δf¹ = (2, 0, 0) N: −δf¹·δl¹ = 2e-5 J, |δf¹||δl¹| = 2e-5 J;
+        //  contact (1,2): sphere 2 moves (−10, 20, 0) µm, δl² = (−1e-5, 2e-5, 0) m, and
+        //                 δf² = (0, −3, 0) N: −δf²·δl² = 6e-5 J, |δf²||δl²| = 3√5·1e-5 J;
+        //  particle 1:    δF = (0, 0.5, 0) N, δu = (0, 4e-6, 0) m: δF·δu = 2e-6 J.
+        // W2μ = 8.2e-5 J (Eq. 2, both terms); normaliser (2 + 3√5)·1e-5 J, contacts only.
+        let a = chain_of_three();
+        let mut b = a.clone();
+        b.positions[0] += Vector::new(1e-5, 0.0, 0.0);
+        b.positions[2] += Vector::new(-1e-5, 2e-5, 0.0);
+        b.contacts[0].force += Vector::new(2.0, 0.0, 0.0);
+        b.contacts[1].force += Vector::new(0.0, -3.0, 0.0);
+        b.contact_force[1] += Vector::new(0.0, 0.5, 0.0);
+        b.nonaffine_displacement[1] += Vector::new(0.0, 4e-6, 0.0);
+        let w = micro_second_order_work(&a, &b).unwrap();
+        let contacts = (2.0 + 3.0 * 5f64.sqrt()) * 1e-5;
+        assert!(rel(w.w2, 8.2e-5) < 1e-9, "W2μ = {}", w.w2);
+        assert!(rel(w.contact_scale_j, contacts) < 1e-9);
+        assert!(rel(w.particle_scale_j, 2e-6) < 1e-9);
+        // 8.2 / 8.7082 = 0.94164 (the old normaliser, with the particle sum, gave 0.92050).
+        let norm = w.norm.unwrap();
+        assert!(rel(norm, 8.2e-5 / contacts) < 1e-9, "{norm}");
+        assert!((norm - 0.94164).abs() < 1e-5, "{norm}");
+
+        // A particle term larger than the contact sum: δF·δu = 1e-4 J on particle 1 gives
+        // W2μ = 1.8e-4 J and norm = 1.8 / 0.87082 = 2.0670, above 1 and not clamped.
+        let mut c = b.clone();
+        c.contact_force[1] = a.contact_force[1] + Vector::new(0.0, 25.0, 0.0);
+        let w = micro_second_order_work(&a, &c).unwrap();
+        assert!(rel(w.w2, 1.8e-4) < 1e-9, "W2μ = {}", w.w2);
+        let norm = w.norm.unwrap();
+        assert!(rel(norm, 1.8e-4 / contacts) < 1e-9 && norm > 2.0, "{norm}");
+        // Cauchy–Schwarz still bounds W2μ by both sums together.
+        assert!(w.w2.abs() <= w.contact_scale_j + w.particle_scale_j);
+    }
+
+    #[test]
+    fn only_particle_terms_change_gives_no_normalised_value() {
+        // Contacts, forces and positions identical at both ends; only a particle's force
+        // resultant and non-affine displacement change: δF·δu = 1.5 N · 2e-6 m = 3e-6 J. The
+        // contact sum is 0, so the normalised value is None (not ±∞, not 0); W2μ is kept.
+        let a = chain_of_three();
+        let mut b = a.clone();
+        b.contact_force[2] += Vector::new(1.5, 0.0, 0.0);
+        b.nonaffine_displacement[2] += Vector::new(2e-6, 0.0, 0.0);
+        let w = micro_second_order_work(&a, &b).unwrap();
+        assert_eq!(w.contact_scale_j, 0.0);
+        assert_eq!(w.norm, None);
+        assert!(rel(w.w2, 3e-6) < 1e-9, "W2μ = {}", w.w2);
+        assert!(rel(w.particle_scale_j, 3e-6) < 1e-9);
     }
 }

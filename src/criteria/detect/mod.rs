@@ -95,7 +95,8 @@ impl DetectConfig {
         positive("w_tol", self.w_tol)?;
         if self.w_tol >= 1.0 {
             return Err(format!(
-                "detect: w_tol = {} can never be reached by a normalised work in [-1, 1]",
+                "detect: w_tol = {} must be below 1 (w2_macro_norm lies in [-1, 1], and so does \
+                 w2_micro_norm whenever its particle term vanishes)",
                 self.w_tol
             ));
         }

@@ -2,9 +2,11 @@
 //!
 //! A block's contacts are taken [`CHUNK`] at a time, in three phases:
 //! 1. **screen** (one contact at a time): the branch vector `l = H (s_j + image − s_i)` and
-//!    `|l|²`; a pair clearly apart is marked apart at once, any other is *hot*: its inputs are
-//!    copied into structure-of-arrays buffers (`l`, `|l|²`, radii, `v_j − v_i`,
-//!    `r_i ω_i + r_j ω_j`, the history `f_t`, the dashpot coefficient);
+//!    `|l|²`; a pair clearly apart is marked apart at once, any other is *hot*: `l`, `|l|²` and
+//!    the radii go into structure-of-arrays buffers without a branch, then a second loop over
+//!    the hot pairs alone adds `v_j − v_i`, `r_i ω_i + r_j ω_j`, the history `f_t` and the
+//!    dashpot coefficient (so a loose packing, where most listed pairs are apart, does not
+//!    fetch them for every pair);
 //! 2. **law** (all hot contacts at once): the contact law of [`super::linear_spring`] as one loop
 //!    over those buffers, without a branch, so that the compiler runs it in vector lanes (four
 //!    contacts per AVX2 instruction where the processor has it, chosen at run time);
@@ -240,16 +242,22 @@ fn screen(
         let mut sink = ContactOut::default();
         let share = if j >= end { &mut out[k] } else { &mut sink };
         *share = ContactOut::default();
-        let dv = v[j] - v[i];
-        let wr = w[i] * ri + w[j] * rj;
         b.idx[m] = k as u32;
         (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
         (b.ri[m], b.rj[m]) = (ri, rj);
-        (b.dvx[m], b.dvy[m], b.dvz[m]) = (dv.x, dv.y, dv.z);
-        (b.wrx[m], b.wry[m], b.wrz[m]) = (wr.x, wr.y, wr.z);
-        (b.ftx[m], b.fty[m], b.ftz[m]) = (c.ft.x, c.ft.y, c.ft.z);
-        b.dashpot[m] = c.dashpot_n_s_per_m;
         m += hot as usize;
+    }
+    // The kept pairs' velocities, spins and histories (fetched only for them).
+    for k in 0..m.min(CHUNK) {
+        let c = &contacts[b.idx[k] as usize];
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (ri, rj) = (b.ri[k], b.rj[k]);
+        let dv = v[j] - v[i];
+        let wr = w[i] * ri + w[j] * rj;
+        (b.dvx[k], b.dvy[k], b.dvz[k]) = (dv.x, dv.y, dv.z);
+        (b.wrx[k], b.wry[k], b.wrz[k]) = (wr.x, wr.y, wr.z);
+        (b.ftx[k], b.fty[k], b.ftz[k]) = (c.ft.x, c.ft.y, c.ft.z);
+        b.dashpot[k] = c.dashpot_n_s_per_m;
     }
     m
 }

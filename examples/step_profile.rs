@@ -1,9 +1,11 @@
 //! A fixed workload for instruction-count profiling of the step (`valgrind --tool=callgrind`):
 //! N Toyoura spheres generated at φ0 (default 0.62; cached in target/step_profile_N*.data), compressed isotropically (contacts loaded), S steps
-//! in one thread, with a record every 100 steps.
+//! in one thread, with a record every 100 steps; with `shear` as fourth argument, a
+//! constant-volume triaxial compression at an axial strain of 1e-6 per step instead (a packing
+//! with few contacts, most listed pairs apart: the shear phase of `bench/lammps-compare.sh`).
 //!
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
-//!  target/release/examples/step_profile [N] [S] [PHI0]`
+//!  target/release/examples/step_profile [N] [S] [PHI0] [shear]`
 
 use jam::engine::testing::{cached_toyoura_packing_at, profile_setup};
 use jam::engine::{CellControl, Engine};
@@ -13,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
     let phi0: f64 = args.next().map_or(Ok(0.62), |s| s.parse())?;
+    let shear = args.next().is_some_and(|s| s == "shear");
     // Generated once, then read back (so that a profile of the steps is not one of the
     // generator).
     let packing = cached_toyoura_packing_at(n, phi0)?;
@@ -20,13 +23,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     pool.install(|| -> Result<(), jam::engine::EngineError> {
         let mut e = Engine::new(&packing, material, params)?;
-        e.set_control(CellControl::isotropic_strain_rate(1e-6 / e.dt_s()))?;
+        e.set_control(if shear {
+            CellControl::constant_volume_triaxial(1e-6 / e.dt_s())
+        } else {
+            CellControl::isotropic_strain_rate(1e-6 / e.dt_s())
+        })?;
+        let t = std::time::Instant::now();
         for k in 1..=steps {
             e.step()?;
             if k % 100 == 0 {
                 std::hint::black_box(e.record());
             }
         }
+        let wall_s = t.elapsed().as_secs_f64();
         let o = e.observables();
         // FNV-1a of the whole state, to check that an optimisation keeps every bit.
         let state_hash = e
@@ -36,6 +45,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
             });
         println!("state hash {state_hash:016x}");
+        println!(
+            "{wall_s:.3} s, {:.3e} particle-steps/s",
+            (n as f64 * steps as f64) / wall_s
+        );
         println!(
             "N = {n}, {steps} steps: phi = {:.5}, p = {:.4e} Pa, z = {:.3}, {} neighbour builds, {} listed pairs, {} touching",
             o.phi,

@@ -32,8 +32,13 @@ use crate::math::Vector;
 const CHUNK: usize = 64;
 const _: () = assert!(CHUNK.is_multiple_of(W));
 
-/// The particle attributes the force pass reads, as slices of one common length n.
+/// The particle attributes the force pass reads, as slices of one common length n, and how
+/// to screen the listed pairs.
 pub(super) struct View<'a> {
+    /// Few listed pairs touch (a loose or flowing packing, [`SPARSE_BELOW`]): the screen skips
+    /// a pair that is apart with a branch, which the predictor then gets right almost always;
+    /// otherwise it copies every pair without a branch. Both screens give the same numbers.
+    pub sparse: bool,
     /// Fractional positions.
     pub s: &'a [Vector],
     /// Fluctuating velocities (m/s).
@@ -44,12 +49,20 @@ pub(super) struct View<'a> {
     pub r: &'a [f64],
 }
 
+/// Below this fraction of listed pairs touching at the last pass, the screen branches on
+/// "apart" ([`View::sparse`]). Measured on 10,000 Toyoura spheres, one thread: with 8 % of the
+/// pairs touching the branching screen is about 30 % faster than the branchless one, in a dense
+/// packing (about half touching) about as much slower.
+pub(super) const SPARSE_BELOW: f64 = 0.2;
+
 /// The mutable state of one block: its contacts, the cross-block buffer beside them and its
 /// particles' sums (indices from `first`).
 pub(super) struct BlockState<'a> {
     /// The block's contacts (its particles as i).
     pub contacts: &'a mut [Contact],
-    /// Cross-block shares, one per contact.
+    /// Cross-block shares, one per contact. Invariant (set up by
+    /// `ContactStore::build_index`, kept by the pass): the share of a pair that is not
+    /// touching is zero, so that the sparse screen need not write pairs that stay apart.
     pub out: &'a mut [ContactOut],
     /// Elastic resultants of the block's particles (N).
     pub elastic: &'a mut [Vector],
@@ -200,7 +213,9 @@ fn block_pass_any(
 }
 
 /// Phase 1 over `contacts[start..stop]`: pairs clearly apart are marked apart; the others
-/// are copied into the buffers. Returns their number.
+/// are copied into the buffers (by [`select_by_branch`] or [`select_without_branch`], as
+/// `view.sparse` says), then their velocities, spins and histories are fetched. Returns their
+/// number.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn screen(
@@ -214,39 +229,12 @@ fn screen(
     b: &mut Buffers,
 ) -> usize {
     let n = view.r.len();
-    let (s, v, w, r) = (&view.s[..n], &view.v[..n], &view.w[..n], &view.r[..n]);
-    let mut m = 0;
-    for k in start..stop {
-        let c = &mut contacts[k];
-        let (i, j) = (c.i as usize, c.j as usize);
-        // The store holds i < j < n (merge); one check, and the slices above have length n.
-        assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
-        let l = c.branch_vector(inp.h, s);
-        let d2 = l.norm_squared();
-        let (ri, rj) = (r[i], r[j]);
-        let reach = ri + rj;
-        // Clearly apart (by far more than the round-off of the square root). Touching or not
-        // is a coin toss for the branch predictor, so no branch: every pair is written to the
-        // buffers at position m, and m moves on only for the others.
-        // (Written as a negation so that a NaN distance goes on to the law, as before.)
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        let hot = !(d2 > reach * reach * (1.0 + 1e-12));
-        // A touching pair now clearly apart loses its force and history
-        // (`Contact::separate` without its branch: an AND with all-ones or zero bits keeps or
-        // clears the history exactly).
-        let clear = !hot & c.touching;
-        let keep = (clear as u64).wrapping_sub(1);
-        c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
-        c.touching &= !clear;
-        c.sliding &= !clear;
-        let mut sink = ContactOut::default();
-        let share = if j >= end { &mut out[k] } else { &mut sink };
-        *share = ContactOut::default();
-        b.idx[m] = k as u32;
-        (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
-        (b.ri[m], b.rj[m]) = (ri, rj);
-        m += hot as usize;
-    }
+    let (v, w) = (&view.v[..n], &view.w[..n]);
+    let m = if view.sparse {
+        select_by_branch(contacts, out, start, stop, end, inp, view, b)
+    } else {
+        select_without_branch(contacts, out, start, stop, end, inp, view, b)
+    };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
         let c = &contacts[b.idx[k] as usize];
@@ -258,6 +246,106 @@ fn screen(
         (b.wrx[k], b.wry[k], b.wrz[k]) = (wr.x, wr.y, wr.z);
         (b.ftx[k], b.fty[k], b.ftz[k]) = (c.ft.x, c.ft.y, c.ft.z);
         b.dashpot[k] = c.dashpot_n_s_per_m;
+    }
+    m
+}
+
+/// The pair's branch vector and `|l|²`, its radii, and whether it is *hot* (not clearly
+/// apart: by far more than the round-off of the square root). Written as a negation so that
+/// a NaN distance goes on to the law.
+#[inline(always)]
+fn classify(c: &Contact, inp: &ForceInputs<'_>, view: &View<'_>) -> (Vector, f64, f64, f64, bool) {
+    let n = view.r.len();
+    let (i, j) = (c.i as usize, c.j as usize);
+    // The store holds i < j < n (merge); one check, and the slices have length n.
+    assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
+    let l = c.branch_vector(inp.h, &view.s[..n]);
+    let d2 = l.norm_squared();
+    let (ri, rj) = (view.r[i], view.r[j]);
+    let reach = ri + rj;
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let hot = !(d2 > reach * reach * (1.0 + 1e-12));
+    (l, d2, ri, rj, hot)
+}
+
+/// Selection for a packing where most listed pairs are apart: a pair apart is skipped by a
+/// branch the predictor gets right almost always, and only read, unless it separates now (it
+/// then loses its force, history and cross-block share). A hot pair's share is cleared (the
+/// scatter writes it if the pair touches).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn select_by_branch(
+    contacts: &mut [Contact],
+    out: &mut [ContactOut],
+    start: usize,
+    stop: usize,
+    end: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+    b: &mut Buffers,
+) -> usize {
+    let mut m = 0;
+    for k in start..stop {
+        let c = &mut contacts[k];
+        let (l, d2, ri, rj, hot) = classify(c, inp, view);
+        let crosses = c.j as usize >= end;
+        if !hot {
+            if c.touching {
+                c.separate();
+                if crosses {
+                    out[k] = ContactOut::default();
+                }
+            }
+            continue;
+        }
+        if crosses {
+            out[k] = ContactOut::default();
+        }
+        b.idx[m] = k as u32;
+        (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
+        (b.ri[m], b.rj[m]) = (ri, rj);
+        m += 1;
+    }
+    m
+}
+
+/// Selection for a dense packing, where touching or apart is a coin toss for the branch
+/// predictor: no branch. Every pair is written to the buffers at position m, and m moves on
+/// only for the hot ones; a touching pair now clearly apart loses its force and history by an
+/// AND with all-ones or zero bits (`Contact::separate` without its branch); every crossing
+/// pair's share is cleared.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn select_without_branch(
+    contacts: &mut [Contact],
+    out: &mut [ContactOut],
+    start: usize,
+    stop: usize,
+    end: usize,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+    b: &mut Buffers,
+) -> usize {
+    let mut m = 0;
+    for k in start..stop {
+        let c = &mut contacts[k];
+        let (l, d2, ri, rj, hot) = classify(c, inp, view);
+        let clear = !hot & c.touching;
+        let keep = (clear as u64).wrapping_sub(1);
+        c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
+        c.touching &= !clear;
+        c.sliding &= !clear;
+        let mut sink = ContactOut::default();
+        let share = if c.j as usize >= end {
+            &mut out[k]
+        } else {
+            &mut sink
+        };
+        *share = ContactOut::default();
+        b.idx[m] = k as u32;
+        (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
+        (b.ri[m], b.rj[m]) = (ri, rj);
+        m += hot as usize;
     }
     m
 }
@@ -625,28 +713,44 @@ mod tests {
     const BLOCK_END: usize = 30;
 
     /// The pass of one block, by `pass`.
+    /// The pass of one block, by `pass`, with the sparse or the dense screen. The
+    /// cross-block shares start as a previous pass left them: zero for a pair apart (the
+    /// invariant), a stale value for one that touched and crosses (the pass must overwrite or
+    /// clear it).
     fn run(
         p: &Particles,
         contacts: &[Contact],
-        inp: &ForceInputs<'_>,
+        sparse: bool,
         pass: impl Fn(BlockState<'_>, &View<'_>) -> ContactSums,
     ) -> Result {
-        let (mut c, mut out) = (
-            contacts.to_vec(),
-            vec![ContactOut::default(); contacts.len()],
-        );
+        let stale = ContactOut {
+            f_elastic: Vector::new(1.0, 2.0, 3.0),
+            f_viscous: Vector::new(4.0, 5.0, 6.0),
+            n_cross_ft: Vector::new(7.0, 8.0, 9.0),
+        };
+        let out: Vec<ContactOut> = contacts
+            .iter()
+            .map(|c| {
+                if c.touching && c.j as usize >= BLOCK_END {
+                    stale
+                } else {
+                    ContactOut::default()
+                }
+            })
+            .collect();
+        let (mut c, mut out) = (contacts.to_vec(), out);
         let (mut e, mut v, mut t) = (
             vec![Vector::zeros(); BLOCK_END],
             vec![Vector::zeros(); BLOCK_END],
             vec![Vector::zeros(); BLOCK_END],
         );
         let view = View {
+            sparse,
             s: &p.s,
             v: &p.v,
             w: &p.w,
             r: &p.r,
         };
-        let _ = inp;
         let sums = pass(
             BlockState {
                 contacts: &mut c,
@@ -663,10 +767,12 @@ mod tests {
     /// The reference: each contact on its own with the scalar law `LinearSpring::force`, in
     /// contact order (the force pass before the lanes).
     fn scalar(p: &Particles, contacts: &[Contact], inp: &ForceInputs<'_>) -> Result {
-        run(p, contacts, inp, |st, view| {
+        run(p, contacts, false, |st, view| {
             let mut sums = ContactSums::default();
             for (k, c) in st.contacts.iter_mut().enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
+                // This pass's share of a crossing pair: zero unless it touches.
+                st.out[k] = ContactOut::default();
                 let l = c.branch_vector(inp.h, view.s);
                 let d2 = l.norm_squared();
                 let (ri, rj) = (view.r[i], view.r[j]);
@@ -725,7 +831,8 @@ mod tests {
 
     /// The lanes give the scalar law's numbers bit for bit — forces, torques, histories,
     /// flags, cross-block shares and reductions — for both conventions, with and without
-    /// friction, under a velocity gradient, on the baseline instruction set and with AVX2.
+    /// friction, under a velocity gradient, on the baseline instruction set and with AVX2,
+    /// with the sparse (branching) and the dense (branchless) screen.
     #[test]
     fn lanes_reproduce_the_scalar_law_bit_for_bit() {
         let h = Matrix::new(1.0, 0.02, 0.0, 0.0, 0.97, 0.01, 0.0, 0.0, 1.03);
@@ -749,17 +856,25 @@ mod tests {
                 let want = scalar(&p, &contacts, &inp);
                 assert!(want.5.n_touching > 50, "too few touching pairs to test");
                 assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
-                let got = run(&p, &contacts, &inp, |st, view| {
-                    block_pass_any(st, 0, &inp, view)
-                });
-                assert_eq!(got, want, "seed {seed}, mu {friction}, {conventions:?}");
-                #[cfg(target_arch = "x86_64")]
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    let avx = run(&p, &contacts, &inp, |st, view| {
-                        // SAFETY: AVX2 is present (checked above).
-                        unsafe { block_pass_avx2(st, 0, &inp, view) }
+                for sparse in [false, true] {
+                    let got = run(&p, &contacts, sparse, |st, view| {
+                        block_pass_any(st, 0, &inp, view)
                     });
-                    assert_eq!(avx, want, "AVX2, seed {seed}, mu {friction}");
+                    assert_eq!(
+                        got, want,
+                        "seed {seed}, mu {friction}, {conventions:?}, sparse {sparse}"
+                    );
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        let avx = run(&p, &contacts, sparse, |st, view| {
+                            // SAFETY: AVX2 is present (checked above).
+                            unsafe { block_pass_avx2(st, 0, &inp, view) }
+                        });
+                        assert_eq!(
+                            avx, want,
+                            "AVX2, seed {seed}, mu {friction}, sparse {sparse}"
+                        );
+                    }
                 }
             }
         }

@@ -241,6 +241,9 @@ pub struct ContactStore {
     out: Vec<ContactOut>,
     partials: Vec<ContactSums>,
     dashpots_for: Option<DashpotKey>,
+    /// Fewer than [`lanes::SPARSE_BELOW`] of the pairs touched at the last pass (chooses the
+    /// screen, not the numbers).
+    sparse: bool,
 }
 
 impl ContactStore {
@@ -275,6 +278,9 @@ impl ContactStore {
     /// Rebuilds the block index (block ranges, incoming cross-block lists) from the sorted
     /// contacts, for `n` particles.
     pub fn build_index(&mut self, n: usize) {
+        // The cross-block shares of the new pairs start at zero (the force pass keeps the
+        // share of a pair that is not touching at zero).
+        self.out.clear();
         let n_blocks = n.div_ceil(BLOCK).max(1);
         self.block_start.clear();
         for b in 0..=n_blocks {
@@ -349,7 +355,7 @@ impl ContactStore {
         if self.block_start.len() != n.div_ceil(BLOCK).max(1) + 1 {
             self.build_index(n);
         }
-        let view = view(p);
+        let view = view(p, self.sparse);
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.reset(n);
         self.out.resize(self.contacts.len(), ContactOut::default());
@@ -404,6 +410,7 @@ impl ContactStore {
         for s in &self.partials {
             total.add(s);
         }
+        self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
         total
     }
 
@@ -502,9 +509,10 @@ fn blocks(
     }
 }
 
-fn view(p: &Particles) -> View<'_> {
+fn view(p: &Particles, sparse: bool) -> View<'_> {
     let n = p.len();
     View {
+        sparse,
         s: &p.s[..n],
         v: &p.v[..n],
         w: &p.w[..n],

@@ -213,8 +213,7 @@ fn block_pass_any(
 }
 
 /// Phase 1 over `contacts[start..stop]`: pairs clearly apart are marked apart; the others
-/// are copied into the buffers (by [`select_by_branch`] or [`select_without_branch`], as
-/// `view.sparse` says), then their velocities, spins and histories are fetched. Returns their
+/// are copied into the buffers (by [`select`], sparse or dense as `view.sparse` says), then their velocities, spins and histories are fetched. Returns their
 /// number.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -231,9 +230,9 @@ fn screen(
     let n = view.r.len();
     let (v, w) = (&view.v[..n], &view.w[..n]);
     let m = if view.sparse {
-        select_by_branch(contacts, out, start, stop, end, inp, view, b)
+        select::<true>(contacts, out, start, stop, end, inp, view, b)
     } else {
-        select_without_branch(contacts, out, start, stop, end, inp, view, b)
+        select::<false>(contacts, out, start, stop, end, inp, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
@@ -268,13 +267,20 @@ fn classify(c: &Contact, inp: &ForceInputs<'_>, view: &View<'_>) -> (Vector, f64
     (l, d2, ri, rj, hot)
 }
 
-/// Selection for a packing where most listed pairs are apart: a pair apart is skipped by a
-/// branch the predictor gets right almost always, and only read, unless it separates now (it
-/// then loses its force, history and cross-block share). A hot pair's share is cleared (the
-/// scatter writes it if the pair touches).
+/// Selection of the hot pairs of `contacts[start..stop]` into the buffers; returns their
+/// number. Every crossing pair that is hot, or separates now, has its share cleared (the
+/// scatter writes it if the pair touches); a touching pair now clearly apart loses its force
+/// and history.
+///
+/// `SPARSE` (most listed pairs apart): a pair apart is skipped by a branch the predictor gets
+/// right almost always, and only read unless it separates now. Otherwise (a dense packing,
+/// where touching or apart is a coin toss for the predictor) no branch: every pair is written
+/// to the buffers at position m and m moves on only for the hot ones, a separation is an AND
+/// with all-ones or zero bits (`Contact::separate` without its branch), and every crossing
+/// pair's share is cleared.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn select_by_branch(
+fn select<const SPARSE: bool>(
     contacts: &mut [Contact],
     out: &mut [ContactOut],
     start: usize,
@@ -289,59 +295,29 @@ fn select_by_branch(
         let c = &mut contacts[k];
         let (l, d2, ri, rj, hot) = classify(c, inp, view);
         let crosses = c.j as usize >= end;
-        if !hot {
-            if c.touching {
-                c.separate();
-                if crosses {
-                    out[k] = ContactOut::default();
+        if SPARSE {
+            if !hot {
+                if c.touching {
+                    c.separate();
+                    if crosses {
+                        out[k] = ContactOut::default();
+                    }
                 }
+                continue;
             }
-            continue;
-        }
-        if crosses {
-            out[k] = ContactOut::default();
-        }
-        b.idx[m] = k as u32;
-        (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
-        (b.ri[m], b.rj[m]) = (ri, rj);
-        m += 1;
-    }
-    m
-}
-
-/// Selection for a dense packing, where touching or apart is a coin toss for the branch
-/// predictor: no branch. Every pair is written to the buffers at position m, and m moves on
-/// only for the hot ones; a touching pair now clearly apart loses its force and history by an
-/// AND with all-ones or zero bits (`Contact::separate` without its branch); every crossing
-/// pair's share is cleared.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn select_without_branch(
-    contacts: &mut [Contact],
-    out: &mut [ContactOut],
-    start: usize,
-    stop: usize,
-    end: usize,
-    inp: &ForceInputs<'_>,
-    view: &View<'_>,
-    b: &mut Buffers,
-) -> usize {
-    let mut m = 0;
-    for k in start..stop {
-        let c = &mut contacts[k];
-        let (l, d2, ri, rj, hot) = classify(c, inp, view);
-        let clear = !hot & c.touching;
-        let keep = (clear as u64).wrapping_sub(1);
-        c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
-        c.touching &= !clear;
-        c.sliding &= !clear;
-        let mut sink = ContactOut::default();
-        let share = if c.j as usize >= end {
-            &mut out[k]
+            if crosses {
+                out[k] = ContactOut::default();
+            }
         } else {
-            &mut sink
-        };
-        *share = ContactOut::default();
+            let clear = !hot & c.touching;
+            let keep = (clear as u64).wrapping_sub(1);
+            c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
+            c.touching &= !clear;
+            c.sliding &= !clear;
+            let mut sink = ContactOut::default();
+            let share = if crosses { &mut out[k] } else { &mut sink };
+            *share = ContactOut::default();
+        }
         b.idx[m] = k as u32;
         (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
         (b.ri[m], b.rj[m]) = (ri, rj);
@@ -712,7 +688,6 @@ mod tests {
 
     const BLOCK_END: usize = 30;
 
-    /// The pass of one block, by `pass`.
     /// The pass of one block, by `pass`, with the sparse or the dense screen. The
     /// cross-block shares start as a previous pass left them: zero for a pair apart (the
     /// invariant), a stale value for one that touched and crosses (the pass must overwrite or

@@ -22,7 +22,7 @@ use super::params::{EngineParams, TimeStep};
 use super::particles::Particles;
 use super::servo::Deformation;
 use super::Engine;
-use crate::math::{Image, Matrix, Vector};
+use crate::math::{Image, Matrix, PairImage, Vector};
 
 const MAGIC: &[u8; 8] = b"JAMCKPT\0";
 const VERSION: u32 = 2;
@@ -247,7 +247,7 @@ impl Engine {
         for c in &self.store.contacts {
             w.u(c.i as u64);
             w.u(c.j as u64);
-            w.img(&c.image);
+            w.img(&c.image.map(i32::from));
             w.v(&c.ft);
             w.b(c.touching);
             w.b(c.sliding);
@@ -350,6 +350,7 @@ impl Engine {
         let mut neighbors = Neighbors::new(r.f()?, r.f()?);
         neighbors.s_ref = r.vs(Some(n))?;
         neighbors.h_ref = r.m()?;
+        neighbors.refresh_x_ref();
         neighbors.builds = r.u()?;
         let nc = r.len(None)?;
         let mut store = ContactStore::default();
@@ -357,11 +358,10 @@ impl Engine {
             let c = Contact {
                 i: r.u()? as u32,
                 j: r.u()? as u32,
-                image: r.img()?,
+                image: pair_image(r.img()?)?,
                 ft: r.v()?,
                 touching: r.b()?,
                 sliding: r.b()?,
-                ..Contact::default()
             };
             if c.i >= c.j || c.j as usize >= n {
                 return Err(EngineError::Checkpoint(format!(
@@ -417,4 +417,15 @@ impl Engine {
             conventions: super::Conventions::Jam,
         })
     }
+}
+
+/// A saved pair image (written as i32, the format of the other images) back in the store's
+/// type; a component beyond ±1 is not one the neighbour list makes.
+fn pair_image(image: Image) -> Result<PairImage, EngineError> {
+    if image.iter().any(|x| x.abs() > 1) {
+        return Err(EngineError::Checkpoint(format!(
+            "pair image {image:?} beyond one cell vector"
+        )));
+    }
+    Ok(image.map(|x| x as i16))
 }

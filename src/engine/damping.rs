@@ -70,15 +70,13 @@ pub fn local(f: Vector, v: Vector, alpha: f64) -> Vector {
     )
 }
 
+/// 1, −1 or 0 (also for NaN), without a branch: the sign of a velocity component is as
+/// likely one way as the other, so a branch on it is mispredicted half the time.
 #[inline]
 fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    let positive = if x > 0.0 { 1.0 } else { 0.0 };
+    let negative = if x < 0.0 { 1.0 } else { 0.0 };
+    positive - negative
 }
 
 #[cfg(test)]
@@ -94,6 +92,23 @@ mod tests {
         );
         // Along +v: 2 − 0.5; against: −4 − 1; no velocity: untouched.
         assert_eq!(f, Vector::new(1.5, -5.0, 1.0));
+    }
+
+    #[test]
+    fn sign_is_one_minus_one_or_zero() {
+        assert_eq!(sign(3.0), 1.0);
+        assert_eq!(sign(f64::MIN_POSITIVE), 1.0);
+        assert_eq!(sign(-2.0), -1.0);
+        assert_eq!(sign(0.0), 0.0);
+        assert_eq!(sign(-0.0), 0.0);
+        assert_eq!(sign(f64::NAN), 0.0);
+        // +0, not −0: a zero velocity leaves the force bit for bit as it was.
+        assert_eq!(sign(0.0).to_bits(), 0.0f64.to_bits());
+        let f = Vector::new(-0.0, 2.0, 1.0);
+        assert_eq!(
+            local(f, Vector::zeros(), 0.3).map(f64::to_bits),
+            f.map(f64::to_bits)
+        );
     }
 
     #[test]

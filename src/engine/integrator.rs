@@ -22,6 +22,26 @@ const CHUNK: usize = 1024;
 /// At least this many chunks per rayon task (scheduling only; results are the same).
 const MIN_CHUNKS_PER_TASK: usize = 4;
 
+/// A branch-free test that every number of a pass is finite: it sums `0 x`, which is 0 for a
+/// finite x and NaN for an infinite or NaN one (and NaN stays NaN in a sum; the product
+/// cannot overflow as a sum of the coordinates could). The per-number `is_finite` it
+/// replaces was two compares and a branch per coordinate.
+#[derive(Clone, Copy, Debug, Default)]
+struct NotFinite(f64);
+
+impl NotFinite {
+    #[inline(always)]
+    fn add(&mut self, x: &Vector) {
+        self.0 += (0.0 * x.x + 0.0 * x.y) + 0.0 * x.z;
+    }
+
+    /// Every number added was finite.
+    #[inline(always)]
+    fn none(self) -> bool {
+        self.0 == 0.0
+    }
+}
+
 /// What the drift reports for the neighbour list and the stability check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drift {
@@ -34,18 +54,17 @@ pub struct Drift {
 }
 
 /// First half kick and drift. Also measures, in the same pass, each particle's displacement
-/// since the last neighbour build (`h_next` the cell after this step's deformation, `s_ref`
-/// and `h_ref` the state of the build), reduced by a maximum (exact in any order).
+/// since the last neighbour build (`h_next` the cell after this step's deformation, `x_ref`
+/// the positions `H_ref s_ref` of the build), reduced by a maximum (exact in any order).
 pub fn kick_drift(
     p: &mut Particles,
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
-    s_ref: &[Vector],
-    h_ref: &Matrix,
+    x_ref: &[Vector],
 ) -> Drift {
     let half = 0.5 * dt_s;
-    let with_ref = s_ref.len() == p.len();
+    let with_ref = x_ref.len() == p.len();
     let Particles {
         s,
         v,
@@ -59,7 +78,7 @@ pub fn kick_drift(
     } = p;
     let n = s.len();
     let (f, t, inv_m, inv_i) = (&f[..n], &t[..n], &inv_m[..n], &inv_i[..n]);
-    let s_ref = if with_ref { &s_ref[..n] } else { &[][..] };
+    let x_ref = if with_ref { &x_ref[..n] } else { &[][..] };
     let (max_displacement2, finite) = s
         .par_chunks_mut(CHUNK)
         .zip(v.par_chunks_mut(CHUNK))
@@ -74,7 +93,7 @@ pub fn kick_drift(
             let (f, t) = (&f[first..first + len], &t[first..first + len]);
             let (inv_m, inv_i) = (&inv_m[first..first + len], &inv_i[first..first + len]);
             let mut max_d2 = 0.0f64;
-            let mut finite = true;
+            let mut not_finite = NotFinite::default();
             for k in 0..len {
                 v[k] += f[k] * (inv_m[k] * half);
                 w[k] += t[k] * (inv_i[k] * half);
@@ -82,12 +101,17 @@ pub fn kick_drift(
                 u[k] += v[k] * dt_s;
                 // Squared: the square root of the maximum is the maximum of the roots, exactly.
                 if with_ref {
-                    let d2 = (h_next * s[k] - h_ref * s_ref[first + k]).norm_squared();
-                    max_d2 = max_d2.max(d2);
+                    let d2 = (h_next * s[k] - x_ref[first + k]).norm_squared();
+                    // A compare, not `f64::max`, whose NaN rule is a chain of four dependent
+                    // instructions per particle; a NaN here comes from a non-finite s, which
+                    // `not_finite` reports.
+                    if d2 > max_d2 {
+                        max_d2 = d2;
+                    }
                 }
-                finite &= s[k].iter().all(|x| x.is_finite());
+                not_finite.add(&s[k]);
             }
-            (max_d2, finite)
+            (max_d2, not_finite.none())
         })
         .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
     Drift {
@@ -144,7 +168,7 @@ pub fn assemble_and_kick(
                 &torque[range.clone()],
             );
             let (m, inv_m, inv_i) = (&m[range.clone()], &inv_m[range.clone()], &inv_i[range]);
-            let mut finite = true;
+            let mut not_finite = NotFinite::default();
             for k in 0..len {
                 let fe = elastic[k];
                 fc[k] = fe;
@@ -159,9 +183,43 @@ pub fn assemble_and_kick(
                 t[k] = tt;
                 v[k] += ft * (inv_m[k] * half);
                 w[k] += tt * (inv_i[k] * half);
-                finite &= v[k].iter().all(|x| x.is_finite()) && ft.iter().all(|x| x.is_finite());
+                not_finite.add(&v[k]);
+                not_finite.add(&ft);
             }
-            finite
+            not_finite.none()
         })
         .reduce(|| true, |a, b| a && b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn not_finite_flags_infinities_and_nans_only() {
+        let mut ok = NotFinite::default();
+        for x in [
+            0.0,
+            -0.0,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -1.5e300,
+        ] {
+            ok.add(&Vector::new(x, -x, 1.0));
+        }
+        assert!(ok.none());
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            for axis in 0..3 {
+                let mut t = ok;
+                let mut x = Vector::new(1.0, 2.0, 3.0);
+                x[axis] = bad;
+                t.add(&x);
+                // Finite numbers after it do not hide it.
+                t.add(&Vector::new(1.0, -1.0, f64::MAX));
+                assert!(!t.none(), "{bad} on axis {axis} not flagged");
+            }
+        }
+    }
 }

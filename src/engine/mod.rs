@@ -237,8 +237,7 @@ impl Engine {
             &self.cell.inverse(),
             dt,
             &next.h,
-            &self.neighbors.s_ref,
-            &self.neighbors.h_ref,
+            self.neighbors.x_ref(),
         );
         // Deform the cell.
         self.cell = next;
@@ -545,7 +544,7 @@ impl Engine {
                 let g = c.geometry(&h, &p.s, &p.r);
                 let fn_elastic = self.material.kn_n_per_m * g.overlap_m;
                 let normal = g.branch * (fn_elastic / g.dist_m);
-                let image = [0, 1, 2].map(|a| c.image[a] + fj[a] - fi[a]);
+                let image = [0, 1, 2].map(|a| i32::from(c.image[a]) + fj[a] - fi[a]);
                 let (i, j) = (ids[c.i as usize], ids[c.j as usize]);
                 // In the packing's numbering the ends may be the other way round: the branch,
                 // the image and the force on j reverse.

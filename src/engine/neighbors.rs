@@ -21,7 +21,7 @@ use super::cell::Cell;
 use super::contact::store::{Contact, ContactStore};
 use super::error::EngineError;
 use super::particles::Particles;
-use crate::math::{Image, Matrix, Vector};
+use crate::math::{Matrix, PairImage, Vector};
 use rayon::prelude::*;
 
 /// Verlet list state.
@@ -35,12 +35,15 @@ pub struct Neighbors {
     pub s_ref: Vec<Vector>,
     /// Cell matrix at the last build.
     pub h_ref: Matrix,
+    /// `H_ref s_ref`, the positions at the last build (m): derived from the two above
+    /// ([`Neighbors::refresh_x_ref`]), read by the drift's displacement check every step.
+    x_ref: Vec<Vector>,
     /// Number of builds so far.
     pub builds: u64,
     bin_start: Vec<u32>,
     bin_items: Vec<u32>,
     bin_of: Vec<u32>,
-    pairs: Vec<(u32, u32, Image)>,
+    pairs: Vec<(u32, u32, PairImage)>,
     scratch: Vec<Contact>,
 }
 
@@ -193,7 +196,8 @@ impl Neighbors {
                                 continue;
                             }
                             let ds = p.s[j] - si;
-                            let image: Image = [0, 1, 2].map(|a| -(ds[a].round()) as i32);
+                            // ds in (−1, 1) (s wrapped into [0, 1) above): −1, 0 or 1.
+                            let image: PairImage = [0, 1, 2].map(|a| -(ds[a].round()) as i16);
                             let img =
                                 Vector::new(image[0] as f64, image[1] as f64, image[2] as f64);
                             let l = h * (ds + img);
@@ -211,8 +215,23 @@ impl Neighbors {
         self.s_ref.clear();
         self.s_ref.extend_from_slice(&p.s);
         self.h_ref = h;
+        self.refresh_x_ref();
         self.builds += 1;
         Ok(())
+    }
+
+    /// Recomputes `x_ref = H_ref s_ref` after `s_ref` or `h_ref` changed (a build, a
+    /// reordering, a restored checkpoint): the same products the displacement check would
+    /// otherwise form at every step, so the check's numbers are the same bit for bit.
+    pub fn refresh_x_ref(&mut self) {
+        let h = self.h_ref;
+        self.x_ref.clear();
+        self.x_ref.extend(self.s_ref.iter().map(|s| h * s));
+    }
+
+    /// The positions at the last build, `H_ref s_ref` (m); empty before the first build.
+    pub fn x_ref(&self) -> &[Vector] {
+        &self.x_ref
     }
 }
 

@@ -60,6 +60,8 @@ pub(super) const SPARSE_BELOW: f64 = 0.2;
 pub(super) struct BlockState<'a> {
     /// The block's contacts (its particles as i).
     pub contacts: &'a mut [Contact],
+    /// Their normal dashpot coefficients (N s/m).
+    pub dashpots: &'a [f64],
     /// Cross-block shares, one per contact. Invariant (set up by
     /// `ContactStore::build_index`, kept by the pass): the share of a pair that is not
     /// touching is zero, so that the sparse screen need not write pairs that stay apart.
@@ -204,7 +206,17 @@ fn block_pass_any(
     let mut start = 0;
     while start < n_contacts {
         let stop = (start + CHUNK).min(n_contacts);
-        let m = screen(st.contacts, st.out, start, stop, end, inp, view, &mut b);
+        let m = screen(
+            st.contacts,
+            st.dashpots,
+            st.out,
+            start,
+            stop,
+            end,
+            inp,
+            view,
+            &mut b,
+        );
         law(&mut b, m, inp);
         scatter(&mut st, &b, m, first, view.r, &mut sums);
         start = stop;
@@ -219,6 +231,7 @@ fn block_pass_any(
 #[inline(always)]
 fn screen(
     contacts: &mut [Contact],
+    dashpots: &[f64],
     out: &mut [ContactOut],
     start: usize,
     stop: usize,
@@ -244,7 +257,7 @@ fn screen(
         (b.dvx[k], b.dvy[k], b.dvz[k]) = (dv.x, dv.y, dv.z);
         (b.wrx[k], b.wry[k], b.wrz[k]) = (wr.x, wr.y, wr.z);
         (b.ftx[k], b.fty[k], b.ftz[k]) = (c.ft.x, c.ft.y, c.ft.z);
-        b.dashpot[k] = c.dashpot_n_s_per_m;
+        b.dashpot[k] = dashpots[b.idx[k] as usize];
     }
     m
 }
@@ -621,7 +634,7 @@ mod tests {
     /// 40 spheres of radius 0.2–0.3 in a unit cell (a third of all pairs overlap), random
     /// velocities, spins and histories, every pair a contact; the block holds the first 30
     /// spheres, so pairs with j ≥ 30 cross.
-    fn scene(seed: u64) -> (Particles, Vec<Contact>) {
+    fn scene(seed: u64) -> (Particles, Vec<Contact>, Vec<f64>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n = 40;
         let mut p = Particles::default();
@@ -638,7 +651,7 @@ mod tests {
             p.w.push(rv(&mut rng, 10.0));
             p.r.push(rng.gen_range(0.2..0.3));
         }
-        let mut contacts = Vec::new();
+        let (mut contacts, mut dashpots) = (Vec::new(), Vec::new());
         for i in 0..n as u32 {
             for j in i + 1..n as u32 {
                 let touching = rng.gen_bool(0.5);
@@ -653,13 +666,13 @@ mod tests {
                     } else {
                         Vector::zeros()
                     },
-                    dashpot_n_s_per_m: rng.gen_range(0.0..2.0),
                 });
+                dashpots.push(rng.gen_range(0.0..2.0));
             }
         }
         // Exact zeros of the history (rotate_onto_plane's zero branches) on some contacts.
         contacts[3].ft = Vector::zeros();
-        (p, contacts)
+        (p, contacts, dashpots)
     }
 
     fn inputs<'a>(
@@ -695,6 +708,7 @@ mod tests {
     fn run(
         p: &Particles,
         contacts: &[Contact],
+        dashpots: &[f64],
         sparse: bool,
         pass: impl Fn(BlockState<'_>, &View<'_>) -> ContactSums,
     ) -> Result {
@@ -729,6 +743,7 @@ mod tests {
         let sums = pass(
             BlockState {
                 contacts: &mut c,
+                dashpots,
                 out: &mut out,
                 elastic: &mut e,
                 viscous: &mut v,
@@ -741,8 +756,13 @@ mod tests {
 
     /// The reference: each contact on its own with the scalar law `LinearSpring::force`, in
     /// contact order (the force pass before the lanes).
-    fn scalar(p: &Particles, contacts: &[Contact], inp: &ForceInputs<'_>) -> Result {
-        run(p, contacts, false, |st, view| {
+    fn scalar(
+        p: &Particles,
+        contacts: &[Contact],
+        dashpots: &[f64],
+        inp: &ForceInputs<'_>,
+    ) -> Result {
+        run(p, contacts, dashpots, false, |st, view| {
             let mut sums = ContactSums::default();
             for (k, c) in st.contacts.iter_mut().enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
@@ -766,7 +786,7 @@ mod tests {
                 };
                 let f = inp
                     .law
-                    .force(&n, overlap, &v_rel, &c.ft, c.dashpot_n_s_per_m, inp.dt_s);
+                    .force(&n, overlap, &v_rel, &c.ft, dashpots[k], inp.dt_s);
                 (c.ft, c.touching, c.sliding) = (f.ft, true, f.sliding);
                 let fe = n * f.fn_elastic + f.ft;
                 sums.fl += fe * l.transpose();
@@ -813,8 +833,11 @@ mod tests {
         let h = Matrix::new(1.0, 0.02, 0.0, 0.0, 0.97, 0.01, 0.0, 0.0, 1.03);
         let lg = Matrix::new(-0.3, 0.1, 0.0, 0.05, 0.2, 0.0, 0.0, -0.1, 0.1);
         for seed in 0..4 {
-            let (p, all) = scene(seed);
+            let (p, all, all_dashpots) = scene(seed);
             let contacts = block_contacts(&all);
+            // The block's contacts are the first ones (the scene lists them by i).
+            assert!(all[..contacts.len()] == contacts[..]);
+            let dashpots = &all_dashpots[..contacts.len()];
             for (friction, conventions) in [
                 (0.5, Conventions::Jam),
                 (0.5, Conventions::Lammps),
@@ -828,11 +851,11 @@ mod tests {
                     conventions,
                 };
                 let inp = inputs(&p, &h, &lg, law);
-                let want = scalar(&p, &contacts, &inp);
+                let want = scalar(&p, &contacts, dashpots, &inp);
                 assert!(want.5.n_touching > 50, "too few touching pairs to test");
                 assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
                 for sparse in [false, true] {
-                    let got = run(&p, &contacts, sparse, |st, view| {
+                    let got = run(&p, &contacts, dashpots, sparse, |st, view| {
                         block_pass_any(st, 0, &inp, view)
                     });
                     assert_eq!(
@@ -841,7 +864,7 @@ mod tests {
                     );
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2") {
-                        let avx = run(&p, &contacts, sparse, |st, view| {
+                        let avx = run(&p, &contacts, dashpots, sparse, |st, view| {
                             // SAFETY: AVX2 is present (checked above).
                             unsafe { block_pass_avx2(st, 0, &inp, view) }
                         });

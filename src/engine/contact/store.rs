@@ -8,7 +8,8 @@
 //! pair present in both is carried over.
 //!
 //! Layout for speed. An entry holds only what must persist from step to step (the pair, its
-//! image, the history `f_t`, two flags and its dashpot coefficient: 56 bytes); the branch
+//! image, the history `f_t` and two flags: 40 bytes; the dashpot coefficients, which only
+//! the touching pairs read, are an array beside it); the branch
 //! vector, overlap and normal force are recomputed from the positions when a record asks for
 //! them ([`Contact::geometry`], the very expressions of the force pass).
 //!
@@ -31,7 +32,7 @@ use super::lanes::{self, BlockState, View};
 use super::linear_spring::LinearSpring;
 use crate::engine::damping::Damping;
 use crate::engine::particles::Particles;
-use crate::math::{Image, Matrix, Vector};
+use crate::math::{Matrix, PairImage, Vector};
 use rayon::prelude::*;
 
 /// Particles per block of the force pass; the contact reductions are summed per block and
@@ -52,16 +53,13 @@ pub struct Contact {
     pub j: u32,
     /// Image shift of j in cell vectors, relative to the unwrapped fractional coordinates of
     /// the last neighbour build.
-    pub image: Image,
+    pub image: PairImage,
     /// The spheres overlapped at the last force pass.
     pub touching: bool,
     /// On the Coulomb limit at the last force pass.
     pub sliding: bool,
     /// Tangential spring history: elastic tangential force on j (N); zero when apart.
     pub ft: Vector,
-    /// Normal dashpot coefficient c (N s/m) of this pair under the current damping (set by
-    /// the force pass from the masses; not state).
-    pub dashpot_n_s_per_m: f64,
 }
 
 /// The geometry of a pair at the current positions.
@@ -74,6 +72,9 @@ pub struct Geometry {
     /// Overlap `δ = r_i + r_j − |l|` (m), negative when apart.
     pub overlap_m: f64,
 }
+
+// The layout the force pass streams (see the module doc): 40 bytes per listed pair.
+const _: () = assert!(std::mem::size_of::<Contact>() == 40);
 
 impl Contact {
     /// Whether the two spheres overlapped at the last force pass.
@@ -196,9 +197,10 @@ pub struct ParticleSums {
 }
 
 impl ParticleSums {
-    fn reset(&mut self, n: usize) {
+    /// Sizes the sums for `n` particles. Their values are set to zero block by block, by the
+    /// force pass, just before the block's scatter (the block's share is then in cache).
+    fn resize(&mut self, n: usize) {
         for a in [&mut self.elastic, &mut self.viscous, &mut self.torque] {
-            a.clear();
             a.resize(n, Vector::zeros());
         }
     }
@@ -240,6 +242,9 @@ pub struct ContactStore {
     pub particle_sums: ParticleSums,
     out: Vec<ContactOut>,
     partials: Vec<ContactSums>,
+    /// Normal dashpot coefficient c (N s/m) of each pair under the current damping, beside
+    /// `contacts` (set by the force pass from the masses; not state).
+    dashpots: Vec<f64>,
     dashpots_for: Option<DashpotKey>,
     /// Fewer than [`lanes::SPARSE_BELOW`] of the pairs touched at the last pass (chooses the
     /// screen, not the numbers).
@@ -249,7 +254,12 @@ pub struct ContactStore {
 impl ContactStore {
     /// Replaces the pairs by `new_pairs` (sorted by `(i, j)`), carrying the tangential history
     /// of every pair present before: a merge of two sorted lists.
-    pub fn merge(&mut self, new_pairs: &[(u32, u32, Image)], scratch: &mut Vec<Contact>, n: usize) {
+    pub fn merge(
+        &mut self,
+        new_pairs: &[(u32, u32, PairImage)],
+        scratch: &mut Vec<Contact>,
+        n: usize,
+    ) {
         scratch.clear();
         let old = &self.contacts;
         let mut k = 0;
@@ -334,14 +344,15 @@ impl ContactStore {
             return;
         }
         let m = &inp.particles.m;
-        for c in &mut self.contacts {
+        self.dashpots.clear();
+        self.dashpots.extend(self.contacts.iter().map(|c| {
             let (mi, mj) = (m[c.i as usize], m[c.j as usize]);
             let m_eff = mi * mj / (mi + mj);
-            c.dashpot_n_s_per_m = match inp.dashpot_rate_per_s {
+            match inp.dashpot_rate_per_s {
                 Some(gamma_n) => m_eff * gamma_n,
                 None => inp.damping.contact_dashpot(m_eff, inp.law.kn_n_per_m),
-            };
-        }
+            }
+        }));
         self.dashpots_for = Some(key);
     }
 
@@ -357,11 +368,11 @@ impl ContactStore {
         }
         let view = view(p, self.sparse);
         let n_blocks = self.block_start.len() - 1;
-        self.particle_sums.reset(n);
+        self.particle_sums.resize(n);
         self.out.resize(self.contacts.len(), ContactOut::default());
         self.partials.clear();
         self.partials.resize(n_blocks, ContactSums::default());
-        // Pass 1: every block in parallel, scattering within the block.
+        // Pass 1: every block in parallel, zeroing its particles' sums, then scattering within the block.
         let ps = &mut self.particle_sums;
         blocks(
             &self.block_start,
@@ -369,6 +380,7 @@ impl ContactStore {
             n_blocks,
             Blocks {
                 contacts: &mut self.contacts[..],
+                dashpots: &self.dashpots[..],
                 out: &mut self.out[..],
                 elastic: &mut ps.elastic[..n],
                 viscous: &mut ps.viscous[..n],
@@ -424,6 +436,7 @@ impl ContactStore {
 /// beside them, their particles' sums and their partial reductions.
 struct Blocks<'a> {
     contacts: &'a mut [Contact],
+    dashpots: &'a [f64],
     out: &'a mut [ContactOut],
     elastic: &'a mut [Vector],
     viscous: &'a mut [Vector],
@@ -437,6 +450,7 @@ impl<'a> Blocks<'a> {
         let nc = block_start[mid] - block_start[b0];
         let np = ((mid - b0) * BLOCK).min(self.elastic.len());
         let (c0, c1) = self.contacts.split_at_mut(nc);
+        let (d0, d1) = self.dashpots.split_at(nc);
         let (o0, o1) = self.out.split_at_mut(nc);
         let (e0, e1) = self.elastic.split_at_mut(np);
         let (v0, v1) = self.viscous.split_at_mut(np);
@@ -444,6 +458,7 @@ impl<'a> Blocks<'a> {
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
         let first = Blocks {
             contacts: c0,
+            dashpots: d0,
             out: o0,
             elastic: e0,
             viscous: v0,
@@ -452,6 +467,7 @@ impl<'a> Blocks<'a> {
         };
         let second = Blocks {
             contacts: c1,
+            dashpots: d1,
             out: o1,
             elastic: e1,
             viscous: v1,
@@ -492,9 +508,13 @@ fn blocks(
         );
         return;
     }
+    for a in [&mut *st.elastic, &mut *st.viscous, &mut *st.torque] {
+        a.fill(Vector::zeros());
+    }
     let sums = lanes::block_pass(
         BlockState {
             contacts: st.contacts,
+            dashpots: st.dashpots,
             out: st.out,
             elastic: st.elastic,
             viscous: st.viscous,

@@ -422,10 +422,30 @@ impl Engine {
 /// A saved pair image (written as i32, the format of the other images) back in the store's
 /// type; a component beyond ±1 is not one the neighbour list makes.
 fn pair_image(image: Image) -> Result<PairImage, EngineError> {
-    if image.iter().any(|x| x.abs() > 1) {
+    // (a range test: `x.abs()` overflows for i32::MIN)
+    if image.iter().any(|x| !(-1..=1).contains(x)) {
         return Err(EngineError::Checkpoint(format!(
             "pair image {image:?} beyond one cell vector"
         )));
     }
     Ok(image.map(|x| x as i16))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pair_images_beyond_one_cell_vector_are_refused() {
+        assert_eq!(pair_image([-1, 0, 1]).unwrap(), [-1, 0, 1]);
+        for bad in [
+            [2, 0, 0],
+            [0, -2, 0],
+            [0, 0, i32::MIN],
+            [i32::MAX, 0, 0],
+            [65_536, 0, 0],
+        ] {
+            assert!(pair_image(bad).is_err(), "{bad:?}");
+        }
+    }
 }

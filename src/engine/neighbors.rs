@@ -60,20 +60,25 @@ impl Neighbors {
 
     /// Whether a pair could have come within reach since the last build.
     pub fn needs_rebuild(&self, p: &Particles, cell: &Cell) -> bool {
-        if self.s_ref.len() != p.len() {
+        if self.s_ref.len() != p.len() || self.x_ref.len() != p.len() {
             return true;
         }
         let h = cell.h;
-        let hb = self.h_ref;
         let max_disp =
             p.s.par_iter()
-                .zip(self.s_ref.par_iter())
+                .zip(self.x_ref.par_iter())
                 .with_min_len(4096)
-                .map(|(s, sb)| (h * s - hb * sb).norm())
+                .map(|(s, xb)| (h * s - xb).norm())
                 .reduce(|| 0.0, f64::max);
-        let dh = h - hb;
+        self.approach_bound_m(max_disp, cell) > self.skin_m
+    }
+
+    /// How much a listed pair's distance may have shrunk since the build (m),
+    /// `2 max_displacement_m + Σ_c |ΔH e_c|`: the list is rebuilt when it exceeds the skin.
+    fn approach_bound_m(&self, max_displacement_m: f64, cell: &Cell) -> f64 {
+        let dh = cell.h - self.h_ref;
         let image_term: f64 = (0..3).map(|c| dh.column(c).norm()).sum();
-        2.0 * max_disp + image_term > self.skin_m
+        2.0 * max_displacement_m + image_term
     }
 
     /// Rebuilds the list if `2 max_displacement_m + Σ_c |ΔH e_c|` exceeds the skin (the
@@ -86,9 +91,9 @@ impl Neighbors {
         cell: &Cell,
         store: &mut ContactStore,
     ) -> Result<bool, EngineError> {
-        let dh = cell.h - self.h_ref;
-        let image_term: f64 = (0..3).map(|c| dh.column(c).norm()).sum();
-        if self.s_ref.len() == p.len() && 2.0 * max_displacement_m + image_term <= self.skin_m {
+        if self.s_ref.len() == p.len()
+            && self.approach_bound_m(max_displacement_m, cell) <= self.skin_m
+        {
             return Ok(false);
         }
         self.rebuild(p, cell, store)?;

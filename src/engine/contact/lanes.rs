@@ -249,7 +249,8 @@ fn screen(
     };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
-        let c = &contacts[b.idx[k] as usize];
+        let at = b.idx[k] as usize;
+        let c = &contacts[at];
         let (i, j) = (c.i as usize, c.j as usize);
         let (ri, rj) = (b.ri[k], b.rj[k]);
         let dv = v[j] - v[i];
@@ -257,7 +258,7 @@ fn screen(
         (b.dvx[k], b.dvy[k], b.dvz[k]) = (dv.x, dv.y, dv.z);
         (b.wrx[k], b.wry[k], b.wrz[k]) = (wr.x, wr.y, wr.z);
         (b.ftx[k], b.fty[k], b.ftz[k]) = (c.ft.x, c.ft.y, c.ft.z);
-        b.dashpot[k] = dashpots[b.idx[k] as usize];
+        b.dashpot[k] = dashpots[at];
     }
     m
 }

@@ -30,11 +30,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })?;
         let t = std::time::Instant::now();
         for k in 1..=steps {
-            e.step()?;
+            // As `jam run` steps: the second half kick waits for the next step's pass.
+            e.advance()?;
             if k % 100 == 0 {
+                e.settle()?;
                 std::hint::black_box(e.record());
             }
         }
+        e.settle()?;
         let wall_s = t.elapsed().as_secs_f64();
         let o = e.observables();
         // FNV-1a of the whole state, to check that an optimisation keeps every bit.

@@ -309,17 +309,87 @@ fn particle_resultants_sum_their_contacts_across_blocks() {
     let mut e = Engine::new(&gas, frictional(), params(0.1)).unwrap();
     e.set_control(CellControl::isotropic_strain_rate(1e-4 / e.dt_s()))
         .unwrap();
-    e.run(1700).unwrap();
-    let r = e.record();
-    assert!(r.contacts.len() > 1200, "{} contacts", r.contacts.len());
-    let mut fsum = vec![Vector::zeros(); r.positions.len()];
-    for c in &r.contacts {
-        fsum[c.j as usize] += c.force;
-        fsum[c.i as usize] -= c.force;
+    // Checked twice: with few of the listed pairs touching (the sparse screen, whose gather
+    // of cross-block shares passes by the pairs apart) and with many (the dense one).
+    let mut fractions = Vec::new();
+    for steps in [1200, 550] {
+        e.run(steps).unwrap();
+        fractions.push(e.n_contacts() as f64 / e.n_candidate_pairs() as f64);
+        let r = e.record();
+        assert!(r.contacts.len() > 300, "{} contacts", r.contacts.len());
+        let mut fsum = vec![Vector::zeros(); r.positions.len()];
+        for c in &r.contacts {
+            fsum[c.j as usize] += c.force;
+            fsum[c.i as usize] -= c.force;
+        }
+        let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        for (k, (a, b)) in fsum.iter().zip(&r.contact_force).enumerate() {
+            assert!((a - b).norm() < 1e-12 * scale, "particle {k}: {a} vs {b}");
+        }
     }
-    let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
-    assert!(scale > 0.0);
-    for (k, (a, b)) in fsum.iter().zip(&r.contact_force).enumerate() {
-        assert!((a - b).norm() < 1e-12 * scale, "particle {k}: {a} vs {b}");
+    assert!(
+        fractions[0] < 0.2 && fractions[1] > 0.2,
+        "touching fractions {fractions:?}"
+    );
+}
+
+/// `Engine::advance` defers a step's second half kick to the next step's first pass; settled
+/// at any points (records, setters), it must give `Engine::step`'s numbers bit for bit: through
+/// a sparse gas, a compression into contact (the dense screen), local damping and drag, a
+/// change of damping between steps, a rectangular cell (diagonal H) and simple shear (a general
+/// H). 2,500 spheres: three particle blocks, so pairs cross between blocks.
+#[test]
+fn deferred_half_kick_gives_the_steps_numbers_bit_for_bit() {
+    let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 11).unwrap();
+    let mut with_drag = params(0.1);
+    with_drag.damping.background_drag = 0.02;
+    let mut a = Engine::new(&gas, frictional(), with_drag).unwrap();
+    let mut b = a.clone();
+    let rate = 1e-4 / a.dt_s();
+    let stages = [
+        (CellControl::isotropic_strain_rate(rate), 1700u64),
+        (CellControl::simple_shear(rate), 300),
+        (CellControl::constant_volume_triaxial(rate), 300),
+    ];
+    let mut n_contacts = Vec::new();
+    for (k, (control, steps)) in stages.into_iter().enumerate() {
+        a.set_control(control).unwrap();
+        b.set_control(control).unwrap();
+        for s in 1..=steps {
+            a.step().unwrap();
+            b.advance().unwrap();
+            if s % 97 == 0 {
+                b.settle().unwrap();
+                assert!(a.checkpoint() == b.checkpoint(), "stage {k}, step {s}");
+            }
+            if k == 1 && s == 150 {
+                // A setter settles first, so the pending kick keeps the damping of its step.
+                let damping = Damping {
+                    local_alpha: 0.3,
+                    ..a.params().damping
+                };
+                a.set_damping(damping).unwrap();
+                b.set_damping(damping).unwrap();
+            }
+        }
+        b.settle().unwrap();
+        assert!(a.checkpoint() == b.checkpoint(), "after stage {k}");
+        n_contacts.push((a.n_contacts(), a.n_candidate_pairs()));
     }
+    // (touching, listed) pairs after each stage: the compression went from a gas into
+    // contact, more than 20 % of the listed pairs touching (the dense screen and gather);
+    // the shear stages relax it below (the sparse ones).
+    let fraction = |(touching, listed): (usize, usize)| touching as f64 / listed as f64;
+    assert!(fraction(n_contacts[0]) > 0.2, "{n_contacts:?}");
+    assert!(fraction(n_contacts[2]) < 0.2, "{n_contacts:?}");
+}
+
+#[test]
+#[should_panic(expected = "unsettled engine")]
+fn an_unsettled_engine_refuses_to_be_recorded() {
+    let gas = random_gas(300, 0.3, D, 0.3, 2650.0, 12).unwrap();
+    let mut e = Engine::new(&gas, frictional(), params(0.0)).unwrap();
+    e.advance().unwrap();
+    let _ = e.record();
 }

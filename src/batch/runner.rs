@@ -440,6 +440,9 @@ impl<'a> Runner<'a> {
             first = false;
             // Cheap stop atoms, every step (energies every 16 steps).
             let check_energy = needs_energy && steps_stage.is_multiple_of(16);
+            if check_energy {
+                self.engine.settle().map_err(engine_err)?;
+            }
             if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
                 fired = Some(hit);
                 continue; // record this point, then stop
@@ -461,7 +464,9 @@ impl<'a> Runner<'a> {
                     continue;
                 }
             }
-            self.engine.step().map_err(engine_err)?;
+            // The step's second half kick is done in the next step's first pass, unless a
+            // record or an energy check settles the engine before it (the same numbers).
+            self.engine.advance().map_err(engine_err)?;
             let steps_now = self.engine.step_count() - clock.start_step;
             if steps_now.is_multiple_of(STOP_CHECK_STEPS) && self.hooks.stop.load(Ordering::Relaxed)
             {
@@ -481,6 +486,8 @@ impl<'a> Runner<'a> {
                 self.progress(index, stage, &clock);
             }
         }
+        // (A stage stops after a record, which settles; this keeps it so if that changes.)
+        self.engine.settle().map_err(engine_err)?;
         self.log.line(&format!(
             "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
             stage.kind.name(),
@@ -555,6 +562,7 @@ impl<'a> Runner<'a> {
         clock: &StageClock,
         prev: Option<(&Record, &SeriesRow)>,
     ) -> Result<(Record, SeriesRow), RunError> {
+        self.engine.settle().map_err(engine_err)?;
         let rec = self.engine.record();
         let q_target = self.engine.observables().q_target_pa;
         let ctx = RowContext {
@@ -706,7 +714,7 @@ impl<'a> Runner<'a> {
             "steps_stage" => (e.step_count() - clock.start_step) as f64,
             "time" => e.time_s(),
             "step" => e.step_count() as f64,
-            "coord_cr" => 2.0 * e.observables().n_contacts as f64 / e.n_particles() as f64,
+            "coord_cr" => 2.0 * e.n_contacts() as f64 / e.n_particles() as f64,
             "e_kin" if energy => e.kinetic_energy_j(),
             "e_pot" if energy => e.potential_energy_j(),
             "energy_ratio" if energy => {

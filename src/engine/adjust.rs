@@ -9,6 +9,7 @@ impl Engine {
     /// Changes the contact stiffnesses from the next step on. The time step stays as it was;
     /// a stiffer `kn` that makes it unsafe (`Δt > 0.5 sqrt(m_min/kn)`) is refused.
     pub fn set_stiffness(&mut self, kn_n_per_m: f64, ks_n_per_m: f64) -> Result<(), EngineError> {
+        self.settle_before_change();
         let m = Material {
             kn_n_per_m,
             ks_n_per_m,

@@ -185,6 +185,7 @@ fn read_axis(r: &mut Reader<'_>) -> Result<AxisControl, EngineError> {
 impl Engine {
     /// The full state as bytes (see the module docs for the format).
     pub fn checkpoint(&self) -> Vec<u8> {
+        self.assert_settled("checkpoint");
         let mut w = Writer(Vec::new());
         w.0.extend_from_slice(MAGIC);
         w.0.extend_from_slice(&VERSION.to_le_bytes());
@@ -415,6 +416,7 @@ impl Engine {
             dashpot_rate_per_s: None,
             ids,
             conventions: super::Conventions::Jam,
+            kick_pending: false,
         })
     }
 }

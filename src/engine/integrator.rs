@@ -53,11 +53,82 @@ pub struct Drift {
     pub finite: bool,
 }
 
-/// First half kick and drift. Also measures, in the same pass, each particle's displacement
-/// since the last neighbour build (`h_next` the cell after this step's deformation, `x_ref`
-/// the positions `H_ref s_ref` of the build), reduced by a maximum (exact in any order).
+/// Where the drift pass takes the force of its first half kick from.
+#[derive(Clone, Copy)]
+pub enum Kick<'a> {
+    /// The forces `f`, `t` that the last step's [`assemble_and_kick`] stored.
+    Stored,
+    /// The last step's second half kick was deferred ([`super::Engine::advance`]): the pass
+    /// assembles those forces from the store's contact sums, damping and drag, and does that
+    /// half kick first, with the same expressions as [`assemble_and_kick`] (the same bits).
+    Deferred {
+        /// The store of the last force pass.
+        store: &'a ContactStore,
+        /// The damping in force.
+        damping: &'a Damping,
+        /// k_n (N/m), for the background drag rate.
+        kn_n_per_m: f64,
+    },
+}
+
+/// The first half kick and the drift of a step: `v' += F Δt/2m`, `ω += T Δt/2I`,
+/// `s += H⁻¹ v' Δt`, `u_na += v' Δt`. Also measures, in the same pass, each particle's
+/// displacement since the last neighbour build (`h_next` the cell after this step's
+/// deformation, `x_ref` the positions `H_ref s_ref` of the build), reduced by a maximum (exact
+/// in any order). With [`Kick::Deferred`] the last step's second half kick comes first, in the
+/// same pass: the velocities, spins and masses are read and written once instead of twice, and
+/// the forces are not stored (the per-particle passes stream their arrays from beyond the L2
+/// cache at 10,000 spheres, so this is about a third of their memory traffic).
 pub fn kick_drift(
     p: &mut Particles,
+    kick: Kick<'_>,
+    h_inv: &Matrix,
+    dt_s: f64,
+    h_next: &Matrix,
+    x_ref: &[Vector],
+) -> Drift {
+    let deferred = match kick {
+        Kick::Stored => None,
+        Kick::Deferred {
+            store,
+            damping,
+            kn_n_per_m,
+        } => Some((store, damping, kn_n_per_m)),
+    };
+    // A rectangular cell (every stage but simple shear) has exact zeros off the diagonal of H
+    // and H⁻¹; its products are then taken as three, not nine (see `mat_vec`).
+    let diagonal = is_diagonal(h_inv) && is_diagonal(h_next);
+    match (deferred.is_some(), diagonal) {
+        (false, false) => drift_pass::<false, false>(p, deferred, h_inv, dt_s, h_next, x_ref),
+        (false, true) => drift_pass::<false, true>(p, deferred, h_inv, dt_s, h_next, x_ref),
+        (true, false) => drift_pass::<true, false>(p, deferred, h_inv, dt_s, h_next, x_ref),
+        (true, true) => drift_pass::<true, true>(p, deferred, h_inv, dt_s, h_next, x_ref),
+    }
+}
+
+/// Every entry off the diagonal is zero.
+fn is_diagonal(h: &Matrix) -> bool {
+    (0..3).all(|a| (0..3).all(|b| a == b || h[(a, b)] == 0.0))
+}
+
+/// `h x`; with `DIAGONAL` (h has zeros off its diagonal) as the three products `h_aa x_a`.
+/// The full product adds the exact zeros `h_ab x_b`, which leave every nonzero component as
+/// it is, so the two differ at most in the sign of a zero component (and in which components
+/// a NaN or an infinity of x spreads to, which the finite check reports either way).
+#[inline(always)]
+fn mat_vec<const DIAGONAL: bool>(h: &Matrix, x: Vector) -> Vector {
+    if DIAGONAL {
+        Vector::new(h[(0, 0)] * x.x, h[(1, 1)] * x.y, h[(2, 2)] * x.z)
+    } else {
+        h * x
+    }
+}
+
+/// [`kick_drift`], compiled with and without the deferred half kick (`DEFERRED`), for a
+/// general and a rectangular cell (`DIAGONAL`).
+fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
+    p: &mut Particles,
+    deferred: Option<(&ContactStore, &Damping, f64)>,
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
@@ -71,13 +142,25 @@ pub fn kick_drift(
         w,
         f,
         t,
+        m,
         inv_m,
         inv_i,
         u_nonaffine,
         ..
     } = p;
     let n = s.len();
-    let (f, t, inv_m, inv_i) = (&f[..n], &t[..n], &inv_m[..n], &inv_i[..n]);
+    let (inv_m, inv_i) = (&inv_m[..n], &inv_i[..n]);
+    // The forces: stored by the last step, or assembled here from its contact sums.
+    let (f, t) = if DEFERRED {
+        (&[][..], &[][..])
+    } else {
+        (&f[..n], &t[..n])
+    };
+    let no_damping = Damping::default();
+    let (sums, damping, kn_n_per_m, m) = match deferred {
+        Some((store, damping, kn)) => (Some(&store.particle_sums), damping, kn, &m[..n]),
+        None => (None, &no_damping, 0.0, &[][..]),
+    };
     let x_ref = if with_ref { &x_ref[..n] } else { &[][..] };
     let (max_displacement2, finite) = s
         .par_chunks_mut(CHUNK)
@@ -89,19 +172,54 @@ pub fn kick_drift(
         .map(|(b, (((s, v), w), u))| {
             let first = b * CHUNK;
             let len = s.len();
+            let range = first..first + len;
             let (v, w, u) = (&mut v[..len], &mut w[..len], &mut u[..len]);
-            let (f, t) = (&f[first..first + len], &t[first..first + len]);
-            let (inv_m, inv_i) = (&inv_m[first..first + len], &inv_i[first..first + len]);
+            let (inv_m, inv_i) = (&inv_m[range.clone()], &inv_i[range.clone()]);
+            let (f, t) = if DEFERRED {
+                (&[][..], &[][..])
+            } else {
+                (&f[range.clone()], &t[range.clone()])
+            };
+            // The contact sums and masses of the deferred kick (empty without one).
+            let (elastic, viscous, torque, m) = match sums {
+                Some(sums) => (
+                    &sums.elastic[range.clone()],
+                    &sums.viscous[range.clone()],
+                    &sums.torque[range.clone()],
+                    &m[range.clone()],
+                ),
+                None => (&[][..], &[][..], &[][..], &[][..]),
+            };
             let mut max_d2 = 0.0f64;
             let mut not_finite = NotFinite::default();
             for k in 0..len {
-                v[k] += f[k] * (inv_m[k] * half);
-                w[k] += t[k] * (inv_i[k] * half);
-                s[k] += h_inv * (v[k] * dt_s);
+                let (fk, tk) = if DEFERRED {
+                    // The last step's second half kick (as in `assemble_and_kick`).
+                    let (ft, tt) = total_force(
+                        elastic[k],
+                        viscous[k],
+                        torque[k],
+                        v[k],
+                        w[k],
+                        (&m[k], inv_m[k], inv_i[k]),
+                        damping,
+                        kn_n_per_m,
+                    );
+                    v[k] += ft * (inv_m[k] * half);
+                    w[k] += tt * (inv_i[k] * half);
+                    // (A force or velocity that is not finite makes s so below, in this
+                    // pass: the finite check of s covers them.)
+                    (ft, tt)
+                } else {
+                    (f[k], t[k])
+                };
+                v[k] += fk * (inv_m[k] * half);
+                w[k] += tk * (inv_i[k] * half);
+                s[k] += mat_vec::<DIAGONAL>(h_inv, v[k] * dt_s);
                 u[k] += v[k] * dt_s;
                 // Squared: the square root of the maximum is the maximum of the roots, exactly.
                 if with_ref {
-                    let d2 = (h_next * s[k] - x_ref[first + k]).norm_squared();
+                    let d2 = (mat_vec::<DIAGONAL>(h_next, s[k]) - x_ref[first + k]).norm_squared();
                     // A compare, not `f64::max`, whose NaN rule is a chain of four dependent
                     // instructions per particle; a NaN here comes from a non-finite s, which
                     // `not_finite` reports.
@@ -122,6 +240,33 @@ pub fn kick_drift(
         },
         finite,
     }
+}
+
+/// The total force and torque on one particle: its contact sums (elastic `fe`, dashpot `fv`,
+/// torque `tq`), Cundall's local damping against the half-step velocity and spin, and the
+/// background drag. `mass` is `(m, 1/m, 1/I)`; m is read only for the drag (by reference, so
+/// that the pass does not stream the masses when there is none).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn total_force(
+    fe: Vector,
+    fv: Vector,
+    tq: Vector,
+    v: Vector,
+    w: Vector,
+    mass: (&f64, f64, f64),
+    damping: &Damping,
+    kn_n_per_m: f64,
+) -> (Vector, Vector) {
+    let (m, inv_m, inv_i) = mass;
+    let mut ft = damping::local(fe + fv, v, damping.local_alpha);
+    let mut tt = damping::local(tq, w, damping.local_alpha);
+    if damping.background_drag > 0.0 {
+        let rate = damping.background_drag * (kn_n_per_m * inv_m).sqrt();
+        ft -= v * (rate * *m);
+        tt -= w * (rate / inv_i);
+    }
+    (ft, tt)
 }
 
 /// Takes each particle's contact force and torque (summed by the force pass in ascending
@@ -172,13 +317,16 @@ pub fn assemble_and_kick(
             for k in 0..len {
                 let fe = elastic[k];
                 fc[k] = fe;
-                let mut ft = damping::local(fe + viscous[k], v[k], damping.local_alpha);
-                let mut tt = damping::local(torque[k], w[k], damping.local_alpha);
-                if damping.background_drag > 0.0 {
-                    let rate = damping.background_drag * (kn_n_per_m * inv_m[k]).sqrt();
-                    ft -= v[k] * (rate * m[k]);
-                    tt -= w[k] * (rate / inv_i[k]);
-                }
+                let (ft, tt) = total_force(
+                    fe,
+                    viscous[k],
+                    torque[k],
+                    v[k],
+                    w[k],
+                    (&m[k], inv_m[k], inv_i[k]),
+                    damping,
+                    kn_n_per_m,
+                );
                 f[k] = ft;
                 t[k] = tt;
                 v[k] += ft * (inv_m[k] * half);
@@ -194,6 +342,34 @@ pub fn assemble_and_kick(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// For a diagonal H the three products are the full product's numbers bit for bit, for
+    /// any nonzero finite components (a zero component may differ only in its sign).
+    #[test]
+    fn diagonal_product_is_the_full_product() {
+        let h = Matrix::new(3.1e-3, 0.0, 0.0, 0.0, 2.9e-3, 0.0, 0.0, 0.0, 5.3e-3);
+        let h_inv = h.try_inverse().unwrap();
+        assert!(is_diagonal(&h) && is_diagonal(&h_inv));
+        assert!(!is_diagonal(&Matrix::new(
+            1.0, 0.0, 1e-300, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        )));
+        let mut x = 0.123_456_789_f64;
+        for _ in 0..1000 {
+            // A deterministic spread of signs and magnitudes (1e-12 to 1e3).
+            x = (x * 7919.0).fract();
+            let v = Vector::new(
+                (x - 0.5) * 10f64.powi((x * 15.0) as i32 - 12),
+                (0.5 - x * x) * 1e-7,
+                -(x + 1e-3) * 1e2,
+            );
+            for m in [&h, &h_inv] {
+                let (d, f) = (mat_vec::<true>(m, v), mat_vec::<false>(m, v));
+                for a in 0..3 {
+                    assert_eq!(d[a].to_bits(), f[a].to_bits(), "{v:?} axis {a}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn not_finite_flags_infinities_and_nans_only() {

@@ -294,7 +294,8 @@ fn run_jam_here(
     let t = Instant::now();
     let mut steps = 0;
     while steps < max {
-        if let Err(x) = e.step() {
+        // The second half kick waits for the next step's pass unless a record follows.
+        if let Err(x) = e.advance() {
             if std::env::var_os("JAM_COMPARE_DEBUG").is_some() {
                 for p in &series {
                     eprintln!(
@@ -309,6 +310,7 @@ fn run_jam_here(
         }
         steps += 1;
         if steps % c.record_every == 0 || steps == max {
+            e.settle()?;
             // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
             let record = e.record();
             std::hint::black_box(&record);
@@ -336,8 +338,9 @@ fn run_jam_here(
     let mut series = vec![point(&e)];
     let t = Instant::now();
     for k in 1..=c.shear_steps {
-        e.step()?;
+        e.advance()?;
         if k % c.record_every == 0 || k == c.shear_steps {
+            e.settle()?;
             let record = e.record();
             std::hint::black_box(&record);
             series.push(point(&e));

@@ -8,7 +8,8 @@
 //! An [`Engine`] is built from a [`sample::Packing`], a [`material::Material`] and
 //! [`params::EngineParams`]; a stage sets a [`control::CellControl`] and calls
 //! [`Engine::step`], reading [`Engine::observables`] each step for its stop conditions and
-//! [`Engine::record`] at each record. See `docs/engine.md` for the laws and conventions.
+//! [`Engine::record`] at each record (or [`Engine::advance`], with [`Engine::settle`] before
+//! what reads velocities). See `docs/engine.md` for the laws and conventions.
 
 mod adjust;
 pub mod cell;
@@ -101,6 +102,10 @@ pub struct Engine {
     /// from (the particles are kept in a spatial order, [`ordering`]).
     ids: Vec<u32>,
     conventions: Conventions,
+    /// The last step's second half kick is still to do ([`Engine::advance`]): velocities and
+    /// spins are those of the half step, the stored forces are stale. Not state: a settled
+    /// engine is what [`Engine::step`] leaves, and what is saved and recorded.
+    kick_pending: bool,
 }
 
 impl Engine {
@@ -207,6 +212,7 @@ impl Engine {
             dashpot_rate_per_s: None,
             ids: (0..n as u32).collect(),
             conventions: Conventions::Jam,
+            kick_pending: false,
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -224,21 +230,68 @@ impl Engine {
         Ok(e)
     }
 
-    /// One time step, as a list of phases (velocity Verlet around the force evaluation).
+    /// One time step, as a list of phases (velocity Verlet around the force evaluation). It
+    /// leaves the engine settled: velocities, spins and forces of the full step.
     pub fn step(&mut self) -> Result<(), EngineError> {
+        let drift_finite = self.advance_phases()?;
+        let kick_finite = self.second_half_kick();
+        stability::check(
+            drift_finite && kick_finite,
+            self.sums.max_overlap_ratio,
+            self.step,
+        )
+    }
+
+    /// One time step that leaves its second half kick pending, to be done in the same pass as
+    /// the next step's first half kick (one pass over the particles instead of two; the same
+    /// numbers bit for bit as [`Engine::step`]). Until [`Engine::settle`] (or the next
+    /// `step`), only the cell, the contact stress and sums, φ and the counters may be read:
+    /// [`Engine::record`], [`Engine::observables`], [`Engine::kinetic_energy_j`] and
+    /// [`Engine::checkpoint`] refuse an unsettled engine, and every setter settles first. A
+    /// non-finite force or velocity of the pending kick is reported by the call that does it.
+    pub fn advance(&mut self) -> Result<(), EngineError> {
+        let finite = self.advance_phases()?;
+        self.kick_pending = true;
+        stability::check(finite, self.sums.max_overlap_ratio, self.step)
+    }
+
+    /// Does the pending second half kick of [`Engine::advance`], if any.
+    pub fn settle(&mut self) -> Result<(), EngineError> {
+        if !self.kick_pending {
+            return Ok(());
+        }
+        let finite = self.second_half_kick();
+        stability::check(finite, 0.0, self.step)
+    }
+
+    /// The phases of a step up to the contact forces and the servo; returns whether every
+    /// number of the drift (and of a pending kick done in its pass) is finite.
+    fn advance_phases(&mut self) -> Result<bool, EngineError> {
         let dt = self.dt_s;
         // The cell after this step's deformation, with the rate the servos chose:
         // H ← (I + Δt L) H (the drift measures displacements against it).
         let mut next = self.cell.clone();
         next.deform(self.deformation.factors, self.deformation.l_xz_per_s, dt);
-        // Integrate (first half): kick with the last forces, drift s by H⁻¹ v' Δt.
+        // Integrate (first half): the last step's second half kick if it was deferred, then
+        // kick with the last forces, drift s by H⁻¹ v' Δt.
+        let kick = if self.kick_pending {
+            integrator::Kick::Deferred {
+                store: &self.store,
+                damping: &self.params.damping,
+                kn_n_per_m: self.material.kn_n_per_m,
+            }
+        } else {
+            integrator::Kick::Stored
+        };
         let drift = integrator::kick_drift(
             &mut self.particles,
+            kick,
             &self.cell.inverse(),
             dt,
             &next.h,
             self.neighbors.x_ref(),
         );
+        self.kick_pending = false;
         // Deform the cell.
         self.cell = next;
         self.cell.check_size(self.neighbors.d_max_m)?;
@@ -255,32 +308,56 @@ impl Engine {
         }
         // Contact forces, in parallel into the store, reductions in fixed order.
         self.compute_contact_forces();
-        // Integrate (second half): per-particle sums in fixed order, damping, kick.
-        let finite = integrator::assemble_and_kick(
-            &mut self.particles,
-            &self.store,
-            &self.params.damping,
-            self.material.kn_n_per_m,
-            dt,
-        ) && drift.finite;
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
         self.choose_deformation();
-        // Checks.
-        stability::check(finite, self.sums.max_overlap_ratio, self.step)
+        Ok(drift.finite)
+    }
+
+    /// Integrate (second half): per-particle sums in fixed order, damping, kick. Returns
+    /// whether every new force and velocity is finite.
+    fn second_half_kick(&mut self) -> bool {
+        self.kick_pending = false;
+        integrator::assemble_and_kick(
+            &mut self.particles,
+            &self.store,
+            &self.params.damping,
+            self.material.kn_n_per_m,
+            self.dt_s,
+        )
+    }
+
+    /// Settles before a change of the material, damping or velocities, so that the pending
+    /// kick is done under the state it belongs to (a non-finite result of it shows in the next
+    /// step's checks: its NaN stays in the velocities).
+    fn settle_before_change(&mut self) {
+        if self.kick_pending {
+            self.second_half_kick();
+        }
+    }
+
+    /// Panics when the last step's second half kick is pending: a caller's error (it must
+    /// call [`Engine::settle`] first), not a condition of the input.
+    fn assert_settled(&self, what: &str) {
+        assert!(
+            !self.kick_pending,
+            "Engine::{what} on an unsettled engine: call Engine::settle after Engine::advance"
+        );
     }
 
     /// Benchmark hook (`benches/engine.rs`): one contact force pass on the current state,
     /// without integrating. It advances the tangential histories as a step would.
     #[doc(hidden)]
     pub fn bench_force_pass(&mut self) {
+        self.settle_before_change();
         self.compute_contact_forces();
     }
 
     /// Benchmark hook (`benches/engine.rs`): one neighbour-list build on the current state.
     #[doc(hidden)]
     pub fn bench_neighbor_rebuild(&mut self) -> Result<(), EngineError> {
+        self.settle_before_change();
         self.neighbors
             .rebuild(&mut self.particles, &self.cell, &mut self.store)
     }
@@ -290,12 +367,12 @@ impl Engine {
         self.store.contacts.len()
     }
 
-    /// Runs `n` steps, stopping at the first error.
+    /// Runs `n` steps, stopping at the first error; leaves the engine settled.
     pub fn run(&mut self, n: u64) -> Result<(), EngineError> {
         for _ in 0..n {
-            self.step()?;
+            self.advance()?;
         }
-        Ok(())
+        self.settle()
     }
 
     fn compute_contact_forces(&mut self) {
@@ -351,6 +428,7 @@ impl Engine {
 
     /// Changes the damping forms (e.g. for a `relax` stage).
     pub fn set_damping(&mut self, damping: Damping) -> Result<(), EngineError> {
+        self.settle_before_change();
         damping.validate()?;
         self.params.damping = damping;
         Ok(())
@@ -364,6 +442,7 @@ impl Engine {
         &mut self,
         gamma_n_per_s: Option<f64>,
     ) -> Result<(), EngineError> {
+        self.settle_before_change();
         if let Some(g) = gamma_n_per_s {
             if !(g.is_finite() && g >= 0.0) {
                 return Err(EngineError::InvalidInput(format!(
@@ -380,12 +459,14 @@ impl Engine {
     /// affine part in the contact velocity) or back to jam's, for side-by-side runs with
     /// LAMMPS. Not part of the language and not saved in checkpoints.
     pub fn set_conventions(&mut self, conventions: Conventions) {
+        self.settle_before_change();
         self.conventions = conventions;
     }
 
     /// Changes the friction coefficient μ (histories above the new limit are capped at the
     /// next step).
     pub fn set_friction(&mut self, friction: f64) -> Result<(), EngineError> {
+        self.settle_before_change();
         let m = Material {
             friction,
             ..self.material
@@ -397,6 +478,7 @@ impl Engine {
 
     /// Sets all fluctuating velocities and spins to zero.
     pub fn zero_velocities(&mut self) {
+        self.settle_before_change();
         self.particles
             .v
             .iter_mut()
@@ -477,12 +559,18 @@ impl Engine {
 
     /// Kinetic energy of the fluctuations `Σ ½ m v'² + ½ I ω²` (J), summed in index order.
     pub fn kinetic_energy_j(&self) -> f64 {
+        self.assert_settled("kinetic_energy_j");
         let p = &self.particles;
         (0..p.len())
             .map(|k| {
                 0.5 * p.m[k] * p.v[k].norm_squared() + 0.5 * p.inertia(k) * p.w[k].norm_squared()
             })
             .sum()
+    }
+
+    /// Number of touching contacts of the last force pass.
+    pub fn n_contacts(&self) -> usize {
+        self.sums.n_touching
     }
 
     /// Elastic energy of the contacts (J).
@@ -515,6 +603,7 @@ impl Engine {
     /// are in the order of the packing the engine was built from; contacts are sorted by
     /// `(i, j)`.
     pub fn record(&self) -> Record {
+        self.assert_settled("record");
         let p = &self.particles;
         let h = self.cell.h;
         let v = self.cell.volume_m3();

@@ -66,6 +66,10 @@ pub(super) struct BlockState<'a> {
     /// `ContactStore::build_index`, kept by the pass): the share of a pair that is not
     /// touching is zero, so that the sparse screen need not write pairs that stay apart.
     pub out: &'a mut [ContactOut],
+    /// 1 where the pair crosses and touches (its share in `out` is then the one to gather),
+    /// else 0: a byte per pair, so that the gather of a sparse pass reads the shares of the
+    /// touching pairs alone. Kept with `out`.
+    pub live: &'a mut [u8],
     /// Elastic resultants of the block's particles (N).
     pub elastic: &'a mut [Vector],
     /// Dashpot resultants (N).
@@ -210,6 +214,7 @@ fn block_pass_any(
             st.contacts,
             st.dashpots,
             st.out,
+            st.live,
             start,
             stop,
             end,
@@ -233,6 +238,7 @@ fn screen(
     contacts: &mut [Contact],
     dashpots: &[f64],
     out: &mut [ContactOut],
+    live: &mut [u8],
     start: usize,
     stop: usize,
     end: usize,
@@ -243,9 +249,9 @@ fn screen(
     let n = view.r.len();
     let (v, w) = (&view.v[..n], &view.w[..n]);
     let m = if view.sparse {
-        select::<true>(contacts, out, start, stop, end, inp, view, b)
+        select::<true>(contacts, out, live, start, stop, end, inp, view, b)
     } else {
-        select::<false>(contacts, out, start, stop, end, inp, view, b)
+        select::<false>(contacts, out, live, start, stop, end, inp, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
@@ -297,6 +303,7 @@ fn classify(c: &Contact, inp: &ForceInputs<'_>, view: &View<'_>) -> (Vector, f64
 fn select<const SPARSE: bool>(
     contacts: &mut [Contact],
     out: &mut [ContactOut],
+    live: &mut [u8],
     start: usize,
     stop: usize,
     end: usize,
@@ -315,12 +322,14 @@ fn select<const SPARSE: bool>(
                     c.separate();
                     if crosses {
                         out[k] = ContactOut::default();
+                        live[k] = 0;
                     }
                 }
                 continue;
             }
             if crosses {
                 out[k] = ContactOut::default();
+                live[k] = 0;
             }
         } else {
             let clear = !hot & c.touching;
@@ -328,9 +337,14 @@ fn select<const SPARSE: bool>(
             c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
             c.touching &= !clear;
             c.sliding &= !clear;
-            let mut sink = ContactOut::default();
-            let share = if crosses { &mut out[k] } else { &mut sink };
+            let (mut sink, mut sink_live) = (ContactOut::default(), 0u8);
+            let (share, share_live) = if crosses {
+                (&mut out[k], &mut live[k])
+            } else {
+                (&mut sink, &mut sink_live)
+            };
             *share = ContactOut::default();
+            *share_live = 0;
         }
         b.idx[m] = k as u32;
         (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
@@ -603,12 +617,18 @@ fn scatter(
         *ej += fe;
         *vj += fv;
         *tj -= n_cross_ft * r[j];
-        let o = if inside { &mut sink_o } else { &mut st.out[at] };
+        let mut sink_live = 0u8;
+        let (o, o_live) = if inside {
+            (&mut sink_o, &mut sink_live)
+        } else {
+            (&mut st.out[at], &mut st.live[at])
+        };
         *o = ContactOut {
             f_elastic: fe,
             f_viscous: fv,
             n_cross_ft,
         };
+        *o_live = 1;
     }
 }
 
@@ -622,10 +642,10 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Forces of one block as (contacts, out, elastic, viscous, torque, sums).
+    /// Forces of one block as (contacts, (out, live), elastic, viscous, torque, sums).
     type Result = (
         Vec<Contact>,
-        Vec<ContactOut>,
+        (Vec<ContactOut>, Vec<u8>),
         Vec<Vector>,
         Vec<Vector>,
         Vec<Vector>,
@@ -728,6 +748,10 @@ mod tests {
                 }
             })
             .collect();
+        let mut live: Vec<u8> = out
+            .iter()
+            .map(|o| u8::from(*o != ContactOut::default()))
+            .collect();
         let (mut c, mut out) = (contacts.to_vec(), out);
         let (mut e, mut v, mut t) = (
             vec![Vector::zeros(); BLOCK_END],
@@ -746,13 +770,14 @@ mod tests {
                 contacts: &mut c,
                 dashpots,
                 out: &mut out,
+                live: &mut live,
                 elastic: &mut e,
                 viscous: &mut v,
                 torque: &mut t,
             },
             &view,
         );
-        (c, out, e, v, t, sums)
+        (c, (out, live), e, v, t, sums)
     }
 
     /// The reference: each contact on its own with the scalar law `LinearSpring::force`, in
@@ -769,6 +794,7 @@ mod tests {
                 let (i, j) = (c.i as usize, c.j as usize);
                 // This pass's share of a crossing pair: zero unless it touches.
                 st.out[k] = ContactOut::default();
+                st.live[k] = 0;
                 let l = c.branch_vector(inp.h, view.s);
                 let d2 = l.norm_squared();
                 let (ri, rj) = (view.r[i], view.r[j]);
@@ -810,6 +836,7 @@ mod tests {
                         f_viscous: f.f_viscous,
                         n_cross_ft: nxft,
                     };
+                    st.live[k] = 1;
                 }
             }
             sums

@@ -241,6 +241,8 @@ pub struct ContactStore {
     /// Per-particle sums of the last force pass.
     pub particle_sums: ParticleSums,
     out: Vec<ContactOut>,
+    /// Beside `out`: 1 where the pair crosses and touched at the last pass (`BlockState::live`).
+    live: Vec<u8>,
     partials: Vec<ContactSums>,
     /// Normal dashpot coefficient c (N s/m) of each pair under the current damping, beside
     /// `contacts` (set by the force pass from the masses; not state).
@@ -291,6 +293,7 @@ impl ContactStore {
         // The cross-block shares of the new pairs start at zero (the force pass keeps the
         // share of a pair that is not touching at zero).
         self.out.clear();
+        self.live.clear();
         let n_blocks = n.div_ceil(BLOCK).max(1);
         self.block_start.clear();
         for b in 0..=n_blocks {
@@ -370,6 +373,7 @@ impl ContactStore {
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.resize(n);
         self.out.resize(self.contacts.len(), ContactOut::default());
+        self.live.resize(self.contacts.len(), 0);
         self.partials.clear();
         self.partials.resize(n_blocks, ContactSums::default());
         // Pass 1: every block in parallel, zeroing its particles' sums, then scattering within the block.
@@ -382,6 +386,7 @@ impl ContactStore {
                 contacts: &mut self.contacts[..],
                 dashpots: &self.dashpots[..],
                 out: &mut self.out[..],
+                live: &mut self.live[..],
                 elastic: &mut ps.elastic[..n],
                 viscous: &mut ps.viscous[..n],
                 torque: &mut ps.torque[..n],
@@ -394,6 +399,11 @@ impl ContactStore {
         // (blocks in parallel; only the particles that have such contacts).
         let (out, cross, start) = (&self.out, &self.cross, &self.cross_start);
         let (targets, block_targets) = (&self.cross_targets, &self.block_targets);
+        let live = &self.live;
+        // Few pairs touch: a pair apart has a zero share (the pass keeps it so), and adding
+        // +0 changes no sum (none is −0: they start at +0), so it is passed by on its byte in
+        // `live` (a branch the predictor gets right) instead of read from the share buffer.
+        let sparse = self.sparse;
         ps.elastic
             .par_chunks_mut(BLOCK)
             .zip(ps.viscous.par_chunks_mut(BLOCK))
@@ -407,6 +417,9 @@ impl ContactStore {
                     let (mut ce, mut cv, mut ct) =
                         (Vector::zeros(), Vector::zeros(), Vector::zeros());
                     for &idx in &cross[start[k] as usize..start[k + 1] as usize] {
+                        if sparse && live[idx as usize] == 0 {
+                            continue;
+                        }
                         let o = &out[idx as usize];
                         ce += o.f_elastic;
                         cv += o.f_viscous;
@@ -438,6 +451,7 @@ struct Blocks<'a> {
     contacts: &'a mut [Contact],
     dashpots: &'a [f64],
     out: &'a mut [ContactOut],
+    live: &'a mut [u8],
     elastic: &'a mut [Vector],
     viscous: &'a mut [Vector],
     torque: &'a mut [Vector],
@@ -452,6 +466,7 @@ impl<'a> Blocks<'a> {
         let (c0, c1) = self.contacts.split_at_mut(nc);
         let (d0, d1) = self.dashpots.split_at(nc);
         let (o0, o1) = self.out.split_at_mut(nc);
+        let (l0, l1) = self.live.split_at_mut(nc);
         let (e0, e1) = self.elastic.split_at_mut(np);
         let (v0, v1) = self.viscous.split_at_mut(np);
         let (t0, t1) = self.torque.split_at_mut(np);
@@ -460,6 +475,7 @@ impl<'a> Blocks<'a> {
             contacts: c0,
             dashpots: d0,
             out: o0,
+            live: l0,
             elastic: e0,
             viscous: v0,
             torque: t0,
@@ -469,6 +485,7 @@ impl<'a> Blocks<'a> {
             contacts: c1,
             dashpots: d1,
             out: o1,
+            live: l1,
             elastic: e1,
             viscous: v1,
             torque: t1,
@@ -516,6 +533,7 @@ fn blocks(
             contacts: st.contacts,
             dashpots: st.dashpots,
             out: st.out,
+            live: st.live,
             elastic: st.elastic,
             viscous: st.viscous,
             torque: st.torque,

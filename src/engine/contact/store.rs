@@ -416,14 +416,20 @@ impl ContactStore {
                     let k = k as usize;
                     let (mut ce, mut cv, mut ct) =
                         (Vector::zeros(), Vector::zeros(), Vector::zeros());
+                    let mut added = !sparse;
                     for &idx in &cross[start[k] as usize..start[k + 1] as usize] {
                         if sparse && live[idx as usize] == 0 {
                             continue;
                         }
+                        added = true;
                         let o = &out[idx as usize];
                         ce += o.f_elastic;
                         cv += o.f_viscous;
                         ct -= o.n_cross_ft * view.r[k];
+                    }
+                    if !added {
+                        // Nothing crossed into k: `+0 + x` would leave its sums as they are.
+                        continue;
                     }
                     let l = k - first;
                     fe[l] = ce + fe[l];

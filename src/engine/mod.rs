@@ -247,8 +247,10 @@ impl Engine {
     /// numbers bit for bit as [`Engine::step`]). Until [`Engine::settle`] (or the next
     /// `step`), only the cell, the contact stress and sums, φ and the counters may be read:
     /// [`Engine::record`], [`Engine::observables`], [`Engine::kinetic_energy_j`] and
-    /// [`Engine::checkpoint`] refuse an unsettled engine, and every setter settles first. A
-    /// non-finite force or velocity of the pending kick is reported by the call that does it.
+    /// [`Engine::checkpoint`] refuse an unsettled engine, and every setter of what the kick
+    /// uses (damping, stiffness, friction, conventions, dashpot rate, velocities) settles
+    /// first. A non-finite force or velocity of the pending kick is reported by the call that
+    /// does it.
     pub fn advance(&mut self) -> Result<(), EngineError> {
         let finite = self.advance_phases()?;
         self.kick_pending = true;

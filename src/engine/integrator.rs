@@ -193,30 +193,28 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
             let mut max_d2 = 0.0f64;
             let mut not_finite = NotFinite::default();
             for k in 0..len {
+                // (in registers through both kicks and the drift)
+                let (mut vk, mut wk) = (v[k], w[k]);
                 let (fk, tk) = if DEFERRED {
-                    // The last step's second half kick (as in `assemble_and_kick`).
-                    let (ft, tt) = total_force(
-                        elastic[k],
-                        viscous[k],
-                        torque[k],
-                        v[k],
-                        w[k],
+                    // The last step's second half kick, as `assemble_and_kick` does it. (A
+                    // force or velocity that is not finite makes s so below, in this pass: the
+                    // finite check of s covers them.)
+                    half_kick_from_sums(
+                        (elastic[k], viscous[k], torque[k]),
+                        (&mut vk, &mut wk),
                         (&m[k], inv_m[k], inv_i[k]),
                         damping,
                         kn_n_per_m,
-                    );
-                    v[k] += ft * (inv_m[k] * half);
-                    w[k] += tt * (inv_i[k] * half);
-                    // (A force or velocity that is not finite makes s so below, in this
-                    // pass: the finite check of s covers them.)
-                    (ft, tt)
+                        half,
+                    )
                 } else {
                     (f[k], t[k])
                 };
-                v[k] += fk * (inv_m[k] * half);
-                w[k] += tk * (inv_i[k] * half);
-                s[k] += mat_vec::<DIAGONAL>(h_inv, v[k] * dt_s);
-                u[k] += v[k] * dt_s;
+                vk += fk * (inv_m[k] * half);
+                wk += tk * (inv_i[k] * half);
+                (v[k], w[k]) = (vk, wk);
+                s[k] += mat_vec::<DIAGONAL>(h_inv, vk * dt_s);
+                u[k] += vk * dt_s;
                 // Squared: the square root of the maximum is the maximum of the roots, exactly.
                 if with_ref {
                     let d2 = (mat_vec::<DIAGONAL>(h_next, s[k]) - x_ref[first + k]).norm_squared();
@@ -242,30 +240,33 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     }
 }
 
-/// The total force and torque on one particle: its contact sums (elastic `fe`, dashpot `fv`,
-/// torque `tq`), Cundall's local damping against the half-step velocity and spin, and the
-/// background drag. `mass` is `(m, 1/m, 1/I)`; m is read only for the drag (by reference, so
-/// that the pass does not stream the masses when there is none).
+/// The second half kick of one particle from its contact sums `(fe, fv, tq)` (elastic,
+/// dashpot, torque): the total force and torque with Cundall's local damping against the
+/// half-step velocity and spin `(v, w)` and the background drag, then `v' += F Δt/2m`,
+/// `ω += T Δt/2I` (`half` = Δt/2). Returns `(F, T)`. `mass` is `(m, 1/m, 1/I)`; m is read only
+/// for the drag (by reference, so that a pass does not stream the masses when there is none).
+/// Both passes that do this kick ([`assemble_and_kick`], and the drift pass for a deferred
+/// kick) call it, so that they give the same bits.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn total_force(
-    fe: Vector,
-    fv: Vector,
-    tq: Vector,
-    v: Vector,
-    w: Vector,
+fn half_kick_from_sums(
+    sums: (Vector, Vector, Vector),
+    (v, w): (&mut Vector, &mut Vector),
     mass: (&f64, f64, f64),
     damping: &Damping,
     kn_n_per_m: f64,
+    half: f64,
 ) -> (Vector, Vector) {
+    let (fe, fv, tq) = sums;
     let (m, inv_m, inv_i) = mass;
-    let mut ft = damping::local(fe + fv, v, damping.local_alpha);
-    let mut tt = damping::local(tq, w, damping.local_alpha);
+    let mut ft = damping::local(fe + fv, *v, damping.local_alpha);
+    let mut tt = damping::local(tq, *w, damping.local_alpha);
     if damping.background_drag > 0.0 {
         let rate = damping.background_drag * (kn_n_per_m * inv_m).sqrt();
-        ft -= v * (rate * *m);
-        tt -= w * (rate / inv_i);
+        ft -= *v * (rate * *m);
+        tt -= *w * (rate / inv_i);
     }
+    *v += ft * (inv_m * half);
+    *w += tt * (inv_i * half);
     (ft, tt)
 }
 
@@ -315,23 +316,18 @@ pub fn assemble_and_kick(
             let (m, inv_m, inv_i) = (&m[range.clone()], &inv_m[range.clone()], &inv_i[range]);
             let mut not_finite = NotFinite::default();
             for k in 0..len {
-                let fe = elastic[k];
-                fc[k] = fe;
-                let (ft, tt) = total_force(
-                    fe,
-                    viscous[k],
-                    torque[k],
-                    v[k],
-                    w[k],
+                fc[k] = elastic[k];
+                let (mut vk, mut wk) = (v[k], w[k]);
+                let (ft, tt) = half_kick_from_sums(
+                    (elastic[k], viscous[k], torque[k]),
+                    (&mut vk, &mut wk),
                     (&m[k], inv_m[k], inv_i[k]),
                     damping,
                     kn_n_per_m,
+                    half,
                 );
-                f[k] = ft;
-                t[k] = tt;
-                v[k] += ft * (inv_m[k] * half);
-                w[k] += tt * (inv_i[k] * half);
-                not_finite.add(&v[k]);
+                (v[k], w[k], f[k], t[k]) = (vk, wk, ft, tt);
+                not_finite.add(&vk);
                 not_finite.add(&ft);
             }
             not_finite.none()

@@ -10,7 +10,8 @@
 #   bench/ab-pairs.sh 16 "10000 300 0.59 shear" /tmp/a /tmp/b
 #
 # Both binaries must print the same state hash (first line) for the comparison to be one of
-# speed alone; the script checks it.
+# speed alone; the script checks it (AB_DIFFERENT_STATES=1 lets a change that alters the
+# round-off, and so the trajectory, be timed: then check its physics some other way).
 set -euo pipefail
 if [ $# -ne 4 ]; then
     echo "usage: $0 RUNS \"STEP_PROFILE ARGS\" BIN_A BIN_B" >&2
@@ -23,8 +24,12 @@ one() { $core "$1" $args; }
 ha=$(one "$a" | sed -n 1p)
 hb=$(one "$b" | sed -n 1p)
 if [ "$ha" != "$hb" ]; then
-    echo "the two binaries end in different states: A '$ha', B '$hb'" >&2
-    exit 1
+    if [ "${AB_DIFFERENT_STATES:-0}" != 1 ]; then
+        echo "the two binaries end in different states: A '$ha', B '$hb'" >&2
+        echo "(AB_DIFFERENT_STATES=1 times them anyway, for a change that alters round-off)" >&2
+        exit 1
+    fi
+    echo "note: different end states (A '$ha', B '$hb'): AB_DIFFERENT_STATES=1"
 fi
 echo "$ha (both); $runs pairs of: step_profile $args"
 for r in $(seq "$runs"); do

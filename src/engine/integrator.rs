@@ -87,22 +87,14 @@ pub fn kick_drift(
     h_next: &Matrix,
     x_ref: &[Vector],
 ) -> Drift {
-    let deferred = match kick {
-        Kick::Stored => None,
-        Kick::Deferred {
-            store,
-            damping,
-            kn_n_per_m,
-        } => Some((store, damping, kn_n_per_m)),
-    };
     // A rectangular cell (every stage but simple shear) has exact zeros off the diagonal of H
     // and H⁻¹; its products are then taken as three, not nine (see `mat_vec`).
     let diagonal = is_diagonal(h_inv) && is_diagonal(h_next);
-    match (deferred.is_some(), diagonal) {
-        (false, false) => drift_pass::<false, false>(p, deferred, h_inv, dt_s, h_next, x_ref),
-        (false, true) => drift_pass::<false, true>(p, deferred, h_inv, dt_s, h_next, x_ref),
-        (true, false) => drift_pass::<true, false>(p, deferred, h_inv, dt_s, h_next, x_ref),
-        (true, true) => drift_pass::<true, true>(p, deferred, h_inv, dt_s, h_next, x_ref),
+    match (matches!(kick, Kick::Deferred { .. }), diagonal) {
+        (false, false) => drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, x_ref),
+        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, x_ref),
+        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, x_ref),
+        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, x_ref),
     }
 }
 
@@ -124,11 +116,11 @@ fn mat_vec<const DIAGONAL: bool>(h: &Matrix, x: Vector) -> Vector {
     }
 }
 
-/// [`kick_drift`], compiled with and without the deferred half kick (`DEFERRED`), for a
-/// general and a rectangular cell (`DIAGONAL`).
+/// [`kick_drift`], compiled with and without the deferred half kick (`DEFERRED`, which says
+/// whether `kick` is [`Kick::Deferred`]), for a general and a rectangular cell (`DIAGONAL`).
 fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     p: &mut Particles,
-    deferred: Option<(&ContactStore, &Damping, f64)>,
+    kick: Kick<'_>,
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
@@ -157,9 +149,13 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         (&f[..n], &t[..n])
     };
     let no_damping = Damping::default();
-    let (sums, damping, kn_n_per_m, m) = match deferred {
-        Some((store, damping, kn)) => (Some(&store.particle_sums), damping, kn, &m[..n]),
-        None => (None, &no_damping, 0.0, &[][..]),
+    let (sums, damping, kn_n_per_m, m) = match kick {
+        Kick::Deferred {
+            store,
+            damping,
+            kn_n_per_m,
+        } => (Some(&store.particle_sums), damping, kn_n_per_m, &m[..n]),
+        Kick::Stored => (None, &no_damping, 0.0, &[][..]),
     };
     let x_ref = if with_ref { &x_ref[..n] } else { &[][..] };
     let (max_displacement2, finite) = s

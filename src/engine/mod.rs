@@ -334,9 +334,7 @@ impl Engine {
     /// kick is done under the state it belongs to (a non-finite result of it shows in the next
     /// step's checks: its NaN stays in the velocities).
     fn settle_before_change(&mut self) {
-        if self.kick_pending {
-            self.second_half_kick();
-        }
+        let _ = self.settle();
     }
 
     /// Panics when the last step's second half kick is pending: a caller's error (it must

@@ -11,3 +11,21 @@ pub type Image = [i32; 3];
 /// neighbour build (the cell is at least 4 largest diameters wide) and stays so until the
 /// next; i16 keeps the contact entry at 40 bytes.
 pub type PairImage = [i16; 3];
+
+/// Every entry off the diagonal is zero.
+pub fn is_diagonal(h: &Matrix) -> bool {
+    (0..3).all(|a| (0..3).all(|b| a == b || h[(a, b)] == 0.0))
+}
+
+/// `h x`; with `DIAGONAL` (h has zeros off its diagonal) as the three products `h_aa x_a`.
+/// The full product adds the exact zeros `h_ab x_b`, which leave every nonzero component as
+/// it is, so the two differ at most in the sign of a zero component (and in which components
+/// a NaN or an infinity of x spreads to).
+#[inline(always)]
+pub fn mat_vec<const DIAGONAL: bool>(h: &Matrix, x: Vector) -> Vector {
+    if DIAGONAL {
+        Vector::new(h[(0, 0)] * x.x, h[(1, 1)] * x.y, h[(2, 2)] * x.z)
+    } else {
+        h * x
+    }
+}

@@ -12,7 +12,7 @@
 //! Owns: the byte format. May not touch: anything beyond reading and rebuilding the state.
 
 use super::cell::Cell;
-use super::contact::store::{Contact, ContactStore, ContactSums};
+use super::contact::store::{Contact, ContactStore, ContactSums, MAX_PARTICLES};
 use super::control::{AxisControl, CellControl};
 use super::damping::Damping;
 use super::error::EngineError;
@@ -331,6 +331,11 @@ impl Engine {
         cell.l = r.m()?;
         let s = r.vs(None)?;
         let n = s.len();
+        if n > MAX_PARTICLES {
+            return Err(EngineError::Checkpoint(format!(
+                "{n} particles, beyond the engine's {MAX_PARTICLES}"
+            )));
+        }
         let nw = r.len(Some(n))?;
         let wraps = (0..nw).map(|_| r.img()).collect::<Result<Vec<_>, _>>()?;
         let mut p = Particles {

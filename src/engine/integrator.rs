@@ -12,7 +12,7 @@
 use super::contact::store::ContactStore;
 use super::damping::{self, Damping};
 use super::particles::Particles;
-use crate::math::{Matrix, Vector};
+use crate::math::{is_diagonal, mat_vec, Matrix, Vector};
 use rayon::prelude::*;
 
 /// Particles per parallel task (each a plain loop over its slices); results are the same on
@@ -95,24 +95,6 @@ pub fn kick_drift(
         (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, x_ref),
         (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, x_ref),
         (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, x_ref),
-    }
-}
-
-/// Every entry off the diagonal is zero.
-fn is_diagonal(h: &Matrix) -> bool {
-    (0..3).all(|a| (0..3).all(|b| a == b || h[(a, b)] == 0.0))
-}
-
-/// `h x`; with `DIAGONAL` (h has zeros off its diagonal) as the three products `h_aa x_a`.
-/// The full product adds the exact zeros `h_ab x_b`, which leave every nonzero component as
-/// it is, so the two differ at most in the sign of a zero component (and in which components
-/// a NaN or an infinity of x spreads to, which the finite check reports either way).
-#[inline(always)]
-fn mat_vec<const DIAGONAL: bool>(h: &Matrix, x: Vector) -> Vector {
-    if DIAGONAL {
-        Vector::new(h[(0, 0)] * x.x, h[(1, 1)] * x.y, h[(2, 2)] * x.z)
-    } else {
-        h * x
     }
 }
 

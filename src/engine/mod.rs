@@ -125,6 +125,13 @@ impl Engine {
                 "a packing needs at least 2 particles, got {n}"
             )));
         }
+        if n > contact::store::MAX_PARTICLES {
+            return Err(EngineError::InvalidInput(format!(
+                "a packing of {n} particles is beyond the engine's {} (the contact store \
+                 indexes particles in 27 bits); split the sample or use fewer particles",
+                contact::store::MAX_PARTICLES
+            )));
+        }
         if packing.positions.len() != n || packing.density_kg_per_m3.len() != n {
             return Err(EngineError::InvalidInput(format!(
                 "packing arrays disagree: {} positions, {} radii, {} densities",

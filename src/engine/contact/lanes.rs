@@ -1,12 +1,13 @@
 //! The force pass of one block of contacts, with the contact law evaluated in SIMD lanes.
 //!
 //! A block's contacts are taken [`CHUNK`] at a time, in three phases:
-//! 1. **screen** (one contact at a time): the branch vector `l = H (s_j + image − s_i)` and
-//!    `|l|²`; a pair clearly apart is marked apart at once, any other is *hot*: `l`, `|l|²` and
-//!    the radii go into structure-of-arrays buffers without a branch, then a second loop over
-//!    the hot pairs alone adds `v_j − v_i`, `r_i ω_i + r_j ω_j`, the history `f_t` and the
-//!    dashpot coefficient (so a loose packing, where most listed pairs are apart, does not
-//!    fetch them for every pair);
+//! 1. **screen** (one contact at a time): from the pair's 8-byte key and the two particles'
+//!    32-byte records `[x, r]` (`x = H s`, formed once a pass), the branch vector
+//!    `l = (x_j − x_i) + H img` and `|l|²`; a pair clearly apart is passed by (its 40-byte
+//!    contact is not read unless it separates now), any other is *hot*: `l`, `|l|²` and the
+//!    radii go into structure-of-arrays buffers, then a second loop over the hot pairs alone
+//!    adds `v_j − v_i`, `r_i ω_i + r_j ω_j`, the history `f_t` and the dashpot coefficient (so
+//!    a loose packing, where most listed pairs are apart, does not fetch them for every pair);
 //! 2. **law** (all hot contacts at once): the contact law of [`super::linear_spring`] as one loop
 //!    over those buffers, without a branch, so that the compiler runs it in vector lanes (four
 //!    contacts per AVX2 instruction where the processor has it, chosen at run time);
@@ -24,7 +25,9 @@
 //! other blocks' particles (their shares go to the cross-block buffer).
 
 use super::linear_spring::{Conventions, SLIDING_TOLERANCE};
-use super::store::{Contact, ContactOut, ContactSums, ForceInputs};
+use super::store::{
+    branch_from_positions, Contact, ContactOut, ContactSums, ForceInputs, PairKey, PositionRadius,
+};
 use crate::math::Vector;
 
 /// Contacts per screen–law–scatter round: the buffers (about 30 arrays of this length) stay
@@ -39,8 +42,10 @@ pub(super) struct View<'a> {
     /// a pair that is apart with a branch, which the predictor then gets right almost always;
     /// otherwise it copies every pair without a branch. Both screens give the same numbers.
     pub sparse: bool,
-    /// Fractional positions.
-    pub s: &'a [Vector],
+    /// Cartesian positions `x = H s` and radii, one record per particle.
+    pub x: &'a [PositionRadius],
+    /// `H img` of each image code ([`super::store::image_shifts`]).
+    pub shift: &'a [Vector; 32],
     /// Fluctuating velocities (m/s).
     pub v: &'a [Vector],
     /// Spins (rad/s).
@@ -58,7 +63,11 @@ pub(super) const SPARSE_BELOW: f64 = 0.2;
 /// The mutable state of one block: its contacts, the cross-block buffer beside them and its
 /// particles' sums (indices from `first`).
 pub(super) struct BlockState<'a> {
-    /// The block's contacts (its particles as i).
+    /// The screen's entries of the block's contacts (read for every pair; their touching flag
+    /// kept equal to the contact's).
+    pub keys: &'a mut [PairKey],
+    /// The block's contacts (its particles as i): read and written only for the pairs that
+    /// are not clearly apart, or that separate.
     pub contacts: &'a mut [Contact],
     /// Their normal dashpot coefficients (N s/m).
     pub dashpots: &'a [f64],
@@ -82,6 +91,9 @@ pub(super) struct BlockState<'a> {
 struct Buffers {
     /// Index of the contact in the block's slice.
     idx: [u32; CHUNK],
+    /// Its particles.
+    pi: [u32; CHUNK],
+    pj: [u32; CHUNK],
     lx: [f64; CHUNK],
     ly: [f64; CHUNK],
     lz: [f64; CHUNK],
@@ -128,6 +140,8 @@ impl Buffers {
         let z = [0.0; CHUNK];
         Buffers {
             idx: [0; CHUNK],
+            pi: [0; CHUNK],
+            pj: [0; CHUNK],
             lx: z,
             ly: z,
             lz: z,
@@ -211,6 +225,7 @@ fn block_pass_any(
     while start < n_contacts {
         let stop = (start + CHUNK).min(n_contacts);
         let m = screen(
+            st.keys,
             st.contacts,
             st.dashpots,
             st.out,
@@ -218,7 +233,6 @@ fn block_pass_any(
             start,
             stop,
             end,
-            inp,
             view,
             &mut b,
         );
@@ -230,11 +244,12 @@ fn block_pass_any(
 }
 
 /// Phase 1 over `contacts[start..stop]`: pairs clearly apart are marked apart; the others
-/// are copied into the buffers (by [`select`], sparse or dense as `view.sparse` says), then their velocities, spins and histories are fetched. Returns their
-/// number.
+/// are copied into the buffers (by [`select`], sparse or dense as `view.sparse` says), then
+/// their velocities, spins and histories are fetched. Returns their number.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn screen(
+    keys: &mut [PairKey],
     contacts: &mut [Contact],
     dashpots: &[f64],
     out: &mut [ContactOut],
@@ -242,22 +257,21 @@ fn screen(
     start: usize,
     stop: usize,
     end: usize,
-    inp: &ForceInputs<'_>,
     view: &View<'_>,
     b: &mut Buffers,
 ) -> usize {
     let n = view.r.len();
     let (v, w) = (&view.v[..n], &view.w[..n]);
     let m = if view.sparse {
-        select::<true>(contacts, out, live, start, stop, end, inp, view, b)
+        select::<true>(keys, contacts, out, live, start, stop, end, view, b)
     } else {
-        select::<false>(contacts, out, live, start, stop, end, inp, view, b)
+        select::<false>(keys, contacts, out, live, start, stop, end, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
         let c = &contacts[at];
-        let (i, j) = (c.i as usize, c.j as usize);
+        let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
         let (ri, rj) = (b.ri[k], b.rj[k]);
         let dv = v[j] - v[i];
         let wr = w[i] * ri + w[j] * rj;
@@ -273,72 +287,73 @@ fn screen(
 /// apart: by far more than the round-off of the square root). Written as a negation so that
 /// a NaN distance goes on to the law.
 #[inline(always)]
-fn classify(c: &Contact, inp: &ForceInputs<'_>, view: &View<'_>) -> (Vector, f64, f64, f64, bool) {
-    let n = view.r.len();
-    let (i, j) = (c.i as usize, c.j as usize);
-    // The store holds i < j < n (merge); one check, and the slices have length n.
-    assert!(i < n && j < n, "contact ({i}, {j}) beyond {n} particles");
-    let l = c.branch_vector(inp.h, &view.s[..n]);
+fn classify(c: PairKey, view: &View<'_>) -> (Vector, f64, f64, f64, bool) {
+    let x = view.x;
+    let (i, j) = (c.i(), c.j());
+    // The store holds i < j < n (merge); one check.
+    if !(i < x.len() && j < x.len()) {
+        beyond(i, j, x.len());
+    }
+    let (xi, xj) = (&x[i], &x[j]);
+    let l = branch_from_positions(xi, xj, &view.shift[c.image_code()]);
     let d2 = l.norm_squared();
-    let (ri, rj) = (view.r[i], view.r[j]);
+    let (ri, rj) = (xi[3], xj[3]);
     let reach = ri + rj;
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     let hot = !(d2 > reach * reach * (1.0 + 1e-12));
     (l, d2, ri, rj, hot)
 }
 
+/// The panic of a pair beyond the particles (a broken store, never user input).
+#[cold]
+#[inline(never)]
+fn beyond(i: usize, j: usize, n: usize) -> ! {
+    panic!("contact ({i}, {j}) beyond {n} particles")
+}
+
 /// Selection of the hot pairs of `contacts[start..stop]` into the buffers; returns their
-/// number. Every crossing pair that is hot, or separates now, has its share cleared (the
-/// scatter writes it if the pair touches); a touching pair now clearly apart loses its force
-/// and history.
+/// number. Every pair is read by its [`PairKey`]; its contact only if it separates now (a
+/// touching pair now clearly apart loses its force and history, [`separate_now`]). Every
+/// crossing pair that is hot, or separates now, has its share cleared (the scatter writes it
+/// if the pair touches).
 ///
 /// `SPARSE` (most listed pairs apart): a pair apart is skipped by a branch the predictor gets
-/// right almost always, and only read unless it separates now. Otherwise (a dense packing,
-/// where touching or apart is a coin toss for the predictor) no branch: every pair is written
-/// to the buffers at position m and m moves on only for the hot ones, a separation is an AND
-/// with all-ones or zero bits (`Contact::separate` without its branch), and every crossing
-/// pair's share is cleared.
+/// right almost always, and the loop then touches nothing but its key and the two particles'
+/// records. Otherwise (a dense packing, where touching or apart is a coin toss for the
+/// predictor) the selection has no branch on it: every pair is written to the buffers at
+/// position m and m moves on only for the hot ones, and every crossing pair's share is
+/// cleared; a separation (rare in both) is a branch.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn select<const SPARSE: bool>(
+    keys: &mut [PairKey],
     contacts: &mut [Contact],
     out: &mut [ContactOut],
     live: &mut [u8],
     start: usize,
     stop: usize,
     end: usize,
-    inp: &ForceInputs<'_>,
     view: &View<'_>,
     b: &mut Buffers,
 ) -> usize {
     let mut m = 0;
     for k in start..stop {
-        let c = &mut contacts[k];
-        let (l, d2, ri, rj, hot) = classify(c, inp, view);
-        let crosses = c.j as usize >= end;
+        let pair = keys[k];
+        let (l, d2, ri, rj, hot) = classify(pair, view);
+        if !hot && pair.touching() {
+            separate_now(k, keys, contacts, out, live, end);
+        }
         if SPARSE {
             if !hot {
-                if c.touching {
-                    c.separate();
-                    if crosses {
-                        out[k] = ContactOut::default();
-                        live[k] = 0;
-                    }
-                }
                 continue;
             }
-            if crosses {
+            if pair.j() >= end {
                 out[k] = ContactOut::default();
                 live[k] = 0;
             }
         } else {
-            let clear = !hot & c.touching;
-            let keep = (clear as u64).wrapping_sub(1);
-            c.ft = c.ft.map(|x| f64::from_bits(x.to_bits() & keep));
-            c.touching &= !clear;
-            c.sliding &= !clear;
             let (mut sink, mut sink_live) = (ContactOut::default(), 0u8);
-            let (share, share_live) = if crosses {
+            let (share, share_live) = if pair.j() >= end {
                 (&mut out[k], &mut live[k])
             } else {
                 (&mut sink, &mut sink_live)
@@ -347,11 +362,33 @@ fn select<const SPARSE: bool>(
             *share_live = 0;
         }
         b.idx[m] = k as u32;
+        (b.pi[m], b.pj[m]) = (pair.i() as u32, pair.j() as u32);
         (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
         (b.ri[m], b.rj[m]) = (ri, rj);
         m += hot as usize;
     }
     m
+}
+
+/// Pair k, which touched, is now clearly apart: no force, no history, and no share for a later
+/// block. Out of the screen's loop (it is rare), so that the loop keeps no pointers into the
+/// contacts and shares for it.
+#[cold]
+#[inline(never)]
+fn separate_now(
+    k: usize,
+    keys: &mut [PairKey],
+    contacts: &mut [Contact],
+    out: &mut [ContactOut],
+    live: &mut [u8],
+    end: usize,
+) {
+    contacts[k].separate();
+    keys[k].set_touching(false);
+    if keys[k].j() >= end {
+        out[k] = ContactOut::default();
+        live[k] = 0;
+    }
 }
 
 /// Lanes of one vector operation: four f64 (one AVX2 register).
@@ -575,11 +612,17 @@ fn scatter(
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
         let c = &mut st.contacts[at];
-        let (i, j) = (c.i as usize, c.j as usize);
+        let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
         if b.touching[k] == 0 {
             // (its cross-block share, if any, was cleared by the screen)
-            c.separate();
+            if c.touching {
+                c.separate();
+                st.keys[at].set_touching(false);
+            }
             continue;
+        }
+        if !c.touching {
+            st.keys[at].set_touching(true);
         }
         c.ft = Vector::new(b.ftx[k], b.fty[k], b.ftz[k]);
         c.touching = true;
@@ -636,6 +679,7 @@ fn scatter(
 mod tests {
     use super::*;
     use crate::engine::contact::linear_spring::LinearSpring;
+    use crate::engine::contact::store::{image_shifts, positions_into};
     use crate::engine::damping::Damping;
     use crate::engine::particles::Particles;
     use crate::math::Matrix;
@@ -676,10 +720,13 @@ mod tests {
         for i in 0..n as u32 {
             for j in i + 1..n as u32 {
                 let touching = rng.gen_bool(0.5);
+                // The nearest image (so that every image code occurs, and more pairs touch).
+                let d = p.s[j as usize] - p.s[i as usize];
+                let image = [0, 1, 2].map(|a| -(d[a].round() as i16));
                 contacts.push(Contact {
                     i,
                     j,
-                    image: [0; 3],
+                    image,
                     touching,
                     sliding: touching && rng.gen_bool(0.3),
                     ft: if touching {
@@ -728,6 +775,7 @@ mod tests {
     /// clear it).
     fn run(
         p: &Particles,
+        h: &Matrix,
         contacts: &[Contact],
         dashpots: &[f64],
         sparse: bool,
@@ -758,15 +806,21 @@ mod tests {
             vec![Vector::zeros(); BLOCK_END],
             vec![Vector::zeros(); BLOCK_END],
         );
+        let mut x = Vec::new();
+        positions_into(h, &p.s, &p.r, &mut x);
+        let shift = image_shifts(h);
         let view = View {
             sparse,
-            s: &p.s,
+            x: &x,
+            shift: &shift,
             v: &p.v,
             w: &p.w,
             r: &p.r,
         };
+        let mut keys: Vec<PairKey> = c.iter().map(PairKey::of).collect();
         let sums = pass(
             BlockState {
+                keys: &mut keys,
                 contacts: &mut c,
                 dashpots,
                 out: &mut out,
@@ -777,6 +831,8 @@ mod tests {
             },
             &view,
         );
+        // The keys' touching flags still mirror the contacts'.
+        assert!(keys == c.iter().map(PairKey::of).collect::<Vec<_>>());
         (c, (out, live), e, v, t, sums)
     }
 
@@ -788,20 +844,21 @@ mod tests {
         dashpots: &[f64],
         inp: &ForceInputs<'_>,
     ) -> Result {
-        run(p, contacts, dashpots, false, |st, view| {
+        run(p, inp.h, contacts, dashpots, false, |st, view| {
             let mut sums = ContactSums::default();
             for (k, c) in st.contacts.iter_mut().enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
                 // This pass's share of a crossing pair: zero unless it touches.
                 st.out[k] = ContactOut::default();
                 st.live[k] = 0;
-                let l = c.branch_vector(inp.h, view.s);
+                let l = c.geometry(inp.h, &p.s, &p.r).branch;
                 let d2 = l.norm_squared();
                 let (ri, rj) = (view.r[i], view.r[j]);
                 let dist = d2.sqrt();
                 let overlap = ri + rj - dist;
                 if d2 > (ri + rj) * (ri + rj) * (1.0 + 1e-12) || overlap <= 0.0 {
                     c.separate();
+                    st.keys[k] = PairKey::of(c);
                     continue;
                 }
                 let n = l * (1.0 / dist);
@@ -815,6 +872,7 @@ mod tests {
                     .law
                     .force(&n, overlap, &v_rel, &c.ft, dashpots[k], inp.dt_s);
                 (c.ft, c.touching, c.sliding) = (f.ft, true, f.sliding);
+                st.keys[k] = PairKey::of(c);
                 let fe = n * f.fn_elastic + f.ft;
                 sums.fl += fe * l.transpose();
                 sums.e_pot_j += f.fn_elastic * f.fn_elastic * inp.half_inv_kn;
@@ -883,7 +941,7 @@ mod tests {
                 assert!(want.5.n_touching > 50, "too few touching pairs to test");
                 assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
                 for sparse in [false, true] {
-                    let got = run(&p, &contacts, dashpots, sparse, |st, view| {
+                    let got = run(&p, &h, &contacts, dashpots, sparse, |st, view| {
                         block_pass_any(st, 0, &inp, view)
                     });
                     assert_eq!(
@@ -892,7 +950,7 @@ mod tests {
                     );
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2") {
-                        let avx = run(&p, &contacts, dashpots, sparse, |st, view| {
+                        let avx = run(&p, &h, &contacts, dashpots, sparse, |st, view| {
                             // SAFETY: AVX2 is present (checked above).
                             unsafe { block_pass_avx2(st, 0, &inp, view) }
                         });

@@ -9,9 +9,12 @@
 //!
 //! Layout for speed. An entry holds only what must persist from step to step (the pair, its
 //! image, the history `f_t` and two flags: 40 bytes; the dashpot coefficients, which only
-//! the touching pairs read, are an array beside it); the branch
-//! vector, overlap and normal force are recomputed from the positions when a record asks for
-//! them ([`Contact::geometry`], the very expressions of the force pass).
+//! the touching pairs read, are an array beside it). The force pass screens every listed pair
+//! by an 8-byte [`PairKey`] (i, j, image code, touching flag) and the particles' Cartesian
+//! positions and radii as one 32-byte record each ([`positions_into`], formed once a pass), and
+//! reads an entry only for the pairs not clearly apart. The branch vector, overlap and normal
+//! force are recomputed from the positions when a record asks for them ([`Contact::geometry`],
+//! the very expressions of the force pass).
 //!
 //! Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
 //! (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
@@ -32,7 +35,7 @@ use super::lanes::{self, BlockState, View};
 use super::linear_spring::LinearSpring;
 use crate::engine::damping::Damping;
 use crate::engine::particles::Particles;
-use crate::math::{Matrix, PairImage, Vector};
+use crate::math::{is_diagonal, mat_vec, Matrix, PairImage, Vector};
 use rayon::prelude::*;
 
 /// Particles per block of the force pass; the contact reductions are summed per block and
@@ -62,10 +65,153 @@ pub struct Contact {
     pub ft: Vector,
 }
 
+/// Most particles the store can index: a [`PairKey`] keeps i in 27 bits.
+pub const MAX_PARTICLES: usize = 1 << 27;
+
+/// The screen's entry of one listed pair, 8 bytes beside its 40-byte [`Contact`]: i with the
+/// image code in its top 5 bits, j with the touching flag in its top bit. The force pass reads
+/// it for every listed pair and the contact itself (history, flags) only for the pairs not
+/// clearly apart, so that a loose packing streams 8 bytes per pair apart instead of 40.
+///
+/// Derived from the contacts by `ContactStore::build_index`; the force pass keeps its touching
+/// flag equal to the contact's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairKey {
+    i_image: u32,
+    j_touching: u32,
+}
+
+/// The image shift of each code `(x + 1) 9 + (y + 1) 3 + (z + 1)`, as the force pass adds it
+/// (32 entries, one per value of 5 bits, so that a lookup needs no bounds check; codes 27–31
+/// are never made).
+const IMAGE_OF_CODE: [[f64; 3]; 32] = {
+    let mut t = [[0.0; 3]; 32];
+    let mut code = 0;
+    while code < 27 {
+        t[code] = [
+            (code / 9) as f64 - 1.0,
+            (code / 3 % 3) as f64 - 1.0,
+            (code % 3) as f64 - 1.0,
+        ];
+        code += 1;
+    }
+    t
+};
+
+impl PairKey {
+    const INDEX_BITS: u32 = 27;
+    const INDEX_MASK: u32 = (1 << Self::INDEX_BITS) - 1;
+    const TOUCHING: u32 = 1 << 31;
+
+    /// The key of a contact (indices below [`MAX_PARTICLES`], image components −1, 0 or 1:
+    /// the store's invariants, checked).
+    pub fn of(c: &Contact) -> PairKey {
+        assert!(
+            (c.i as usize) < MAX_PARTICLES && (c.j as usize) < MAX_PARTICLES,
+            "contact ({}, {}) beyond {MAX_PARTICLES} particles",
+            c.i,
+            c.j
+        );
+        assert!(
+            c.image.iter().all(|x| (-1..=1).contains(x)),
+            "pair image {:?} beyond one cell",
+            c.image
+        );
+        let code = image_code(&c.image) as u32;
+        PairKey {
+            i_image: c.i | code << Self::INDEX_BITS,
+            j_touching: c.j | if c.touching { Self::TOUCHING } else { 0 },
+        }
+    }
+
+    /// First particle.
+    #[inline(always)]
+    pub fn i(self) -> usize {
+        (self.i_image & Self::INDEX_MASK) as usize
+    }
+
+    /// Second particle.
+    #[inline(always)]
+    pub fn j(self) -> usize {
+        (self.j_touching & !Self::TOUCHING) as usize
+    }
+
+    /// The contact's touching flag.
+    #[inline(always)]
+    pub fn touching(self) -> bool {
+        self.j_touching & Self::TOUCHING != 0
+    }
+
+    #[inline(always)]
+    pub(super) fn set_touching(&mut self, touching: bool) {
+        self.j_touching =
+            self.j_touching & !Self::TOUCHING | if touching { Self::TOUCHING } else { 0 };
+    }
+
+    /// The image code, an index of [`image_shifts`].
+    #[inline(always)]
+    pub fn image_code(self) -> usize {
+        (self.i_image >> Self::INDEX_BITS) as usize
+    }
+}
+
+/// The code of an image (components −1, 0 or 1): `(x + 1) 9 + (y + 1) 3 + (z + 1)`.
+fn image_code(image: &PairImage) -> usize {
+    image.iter().fold(0, |acc, &x| acc * 3 + (x + 1) as usize)
+}
+
+/// The Cartesian shift `H img` of every image code (m): what the branch vector adds to
+/// `x_j − x_i` for a pair across the cell's faces.
+pub fn image_shifts(h: &Matrix) -> [Vector; 32] {
+    std::array::from_fn(|code| {
+        let [x, y, z] = IMAGE_OF_CODE[code];
+        h * Vector::new(x, y, z)
+    })
+}
+
+/// A particle's Cartesian position `x = H s` (m) and its radius (m), as the force pass reads
+/// them: one 32-byte record.
+pub type PositionRadius = [f64; 4];
+
+/// Fills `out` with `[H s_k, r_k]` for every particle (`H s` as three products when H is
+/// diagonal, see [`mat_vec`]); blocks in parallel, the same numbers on any number of threads.
+pub fn positions_into(h: &Matrix, s: &[Vector], r: &[f64], out: &mut Vec<PositionRadius>) {
+    fn fill<const DIAGONAL: bool>(h: &Matrix, s: &[Vector], r: &[f64], out: &mut [PositionRadius]) {
+        out.par_chunks_mut(BLOCK)
+            .zip(s.par_chunks(BLOCK).zip(r.par_chunks(BLOCK)))
+            .for_each(|(out, (s, r))| {
+                for ((o, s), r) in out.iter_mut().zip(s).zip(r) {
+                    let x = mat_vec::<DIAGONAL>(h, *s);
+                    *o = [x.x, x.y, x.z, *r];
+                }
+            });
+    }
+    let n = s.len().min(r.len());
+    out.resize(n, [0.0; 4]);
+    if is_diagonal(h) {
+        fill::<true>(h, &s[..n], &r[..n], out);
+    } else {
+        fill::<false>(h, &s[..n], &r[..n], out);
+    }
+}
+
+/// Branch vector `l = (x_j − x_i) + H img` (m) from the two particles' records and the pair's
+/// image shift: the force pass's expression, which [`Contact::geometry`] shares.
+#[inline(always)]
+pub fn branch_from_positions(xi: &PositionRadius, xj: &PositionRadius, shift: &Vector) -> Vector {
+    Vector::new(
+        (xj[0] - xi[0]) + shift.x,
+        (xj[1] - xi[1]) + shift.y,
+        (xj[2] - xi[2]) + shift.z,
+    )
+}
+
+const _: () = assert!(std::mem::size_of::<PairKey>() == 8);
+
 /// The geometry of a pair at the current positions.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Geometry {
-    /// Branch vector `l = H (s_j + image − s_i)` (m).
+    /// Branch vector `l = (x_j − x_i) + H image` with `x = H s` (m).
     pub branch: Vector,
     /// `|l|` (m).
     pub dist_m: f64,
@@ -73,7 +219,8 @@ pub struct Geometry {
     pub overlap_m: f64,
 }
 
-// The layout the force pass streams (see the module doc): 40 bytes per listed pair.
+// The entry the store keeps per listed pair (see the module doc): 40 bytes; the force pass
+// streams its 8-byte key and reads the entry only for the pairs not clearly apart.
 const _: () = assert!(std::mem::size_of::<Contact>() == 40);
 
 impl Contact {
@@ -94,24 +241,23 @@ impl Contact {
         }
     }
 
-    /// Branch vector `l = H (s_j + image − s_i)` (m) from fractional positions `s`.
-    #[inline(always)]
-    pub fn branch_vector(&self, h: &Matrix, s: &[Vector]) -> Vector {
-        let (i, j) = (self.i as usize, self.j as usize);
-        let img = Vector::new(
-            self.image[0] as f64,
-            self.image[1] as f64,
-            self.image[2] as f64,
-        );
-        h * (s[j] + img - s[i])
-    }
-
     /// Branch vector, distance and overlap from fractional positions `s` and radii `r`: the
-    /// expressions of the force pass, so a record recomputes its numbers bit for bit.
+    /// expressions of the force pass (positions `x = H s` by [`positions_into`]'s product,
+    /// then [`branch_from_positions`]), so a record recomputes its numbers bit for bit.
     #[inline]
     pub fn geometry(&self, h: &Matrix, s: &[Vector], r: &[f64]) -> Geometry {
         let (i, j) = (self.i as usize, self.j as usize);
-        let branch = self.branch_vector(h, s);
+        let diagonal = is_diagonal(h);
+        let at = |k: usize| -> PositionRadius {
+            let x = if diagonal {
+                mat_vec::<true>(h, s[k])
+            } else {
+                mat_vec::<false>(h, s[k])
+            };
+            [x.x, x.y, x.z, r[k]]
+        };
+        let shift = image_shifts(h)[image_code(&self.image)];
+        let branch = branch_from_positions(&at(i), &at(j), &shift);
         let dist_m = branch.norm_squared().sqrt();
         Geometry {
             branch,
@@ -225,6 +371,11 @@ type DashpotKey = (u64, u64, Option<u64>);
 pub struct ContactStore {
     /// All candidate pairs, sorted by `(i, j)`.
     pub contacts: Vec<Contact>,
+    /// The screen's entry of each contact ([`PairKey`]), set by
+    /// [`ContactStore::build_index`].
+    keys: Vec<PairKey>,
+    /// `[H s, r]` of every particle at the current pass (set by the pass; not state).
+    positions: Vec<PositionRadius>,
     /// Block b's contacts (those whose `i` lies in it) are
     /// `contacts[block_start[b]..block_start[b + 1]]`.
     pub block_start: Vec<usize>,
@@ -294,6 +445,8 @@ impl ContactStore {
         // share of a pair that is not touching at zero).
         self.out.clear();
         self.live.clear();
+        self.keys.clear();
+        self.keys.extend(self.contacts.iter().map(PairKey::of));
         let n_blocks = n.div_ceil(BLOCK).max(1);
         self.block_start.clear();
         for b in 0..=n_blocks {
@@ -366,10 +519,21 @@ impl ContactStore {
         self.refresh_dashpots(inp);
         let p = inp.particles;
         let n = p.len();
-        if self.block_start.len() != n.div_ceil(BLOCK).max(1) + 1 {
+        if self.block_start.len() != n.div_ceil(BLOCK).max(1) + 1
+            || self.keys.len() != self.contacts.len()
+        {
             self.build_index(n);
         }
-        let view = view(p, self.sparse);
+        positions_into(inp.h, &p.s, &p.r, &mut self.positions);
+        let shifts = image_shifts(inp.h);
+        let view = View {
+            sparse: self.sparse,
+            x: &self.positions[..n],
+            shift: &shifts,
+            v: &p.v[..n],
+            w: &p.w[..n],
+            r: &p.r[..n],
+        };
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.resize(n);
         self.out.resize(self.contacts.len(), ContactOut::default());
@@ -383,6 +547,7 @@ impl ContactStore {
             0,
             n_blocks,
             Blocks {
+                keys: &mut self.keys[..],
                 contacts: &mut self.contacts[..],
                 dashpots: &self.dashpots[..],
                 out: &mut self.out[..],
@@ -454,6 +619,7 @@ impl ContactStore {
 /// The mutable state of a run of consecutive blocks: their contacts, the cross-block buffer
 /// beside them, their particles' sums and their partial reductions.
 struct Blocks<'a> {
+    keys: &'a mut [PairKey],
     contacts: &'a mut [Contact],
     dashpots: &'a [f64],
     out: &'a mut [ContactOut],
@@ -469,6 +635,7 @@ impl<'a> Blocks<'a> {
     fn split(self, block_start: &[usize], b0: usize, mid: usize) -> (Blocks<'a>, Blocks<'a>) {
         let nc = block_start[mid] - block_start[b0];
         let np = ((mid - b0) * BLOCK).min(self.elastic.len());
+        let (k0, k1) = self.keys.split_at_mut(nc);
         let (c0, c1) = self.contacts.split_at_mut(nc);
         let (d0, d1) = self.dashpots.split_at(nc);
         let (o0, o1) = self.out.split_at_mut(nc);
@@ -478,6 +645,7 @@ impl<'a> Blocks<'a> {
         let (t0, t1) = self.torque.split_at_mut(np);
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
         let first = Blocks {
+            keys: k0,
             contacts: c0,
             dashpots: d0,
             out: o0,
@@ -488,6 +656,7 @@ impl<'a> Blocks<'a> {
             partials: s0,
         };
         let second = Blocks {
+            keys: k1,
             contacts: c1,
             dashpots: d1,
             out: o1,
@@ -536,6 +705,7 @@ fn blocks(
     }
     let sums = lanes::block_pass(
         BlockState {
+            keys: st.keys,
             contacts: st.contacts,
             dashpots: st.dashpots,
             out: st.out,
@@ -553,20 +723,64 @@ fn blocks(
     }
 }
 
-fn view(p: &Particles, sparse: bool) -> View<'_> {
-    let n = p.len();
-    View {
-        sparse,
-        s: &p.s[..n],
-        v: &p.v[..n],
-        w: &p.w[..n],
-        r: &p.r[..n],
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A key gives back its contact's particles, touching flag and image (as the shift `H img`
+    /// of its code), at the ends of the index range and for all 27 images; setting the flag
+    /// changes nothing else.
+    #[test]
+    fn pair_keys_round_trip() {
+        let h = Matrix::new(2.0, 0.5, 0.0, 0.0, 3.0, 0.25, 0.0, 0.0, 5.0);
+        let shifts = image_shifts(&h);
+        let last = MAX_PARTICLES as u32 - 1;
+        for (i, j) in [(0, 1), (0, last), (last - 1, last), (12_345, 6_789_012)] {
+            for code in 0..27i16 {
+                let image = [code / 9 - 1, code / 3 % 3 - 1, code % 3 - 1];
+                for touching in [false, true] {
+                    let c = Contact {
+                        i,
+                        j,
+                        image,
+                        touching,
+                        ..Contact::default()
+                    };
+                    let mut key = PairKey::of(&c);
+                    assert_eq!((key.i(), key.j()), (i as usize, j as usize));
+                    assert_eq!(key.touching(), touching);
+                    let img = Vector::new(image[0] as f64, image[1] as f64, image[2] as f64);
+                    assert_eq!(shifts[key.image_code()], h * img);
+                    key.set_touching(!touching);
+                    assert_eq!((key.i(), key.j()), (i as usize, j as usize));
+                    assert_eq!(key.touching(), !touching);
+                    assert_eq!(key.image_code(), PairKey::of(&c).image_code());
+                }
+            }
+        }
+    }
+
+    /// The branch vector `(x_j − x_i) + H img` across a face of a tilted cell is the
+    /// minimum-image separation of the two centres (a hand-built pair).
+    #[test]
+    fn branch_vector_across_a_tilted_face() {
+        let h = Matrix::new(2.0, 0.5, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0, 4.0);
+        // Sphere 0 near the x = 0 face, sphere 1 near x = 1 (fractional): neighbours through
+        // the face, image −1 along x.
+        let s = [Vector::new(0.05, 0.5, 0.5), Vector::new(0.95, 0.5, 0.5)];
+        let r = [0.15, 0.1];
+        let c = Contact {
+            i: 0,
+            j: 1,
+            image: [-1, 0, 0],
+            ..Contact::default()
+        };
+        let g = c.geometry(&h, &s, &r);
+        // x_j − x_i − H e_x = H (0.9 − 1, 0, 0) = (−0.2, 0, 0) m.
+        assert!((g.branch - Vector::new(-0.2, 0.0, 0.0)).norm() < 1e-15);
+        assert!((g.dist_m - 0.2).abs() < 1e-15);
+        assert!((g.overlap_m - 0.05).abs() < 1e-15);
+    }
 
     #[test]
     fn merge_carries_history_of_surviving_pairs_only() {

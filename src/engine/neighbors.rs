@@ -202,7 +202,7 @@ impl Neighbors {
                             }
                             let ds = p.s[j] - si;
                             // ds in (−1, 1) (s wrapped into [0, 1) above): −1, 0 or 1.
-                            let image: PairImage = [0, 1, 2].map(|a| -(ds[a].round()) as i16);
+                            let image: PairImage = [0, 1, 2].map(|a| -nearest_image(ds[a]));
                             let img =
                                 Vector::new(image[0] as f64, image[1] as f64, image[2] as f64);
                             let l = h * (ds + img);
@@ -240,10 +240,61 @@ impl Neighbors {
     }
 }
 
+/// `x.round() as i16` (halves away from zero), without a call of libm's `round` for the
+/// fractional differences of the neighbour build, which lie in (−1, 1): there it is 0 below
+/// one half in magnitude and ±1 from one half on. Same result for every input (NaN gives 0,
+/// as the cast of `round` does; larger magnitudes go to `round`). The baseline x86-64 build
+/// has no rounding instruction, and these calls were 37 % of a build's instructions.
+#[inline(always)]
+fn nearest_image(x: f64) -> i16 {
+    if x >= 0.5 {
+        if x < 1.5 {
+            1
+        } else {
+            x.round() as i16
+        }
+    } else if x <= -0.5 {
+        if x > -1.5 {
+            -1
+        } else {
+            x.round() as i16
+        }
+    } else {
+        0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    /// The build's nearest image is `round` (halves away from zero) for every input: the
+    /// halves and their neighbours one ulp away, the ends of (−1, 1), zeros, NaN, infinities
+    /// and values far out, and a million uniform ones in (−2, 2).
+    #[test]
+    fn nearest_image_is_round_for_every_input() {
+        let round = |x: f64| x.round() as i16;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -1e300,
+        ];
+        for edge in [0.5f64, 1.0, 1.5, 2.5] {
+            for x in [edge, -edge] {
+                xs.extend([x, x.next_up(), x.next_down()]);
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        xs.extend((0..1_000_000).map(|_| rng.gen_range(-2.0..2.0)));
+        for x in xs {
+            assert_eq!(nearest_image(x), round(x), "x = {x:e}");
+        }
+    }
 
     /// Brute force over all pairs and all 27 images, in a tilted cell with size ratio 4.
     #[test]

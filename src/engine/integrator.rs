@@ -9,7 +9,7 @@
 //! Owns: the per-particle update and the per-particle force assembly (damping, drag; the
 //! contact sums come from the store in a fixed order). May not touch: the cell or contact history.
 
-use super::contact::store::ContactStore;
+use super::contact::store::{ContactStore, PositionRadius};
 use super::damping::{self, Damping};
 use super::particles::Particles;
 use crate::math::{is_diagonal, mat_vec, Matrix, Vector};
@@ -51,6 +51,9 @@ pub struct Drift {
     pub max_displacement_m: f64,
     /// Every new s is finite.
     pub finite: bool,
+    /// The pass wrote the force pass's records `[H' s, r]` of the new s into the buffer it
+    /// was given (it does when it measures displacements, which takes `H' s` already).
+    pub positions_written: bool,
 }
 
 /// Where the drift pass takes the force of its first half kick from.
@@ -86,15 +89,18 @@ pub fn kick_drift(
     dt_s: f64,
     h_next: &Matrix,
     x_ref: &[Vector],
+    positions: &mut Vec<PositionRadius>,
 ) -> Drift {
     // A rectangular cell (every stage but simple shear) has exact zeros off the diagonal of H
     // and H⁻¹; its products are then taken as three, not nine (see `mat_vec`).
     let diagonal = is_diagonal(h_inv) && is_diagonal(h_next);
     match (matches!(kick, Kick::Deferred { .. }), diagonal) {
-        (false, false) => drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, x_ref),
-        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, x_ref),
-        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, x_ref),
-        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, x_ref),
+        (false, false) => {
+            drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, x_ref, positions)
+        }
+        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
+        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
+        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
     }
 }
 
@@ -107,6 +113,7 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     dt_s: f64,
     h_next: &Matrix,
     x_ref: &[Vector],
+    positions: &mut Vec<PositionRadius>,
 ) -> Drift {
     let half = 0.5 * dt_s;
     let with_ref = x_ref.len() == p.len();
@@ -120,9 +127,15 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         inv_m,
         inv_i,
         u_nonaffine,
+        r,
         ..
     } = p;
     let n = s.len();
+    // The force pass's records, written where the displacements are measured (with the
+    // product `positions_into` takes for H', so the same bits).
+    positions.resize(n, [0.0; 4]);
+    let r = &r[..n];
+    let next_diagonal = is_diagonal(h_next);
     let (inv_m, inv_i) = (&inv_m[..n], &inv_i[..n]);
     // The forces: stored by the last step, or assembled here from its contact sums.
     let (f, t) = if DEFERRED {
@@ -145,9 +158,10 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         .zip(v.par_chunks_mut(CHUNK))
         .zip(w.par_chunks_mut(CHUNK))
         .zip(u_nonaffine.par_chunks_mut(CHUNK))
+        .zip(positions.par_chunks_mut(CHUNK))
         .enumerate()
         .with_min_len(MIN_CHUNKS_PER_TASK)
-        .map(|(b, (((s, v), w), u))| {
+        .map(|(b, ((((s, v), w), u), x))| {
             let first = b * CHUNK;
             let len = s.len();
             let range = first..first + len;
@@ -168,44 +182,34 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 ),
                 None => (&[][..], &[][..], &[][..], &[][..]),
             };
-            let mut max_d2 = 0.0f64;
-            let mut not_finite = NotFinite::default();
-            for k in 0..len {
-                // (in registers through both kicks and the drift)
-                let (mut vk, mut wk) = (v[k], w[k]);
-                let (fk, tk) = if DEFERRED {
-                    // The last step's second half kick, as `assemble_and_kick` does it. (A
-                    // force or velocity that is not finite makes s so below, in this pass: the
-                    // finite check of s covers them.)
-                    half_kick_from_sums(
-                        (elastic[k], viscous[k], torque[k]),
-                        (&mut vk, &mut wk),
-                        (&m[k], inv_m[k], inv_i[k]),
-                        damping,
-                        kn_n_per_m,
-                        half,
-                    )
+            let chunk = DriftChunk {
+                s,
+                v,
+                w,
+                u,
+                inv_m,
+                inv_i,
+                f,
+                t,
+                sums: (elastic, viscous, torque, m),
+                x_ref: if with_ref {
+                    &x_ref[range.clone()]
                 } else {
-                    (f[k], t[k])
-                };
-                vk += fk * (inv_m[k] * half);
-                wk += tk * (inv_i[k] * half);
-                (v[k], w[k]) = (vk, wk);
-                s[k] += mat_vec::<DIAGONAL>(h_inv, vk * dt_s);
-                u[k] += vk * dt_s;
-                // Squared: the square root of the maximum is the maximum of the roots, exactly.
-                if with_ref {
-                    let d2 = (mat_vec::<DIAGONAL>(h_next, s[k]) - x_ref[first + k]).norm_squared();
-                    // A compare, not `f64::max`, whose NaN rule is a chain of four dependent
-                    // instructions per particle; a NaN here comes from a non-finite s, which
-                    // `not_finite` reports.
-                    if d2 > max_d2 {
-                        max_d2 = d2;
-                    }
-                }
-                not_finite.add(&s[k]);
-            }
-            (max_d2, not_finite.none())
+                    &[][..]
+                },
+                x,
+                r: &r[range.clone()],
+            };
+            let step = DriftStep {
+                h_inv,
+                h_next,
+                dt_s,
+                half,
+                damping,
+                kn_n_per_m,
+                next_diagonal,
+            };
+            drift_chunk::<DEFERRED, DIAGONAL>(chunk, &step)
         })
         .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
     Drift {
@@ -215,7 +219,156 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
             f64::INFINITY
         },
         finite,
+        positions_written: with_ref,
     }
+}
+
+/// One chunk's slices for [`drift_chunk`] (all of the chunk's length; `f`, `t` empty with a
+/// deferred kick, the sums and masses empty without one, `x_ref` empty without a reference).
+struct DriftChunk<'a> {
+    s: &'a mut [Vector],
+    v: &'a mut [Vector],
+    w: &'a mut [Vector],
+    u: &'a mut [Vector],
+    inv_m: &'a [f64],
+    inv_i: &'a [f64],
+    f: &'a [Vector],
+    t: &'a [Vector],
+    /// Elastic, dashpot and torque sums and the masses of the deferred kick.
+    sums: (&'a [Vector], &'a [Vector], &'a [Vector], &'a [f64]),
+    x_ref: &'a [Vector],
+    /// The force pass's records `[H' s, r]`, written with a reference, and the radii.
+    x: &'a mut [PositionRadius],
+    r: &'a [f64],
+}
+
+/// What every chunk of a drift pass shares.
+struct DriftStep<'a> {
+    h_inv: &'a Matrix,
+    h_next: &'a Matrix,
+    dt_s: f64,
+    half: f64,
+    damping: &'a Damping,
+    kn_n_per_m: f64,
+    /// H' has zeros off its diagonal (the product of `positions_into`).
+    next_diagonal: bool,
+}
+
+/// The drift pass over one chunk, compiled for AVX2 where the processor has it (the same
+/// expressions, and so the same bits: AVX2 brings no fused multiply-add, and Rust fuses none;
+/// its three-operand instructions save the register copies of the baseline build).
+/// Returns the chunk's largest squared displacement and whether every new s is finite.
+fn drift_chunk<const DEFERRED: bool, const DIAGONAL: bool>(
+    c: DriftChunk<'_>,
+    step: &DriftStep<'_>,
+) -> (f64, bool) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above), the only requirement of a
+            // `target_feature` function.
+            return unsafe { drift_chunk_avx2::<DEFERRED, DIAGONAL>(c, step) };
+        }
+    }
+    drift_chunk_any::<DEFERRED, DIAGONAL>(c, step)
+}
+
+/// [`drift_chunk`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn drift_chunk_avx2<const DEFERRED: bool, const DIAGONAL: bool>(
+    c: DriftChunk<'_>,
+    step: &DriftStep<'_>,
+) -> (f64, bool) {
+    drift_chunk_any::<DEFERRED, DIAGONAL>(c, step)
+}
+
+/// [`drift_chunk`] for the baseline instruction set.
+#[inline(always)]
+fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
+    c: DriftChunk<'_>,
+    step: &DriftStep<'_>,
+) -> (f64, bool) {
+    let DriftChunk {
+        s,
+        v,
+        w,
+        u,
+        inv_m,
+        inv_i,
+        f,
+        t,
+        sums: (elastic, viscous, torque, m),
+        x_ref,
+        x,
+        r,
+    } = c;
+    let DriftStep {
+        h_inv,
+        h_next,
+        dt_s,
+        half,
+        damping,
+        kn_n_per_m,
+        next_diagonal,
+    } = *step;
+    let len = s.len();
+    let (v, w, u, inv_m, inv_i, x, r) = (
+        &mut v[..len],
+        &mut w[..len],
+        &mut u[..len],
+        &inv_m[..len],
+        &inv_i[..len],
+        &mut x[..len],
+        &r[..len],
+    );
+    let with_ref = x_ref.len() == len;
+    let mut max_d2 = 0.0f64;
+    let mut not_finite = NotFinite::default();
+    for k in 0..len {
+        // (in registers through both kicks and the drift)
+        let (mut vk, mut wk) = (v[k], w[k]);
+        let (fk, tk) = if DEFERRED {
+            // The last step's second half kick, as `assemble_and_kick` does it. (A
+            // force or velocity that is not finite makes s so below, in this pass: the
+            // finite check of s covers them.)
+            half_kick_from_sums(
+                (elastic[k], viscous[k], torque[k]),
+                (&mut vk, &mut wk),
+                (&m[k], inv_m[k], inv_i[k]),
+                damping,
+                kn_n_per_m,
+                half,
+            )
+        } else {
+            (f[k], t[k])
+        };
+        vk += fk * (inv_m[k] * half);
+        wk += tk * (inv_i[k] * half);
+        (v[k], w[k]) = (vk, wk);
+        s[k] += mat_vec::<DIAGONAL>(h_inv, vk * dt_s);
+        u[k] += vk * dt_s;
+        // Squared: the square root of the maximum is the maximum of the roots, exactly.
+        if with_ref {
+            // x = H' s, as `positions_into` forms it for the force pass (the three products
+            // for a rectangular H'; a general cell's product otherwise), into its record.
+            let xk = if DIAGONAL || next_diagonal {
+                mat_vec::<true>(h_next, s[k])
+            } else {
+                mat_vec::<false>(h_next, s[k])
+            };
+            x[k] = [xk.x, xk.y, xk.z, r[k]];
+            let d2 = (xk - x_ref[k]).norm_squared();
+            // A compare, not `f64::max`, whose NaN rule is a chain of four dependent
+            // instructions per particle; a NaN here comes from a non-finite s, which
+            // `not_finite` reports.
+            if d2 > max_d2 {
+                max_d2 = d2;
+            }
+        }
+        not_finite.add(&s[k]);
+    }
+    (max_d2, not_finite.none())
 }
 
 /// The second half kick of one particle from its contact sums `(fe, fv, tq)` (elastic,

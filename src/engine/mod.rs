@@ -283,6 +283,9 @@ impl Engine {
         next.deform(self.deformation.factors, self.deformation.l_xz_per_s, dt);
         // Integrate (first half): the last step's second half kick if it was deferred, then
         // kick with the last forces, drift s by H⁻¹ v' Δt.
+        // The force pass's records `[H' s, r]`, which the drift forms where it measures the
+        // displacements (out of the store for the pass, which reads the store's sums).
+        let mut positions = self.store.take_positions();
         let kick = if self.kick_pending {
             integrator::Kick::Deferred {
                 store: &self.store,
@@ -299,7 +302,9 @@ impl Engine {
             dt,
             &next.h,
             self.neighbors.x_ref(),
+            &mut positions,
         );
+        self.store.put_positions(positions);
         self.kick_pending = false;
         // Deform the cell.
         self.cell = next;
@@ -315,8 +320,9 @@ impl Engine {
         if rebuilt && self.neighbors.builds % ordering::REORDER_EVERY == 1 {
             self.reorder_particles();
         }
-        // Contact forces, in parallel into the store, reductions in fixed order.
-        self.compute_contact_forces();
+        // Contact forces, in parallel into the store, reductions in fixed order (from the
+        // drift's records, unless a rebuild wrapped or reordered the particles since).
+        self.compute_contact_forces_with(drift.positions_written && !rebuilt);
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
@@ -383,6 +389,13 @@ impl Engine {
     }
 
     fn compute_contact_forces(&mut self) {
+        self.compute_contact_forces_with(false);
+    }
+
+    /// The contact forces; `positions_current`: the store's records `[H s, r]` are those of
+    /// the current s and H (the drift of this step wrote them, and nothing moved a particle
+    /// since), so the pass need not form them again.
+    fn compute_contact_forces_with(&mut self, positions_current: bool) {
         let inp = ForceInputs {
             particles: &self.particles,
             h: &self.cell.h,
@@ -404,7 +417,7 @@ impl Engine {
             },
             affine_contact_velocity: self.conventions == Conventions::Jam,
         };
-        self.sums = self.store.compute_forces(&inp);
+        self.sums = self.store.compute_forces_from(&inp, positions_current);
     }
 
     fn choose_deformation(&mut self) {

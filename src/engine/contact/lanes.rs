@@ -313,16 +313,16 @@ fn beyond(i: usize, j: usize, n: usize) -> ! {
 
 /// Selection of the hot pairs of `contacts[start..stop]` into the buffers; returns their
 /// number. Every pair is read by its [`PairKey`]; its contact only if it separates now (a
-/// touching pair now clearly apart loses its force and history, [`separate_now`]). Every
-/// crossing pair that is hot, or separates now, has its share cleared (the scatter writes it
-/// if the pair touches).
+/// touching pair now clearly apart loses its force and history, and its cross-block share,
+/// [`separate_now`]). The shares of the hot pairs are the scatter's: it writes a touching
+/// pair's and clears that of a pair that stops touching; every other share is already zero
+/// ([`BlockState::out`]), so the screen writes none.
 ///
 /// `SPARSE` (most listed pairs apart): a pair apart is skipped by a branch the predictor gets
 /// right almost always, and the loop then touches nothing but its key and the two particles'
 /// records. Otherwise (a dense packing, where touching or apart is a coin toss for the
 /// predictor) the selection has no branch on it: every pair is written to the buffers at
-/// position m and m moves on only for the hot ones, and every crossing pair's share is
-/// cleared; a separation (rare in both) is a branch.
+/// position m and m moves on only for the hot ones; a separation (rare in both) is a branch.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn select<const SPARSE: bool>(
@@ -343,23 +343,8 @@ fn select<const SPARSE: bool>(
         if !hot && pair.touching() {
             separate_now(k, keys, contacts, out, live, end);
         }
-        if SPARSE {
-            if !hot {
-                continue;
-            }
-            if pair.j() >= end {
-                out[k] = ContactOut::default();
-                live[k] = 0;
-            }
-        } else {
-            let (mut sink, mut sink_live) = (ContactOut::default(), 0u8);
-            let (share, share_live) = if pair.j() >= end {
-                (&mut out[k], &mut live[k])
-            } else {
-                (&mut sink, &mut sink_live)
-            };
-            *share = ContactOut::default();
-            *share_live = 0;
+        if SPARSE && !hot {
+            continue;
         }
         b.idx[m] = k as u32;
         (b.pi[m], b.pj[m]) = (pair.i() as u32, pair.j() as u32);
@@ -614,10 +599,15 @@ fn scatter(
         let c = &mut st.contacts[at];
         let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
         if b.touching[k] == 0 {
-            // (its cross-block share, if any, was cleared by the screen)
             if c.touching {
                 c.separate();
                 st.keys[at].set_touching(false);
+                // Its cross-block share, if any, was the last pass's: cleared (the share of
+                // a pair that does not touch is zero, [`BlockState::out`]).
+                if j >= end {
+                    st.out[at] = ContactOut::default();
+                    st.live[at] = 0;
+                }
             }
             continue;
         }
@@ -645,33 +635,22 @@ fn scatter(
         st.elastic[li] -= fe;
         st.viscous[li] -= fv;
         st.torque[li] -= n_cross_ft * r[i];
-        // j's share goes to j when j is in the block, else to the cross-block buffer; both
-        // writes happen, one of them into a sink (a select, not a branch).
-        let inside = j < end;
-        let (mut sink_e, mut sink_v, mut sink_t) =
-            (Vector::zeros(), Vector::zeros(), Vector::zeros());
-        let mut sink_o = ContactOut::default();
-        let lj = if inside { j - first } else { 0 };
-        let (ej, vj, tj) = if inside {
-            (&mut st.elastic[lj], &mut st.viscous[lj], &mut st.torque[lj])
+        // j's share goes to j when j is in the block, else to the cross-block buffer (a
+        // branch: the predictor sees runs of pairs inside the block, and either side is cheaper
+        // than writing both, one into a sink).
+        if j < end {
+            let lj = j - first;
+            st.elastic[lj] += fe;
+            st.viscous[lj] += fv;
+            st.torque[lj] -= n_cross_ft * r[j];
         } else {
-            (&mut sink_e, &mut sink_v, &mut sink_t)
-        };
-        *ej += fe;
-        *vj += fv;
-        *tj -= n_cross_ft * r[j];
-        let mut sink_live = 0u8;
-        let (o, o_live) = if inside {
-            (&mut sink_o, &mut sink_live)
-        } else {
-            (&mut st.out[at], &mut st.live[at])
-        };
-        *o = ContactOut {
-            f_elastic: fe,
-            f_viscous: fv,
-            n_cross_ft,
-        };
-        *o_live = 1;
+            st.out[at] = ContactOut {
+                f_elastic: fe,
+                f_viscous: fv,
+                n_cross_ft,
+            };
+            st.live[at] = 1;
+        }
     }
 }
 

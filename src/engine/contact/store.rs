@@ -516,6 +516,18 @@ impl ContactStore {
     /// them ([`ContactStore::particle_sums`]), and returns the contact reductions combined in
     /// block order (deterministic, the same on any number of threads).
     pub fn compute_forces(&mut self, inp: &ForceInputs<'_>) -> ContactSums {
+        self.compute_forces_from(inp, false)
+    }
+
+    /// [`ContactStore::compute_forces`]; with `positions_current` the records `[H s, r]` in
+    /// the store (put there by [`ContactStore::put_positions`]) are taken to be those of the
+    /// particles and cell of `inp`, and not formed again. The caller vouches for that: the
+    /// engine's step passes it only right after the drift that wrote them.
+    pub fn compute_forces_from(
+        &mut self,
+        inp: &ForceInputs<'_>,
+        positions_current: bool,
+    ) -> ContactSums {
         self.refresh_dashpots(inp);
         let p = inp.particles;
         let n = p.len();
@@ -524,7 +536,9 @@ impl ContactStore {
         {
             self.build_index(n);
         }
-        positions_into(inp.h, &p.s, &p.r, &mut self.positions);
+        if !(positions_current && self.positions.len() == n) {
+            positions_into(inp.h, &p.s, &p.r, &mut self.positions);
+        }
         let shifts = image_shifts(inp.h);
         let view = View {
             sparse: self.sparse,
@@ -608,6 +622,16 @@ impl ContactStore {
         }
         self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
         total
+    }
+
+    /// Takes the buffer of the records `[H s, r]` out of the store (for the drift to fill).
+    pub fn take_positions(&mut self) -> Vec<PositionRadius> {
+        std::mem::take(&mut self.positions)
+    }
+
+    /// Gives the buffer back ([`ContactStore::take_positions`]).
+    pub fn put_positions(&mut self, positions: Vec<PositionRadius>) {
+        self.positions = positions;
     }
 
     /// Number of touching contacts.

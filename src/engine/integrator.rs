@@ -9,7 +9,7 @@
 //! Owns: the per-particle update and the per-particle force assembly (damping, drag; the
 //! contact sums come from the store in a fixed order). May not touch: the cell or contact history.
 
-use super::contact::store::{ContactStore, PositionRadius};
+use super::contact::store::{ContactStore, ParticleSum, PositionRadius};
 use super::damping::{self, Damping};
 use super::particles::Particles;
 use crate::math::{is_diagonal, mat_vec, Matrix, Vector};
@@ -173,14 +173,9 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 (&f[range.clone()], &t[range.clone()])
             };
             // The contact sums and masses of the deferred kick (empty without one).
-            let (elastic, viscous, torque, m) = match sums {
-                Some(sums) => (
-                    &sums.elastic[range.clone()],
-                    &sums.viscous[range.clone()],
-                    &sums.torque[range.clone()],
-                    &m[range.clone()],
-                ),
-                None => (&[][..], &[][..], &[][..], &[][..]),
+            let (sums, m) = match sums {
+                Some(sums) => (&sums[range.clone()], &m[range.clone()]),
+                None => (&[][..], &[][..]),
             };
             let chunk = DriftChunk {
                 s,
@@ -191,7 +186,7 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 inv_i,
                 f,
                 t,
-                sums: (elastic, viscous, torque, m),
+                sums: (sums, m),
                 x_ref: if with_ref {
                     &x_ref[range.clone()]
                 } else {
@@ -234,8 +229,8 @@ struct DriftChunk<'a> {
     inv_i: &'a [f64],
     f: &'a [Vector],
     t: &'a [Vector],
-    /// Elastic, dashpot and torque sums and the masses of the deferred kick.
-    sums: (&'a [Vector], &'a [Vector], &'a [Vector], &'a [f64]),
+    /// The contact sums and the masses of the deferred kick.
+    sums: (&'a [ParticleSum], &'a [f64]),
     x_ref: &'a [Vector],
     /// The force pass's records `[H' s, r]`, written with a reference, and the radii.
     x: &'a mut [PositionRadius],
@@ -298,7 +293,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         inv_i,
         f,
         t,
-        sums: (elastic, viscous, torque, m),
+        sums: (sums, m),
         x_ref,
         x,
         r,
@@ -333,7 +328,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
             // force or velocity that is not finite makes s so below, in this pass: the
             // finite check of s covers them.)
             half_kick_from_sums(
-                (elastic[k], viscous[k], torque[k]),
+                &sums[k],
                 (&mut vk, &mut wk),
                 (&m[k], inv_m[k], inv_i[k]),
                 damping,
@@ -371,8 +366,8 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     (max_d2, not_finite.none())
 }
 
-/// The second half kick of one particle from its contact sums `(fe, fv, tq)` (elastic,
-/// dashpot, torque): the total force and torque with Cundall's local damping against the
+/// The second half kick of one particle from its contact sums (elastic and
+/// dashpot resultants, torque): the total force and torque with Cundall's local damping against the
 /// half-step velocity and spin `(v, w)` and the background drag, then `v' += F Δt/2m`,
 /// `ω += T Δt/2I` (`half` = Δt/2). Returns `(F, T)`. `mass` is `(m, 1/m, 1/I)`; m is read only
 /// for the drag (by reference, so that a pass does not stream the masses when there is none).
@@ -380,14 +375,14 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
 /// kick) call it, so that they give the same bits.
 #[inline(always)]
 fn half_kick_from_sums(
-    sums: (Vector, Vector, Vector),
+    sums: &ParticleSum,
     (v, w): (&mut Vector, &mut Vector),
     mass: (&f64, f64, f64),
     damping: &Damping,
     kn_n_per_m: f64,
     half: f64,
 ) -> (Vector, Vector) {
-    let (fe, fv, tq) = sums;
+    let (fe, fv, tq) = (sums.elastic, sums.viscous, sums.torque);
     let (m, inv_m, inv_i) = mass;
     let mut ft = damping::local(fe + fv, *v, damping.local_alpha);
     let mut tt = damping::local(tq, *w, damping.local_alpha);
@@ -425,7 +420,7 @@ pub fn assemble_and_kick(
     } = p;
     let n = v.len();
     let sums = &store.particle_sums;
-    let (elastic, viscous, torque) = (&sums.elastic[..n], &sums.viscous[..n], &sums.torque[..n]);
+    let sums = &sums[..n];
     let (m, inv_m, inv_i) = (&m[..n], &inv_m[..n], &inv_i[..n]);
     v.par_chunks_mut(CHUNK)
         .zip(w.par_chunks_mut(CHUNK))
@@ -439,18 +434,14 @@ pub fn assemble_and_kick(
             let len = v.len();
             let (w, f, t, fc) = (&mut w[..len], &mut f[..len], &mut t[..len], &mut fc[..len]);
             let range = first..first + len;
-            let (elastic, viscous, torque) = (
-                &elastic[range.clone()],
-                &viscous[range.clone()],
-                &torque[range.clone()],
-            );
+            let sums = &sums[range.clone()];
             let (m, inv_m, inv_i) = (&m[range.clone()], &inv_m[range.clone()], &inv_i[range]);
             let mut not_finite = NotFinite::default();
             for k in 0..len {
-                fc[k] = elastic[k];
+                fc[k] = sums[k].elastic;
                 let (mut vk, mut wk) = (v[k], w[k]);
                 let (ft, tt) = half_kick_from_sums(
-                    (elastic[k], viscous[k], torque[k]),
+                    &sums[k],
                     (&mut vk, &mut wk),
                     (&m[k], inv_m[k], inv_i[k]),
                     damping,

@@ -26,7 +26,8 @@
 
 use super::linear_spring::{Conventions, SLIDING_TOLERANCE};
 use super::store::{
-    branch_from_positions, Contact, ContactOut, ContactSums, ForceInputs, PairKey, PositionRadius,
+    branch_from_positions, Contact, ContactOut, ContactSums, ForceInputs, PairKey, ParticleSum,
+    PositionRadius,
 };
 use crate::math::Vector;
 
@@ -79,12 +80,8 @@ pub(super) struct BlockState<'a> {
     /// else 0: a byte per pair, so that the gather of a sparse pass reads the shares of the
     /// touching pairs alone. Kept with `out`.
     pub live: &'a mut [u8],
-    /// Elastic resultants of the block's particles (N).
-    pub elastic: &'a mut [Vector],
-    /// Dashpot resultants (N).
-    pub viscous: &'a mut [Vector],
-    /// Torques (N m).
-    pub torque: &'a mut [Vector],
+    /// The sums of the block's particles (elastic and dashpot resultants, torques).
+    pub sums: &'a mut [ParticleSum],
 }
 
 /// Structure-of-arrays buffers of one chunk's hot contacts: inputs, then the law's outputs.
@@ -217,7 +214,7 @@ fn block_pass_any(
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) -> ContactSums {
-    let end = first + st.elastic.len();
+    let end = first + st.sums.len();
     let mut sums = ContactSums::default();
     let mut b = Buffers::new();
     let n_contacts = st.contacts.len();
@@ -593,7 +590,7 @@ fn scatter(
     r: &[f64],
     sums: &mut ContactSums,
 ) {
-    let end = first + st.elastic.len();
+    let end = first + st.sums.len();
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
         let c = &mut st.contacts[at];
@@ -632,17 +629,19 @@ fn scatter(
             sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
         }
         let li = i - first;
-        st.elastic[li] -= fe;
-        st.viscous[li] -= fv;
-        st.torque[li] -= n_cross_ft * r[i];
+        let si = &mut st.sums[li];
+        si.elastic -= fe;
+        si.viscous -= fv;
+        si.torque -= n_cross_ft * r[i];
         // j's share goes to j when j is in the block, else to the cross-block buffer (a
         // branch: the predictor sees runs of pairs inside the block, and either side is cheaper
         // than writing both, one into a sink).
         if j < end {
             let lj = j - first;
-            st.elastic[lj] += fe;
-            st.viscous[lj] += fv;
-            st.torque[lj] -= n_cross_ft * r[j];
+            let sj = &mut st.sums[lj];
+            sj.elastic += fe;
+            sj.viscous += fv;
+            sj.torque -= n_cross_ft * r[j];
         } else {
             st.out[at] = ContactOut {
                 f_elastic: fe,
@@ -780,11 +779,7 @@ mod tests {
             .map(|o| u8::from(*o != ContactOut::default()))
             .collect();
         let (mut c, mut out) = (contacts.to_vec(), out);
-        let (mut e, mut v, mut t) = (
-            vec![Vector::zeros(); BLOCK_END],
-            vec![Vector::zeros(); BLOCK_END],
-            vec![Vector::zeros(); BLOCK_END],
-        );
+        let mut ps = vec![ParticleSum::default(); BLOCK_END];
         let mut x = Vec::new();
         positions_into(h, &p.s, &p.r, &mut x);
         let shift = image_shifts(h);
@@ -804,11 +799,14 @@ mod tests {
                 dashpots,
                 out: &mut out,
                 live: &mut live,
-                elastic: &mut e,
-                viscous: &mut v,
-                torque: &mut t,
+                sums: &mut ps,
             },
             &view,
+        );
+        let (e, v, t) = (
+            ps.iter().map(|s| s.elastic).collect(),
+            ps.iter().map(|s| s.viscous).collect(),
+            ps.iter().map(|s| s.torque).collect(),
         );
         // The keys' touching flags still mirror the contacts'.
         assert!(keys == c.iter().map(PairKey::of).collect::<Vec<_>>());
@@ -860,13 +858,13 @@ mod tests {
                 sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
                 sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / ri.min(rj));
                 let nxft = n.cross(&f.ft);
-                st.elastic[i] -= fe;
-                st.viscous[i] -= f.f_viscous;
-                st.torque[i] -= nxft * ri;
+                st.sums[i].elastic -= fe;
+                st.sums[i].viscous -= f.f_viscous;
+                st.sums[i].torque -= nxft * ri;
                 if j < BLOCK_END {
-                    st.elastic[j] += fe;
-                    st.viscous[j] += f.f_viscous;
-                    st.torque[j] -= nxft * rj;
+                    st.sums[j].elastic += fe;
+                    st.sums[j].viscous += f.f_viscous;
+                    st.sums[j].torque -= nxft * rj;
                 } else {
                     st.out[k] = ContactOut {
                         f_elastic: fe,

@@ -330,26 +330,17 @@ pub struct ForceInputs<'a> {
     pub affine_contact_velocity: bool,
 }
 
-/// Each particle's share of the contact forces of the last force pass, summed in ascending
-/// contact order.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ParticleSums {
+/// One particle's share of the contact forces of the last force pass, summed in ascending
+/// contact order: one 72-byte record, so that the scatter of a contact adds into one place
+/// per particle (one bounds check, one base address, one or two cache lines).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ParticleSum {
     /// Resultant of the elastic contact forces `Σ ±(f_n n̂ + f_t)` (N).
-    pub elastic: Vec<Vector>,
+    pub elastic: Vector,
     /// Resultant of the normal dashpot forces (N).
-    pub viscous: Vec<Vector>,
+    pub viscous: Vector,
     /// Torque of the tangential forces `Σ −r (n̂ × f_t)` (N m).
-    pub torque: Vec<Vector>,
-}
-
-impl ParticleSums {
-    /// Sizes the sums for `n` particles. Their values are set to zero block by block, by the
-    /// force pass, just before the block's scatter (the block's share is then in cache).
-    fn resize(&mut self, n: usize) {
-        for a in [&mut self.elastic, &mut self.viscous, &mut self.torque] {
-            a.resize(n, Vector::zeros());
-        }
-    }
+    pub torque: Vector,
 }
 
 /// The forces one touching contact exerts on j (the opposite on i).
@@ -389,8 +380,10 @@ pub struct ContactStore {
     pub cross_targets: Vec<u32>,
     /// Offsets of each block's entries in [`ContactStore::cross_targets`].
     pub block_targets: Vec<usize>,
-    /// Per-particle sums of the last force pass.
-    pub particle_sums: ParticleSums,
+    /// Per-particle sums of the last force pass. Sized by the pass; their values are set to
+    /// zero block by block, just before the block's scatter (the block's share is then in
+    /// cache).
+    pub particle_sums: Vec<ParticleSum>,
     out: Vec<ContactOut>,
     /// Beside `out`: 1 where the pair crosses and touched at the last pass (`BlockState::live`).
     live: Vec<u8>,
@@ -549,7 +542,7 @@ impl ContactStore {
             r: &p.r[..n],
         };
         let n_blocks = self.block_start.len() - 1;
-        self.particle_sums.resize(n);
+        self.particle_sums.resize(n, ParticleSum::default());
         self.out.resize(self.contacts.len(), ContactOut::default());
         self.live.resize(self.contacts.len(), 0);
         self.partials.clear();
@@ -566,9 +559,7 @@ impl ContactStore {
                 dashpots: &self.dashpots[..],
                 out: &mut self.out[..],
                 live: &mut self.live[..],
-                elastic: &mut ps.elastic[..n],
-                viscous: &mut ps.viscous[..n],
-                torque: &mut ps.torque[..n],
+                sums: &mut ps[..n],
                 partials: &mut self.partials[..],
             },
             inp,
@@ -583,13 +574,10 @@ impl ContactStore {
         // +0 changes no sum (none is −0: they start at +0), so it is passed by on its byte in
         // `live` (a branch the predictor gets right) instead of read from the share buffer.
         let sparse = self.sparse;
-        ps.elastic
-            .par_chunks_mut(BLOCK)
-            .zip(ps.viscous.par_chunks_mut(BLOCK))
-            .zip(ps.torque.par_chunks_mut(BLOCK))
+        ps.par_chunks_mut(BLOCK)
             .enumerate()
             .with_min_len(4)
-            .for_each(|(b, ((fe, fv), tq))| {
+            .for_each(|(b, ps)| {
                 let first = b * BLOCK;
                 for &k in &targets[block_targets[b]..block_targets[b + 1]] {
                     let k = k as usize;
@@ -610,10 +598,10 @@ impl ContactStore {
                         // Nothing crossed into k: `+0 + x` would leave its sums as they are.
                         continue;
                     }
-                    let l = k - first;
-                    fe[l] = ce + fe[l];
-                    fv[l] = cv + fv[l];
-                    tq[l] = ct + tq[l];
+                    let sum = &mut ps[k - first];
+                    sum.elastic = ce + sum.elastic;
+                    sum.viscous = cv + sum.viscous;
+                    sum.torque = ct + sum.torque;
                 }
             });
         let mut total = ContactSums::default();
@@ -648,9 +636,7 @@ struct Blocks<'a> {
     dashpots: &'a [f64],
     out: &'a mut [ContactOut],
     live: &'a mut [u8],
-    elastic: &'a mut [Vector],
-    viscous: &'a mut [Vector],
-    torque: &'a mut [Vector],
+    sums: &'a mut [ParticleSum],
     partials: &'a mut [ContactSums],
 }
 
@@ -658,15 +644,13 @@ impl<'a> Blocks<'a> {
     /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`.
     fn split(self, block_start: &[usize], b0: usize, mid: usize) -> (Blocks<'a>, Blocks<'a>) {
         let nc = block_start[mid] - block_start[b0];
-        let np = ((mid - b0) * BLOCK).min(self.elastic.len());
+        let np = ((mid - b0) * BLOCK).min(self.sums.len());
         let (k0, k1) = self.keys.split_at_mut(nc);
         let (c0, c1) = self.contacts.split_at_mut(nc);
         let (d0, d1) = self.dashpots.split_at(nc);
         let (o0, o1) = self.out.split_at_mut(nc);
         let (l0, l1) = self.live.split_at_mut(nc);
-        let (e0, e1) = self.elastic.split_at_mut(np);
-        let (v0, v1) = self.viscous.split_at_mut(np);
-        let (t0, t1) = self.torque.split_at_mut(np);
+        let (p0, p1) = self.sums.split_at_mut(np);
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
         let first = Blocks {
             keys: k0,
@@ -674,9 +658,7 @@ impl<'a> Blocks<'a> {
             dashpots: d0,
             out: o0,
             live: l0,
-            elastic: e0,
-            viscous: v0,
-            torque: t0,
+            sums: p0,
             partials: s0,
         };
         let second = Blocks {
@@ -685,9 +667,7 @@ impl<'a> Blocks<'a> {
             dashpots: d1,
             out: o1,
             live: l1,
-            elastic: e1,
-            viscous: v1,
-            torque: t1,
+            sums: p1,
             partials: s1,
         };
         (first, second)
@@ -724,9 +704,7 @@ fn blocks(
         );
         return;
     }
-    for a in [&mut *st.elastic, &mut *st.viscous, &mut *st.torque] {
-        a.fill(Vector::zeros());
-    }
+    st.sums.fill(ParticleSum::default());
     let sums = lanes::block_pass(
         BlockState {
             keys: st.keys,
@@ -734,9 +712,7 @@ fn blocks(
             dashpots: st.dashpots,
             out: st.out,
             live: st.live,
-            elastic: st.elastic,
-            viscous: st.viscous,
-            torque: st.torque,
+            sums: st.sums,
         },
         b0 * BLOCK,
         inp,

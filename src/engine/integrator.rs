@@ -9,7 +9,7 @@
 //! Owns: the per-particle update and the per-particle force assembly (damping, drag; the
 //! contact sums come from the store in a fixed order). May not touch: the cell or contact history.
 
-use super::contact::store::{ContactStore, ParticleSum, PositionRadius};
+use super::contact::store::{position, ContactStore, ParticleSum, PositionRadius};
 use super::damping::{self, Damping};
 use super::particles::Particles;
 use crate::math::{is_diagonal, mat_vec, Matrix, Vector};
@@ -131,11 +131,10 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         ..
     } = p;
     let n = s.len();
-    // The force pass's records, written where the displacements are measured (with the
-    // product `positions_into` takes for H', so the same bits).
+    // The force pass's records, written where the displacements are measured (by
+    // `position`, as the force pass would form them).
     positions.resize(n, [0.0; 4]);
     let r = &r[..n];
-    let next_diagonal = is_diagonal(h_next);
     let (inv_m, inv_i) = (&inv_m[..n], &inv_i[..n]);
     // The forces: stored by the last step, or assembled here from its contact sums.
     let (f, t) = if DEFERRED {
@@ -153,6 +152,15 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         Kick::Stored => (None, &no_damping, 0.0, &[][..]),
     };
     let x_ref = if with_ref { &x_ref[..n] } else { &[][..] };
+    let step = DriftStep {
+        h_inv,
+        h_next,
+        dt_s,
+        half,
+        damping,
+        kn_n_per_m,
+        next_diagonal: is_diagonal(h_next),
+    };
     let (max_displacement2, finite) = s
         .par_chunks_mut(CHUNK)
         .zip(v.par_chunks_mut(CHUNK))
@@ -195,15 +203,6 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 x,
                 r: &r[range.clone()],
             };
-            let step = DriftStep {
-                h_inv,
-                h_next,
-                dt_s,
-                half,
-                damping,
-                kn_n_per_m,
-                next_diagonal,
-            };
             drift_chunk::<DEFERRED, DIAGONAL>(chunk, &step)
         })
         .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
@@ -245,7 +244,7 @@ struct DriftStep<'a> {
     half: f64,
     damping: &'a Damping,
     kn_n_per_m: f64,
-    /// H' has zeros off its diagonal (the product of `positions_into`).
+    /// H' has zeros off its diagonal (for [`position`]).
     next_diagonal: bool,
 }
 
@@ -345,13 +344,8 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         u[k] += vk * dt_s;
         // Squared: the square root of the maximum is the maximum of the roots, exactly.
         if with_ref {
-            // x = H' s, as `positions_into` forms it for the force pass (the three products
-            // for a rectangular H'; a general cell's product otherwise), into its record.
-            let xk = if DIAGONAL || next_diagonal {
-                mat_vec::<true>(h_next, s[k])
-            } else {
-                mat_vec::<false>(h_next, s[k])
-            };
+            // x = H' s, as the force pass forms it, into its record.
+            let xk = position(h_next, DIAGONAL || next_diagonal, s[k]);
             x[k] = [xk.x, xk.y, xk.z, r[k]];
             let d2 = (xk - x_ref[k]).norm_squared();
             // A compare, not `f64::max`, whose NaN rule is a chain of four dependent

@@ -417,7 +417,7 @@ impl Engine {
             },
             affine_contact_velocity: self.conventions == Conventions::Jam,
         };
-        self.sums = self.store.compute_forces_from(&inp, positions_current);
+        self.sums = self.store.compute_forces(&inp, positions_current);
     }
 
     fn choose_deformation(&mut self) {

@@ -352,9 +352,28 @@ fn select<const SPARSE: bool>(
     m
 }
 
-/// Pair k, which touched, is now clearly apart: no force, no history, and no share for a later
-/// block. Out of the screen's loop (it is rare), so that the loop keeps no pointers into the
-/// contacts and shares for it.
+/// Pair k (second particle j), which touched, is now apart: no force, no history, and no
+/// share for a later block. The scatter calls it inline, for a pair the law found apart.
+#[inline(always)]
+fn separate(
+    k: usize,
+    j: usize,
+    keys: &mut [PairKey],
+    contacts: &mut [Contact],
+    out: &mut [ContactOut],
+    live: &mut [u8],
+    end: usize,
+) {
+    contacts[k].separate();
+    keys[k].set_touching(false);
+    if j >= end {
+        out[k] = ContactOut::default();
+        live[k] = 0;
+    }
+}
+
+/// [`separate`] for a pair the screen finds clearly apart: out of the screen's loop (it is
+/// rare), so that the loop keeps no pointers into the contacts and shares for it.
 #[cold]
 #[inline(never)]
 fn separate_now(
@@ -365,12 +384,7 @@ fn separate_now(
     live: &mut [u8],
     end: usize,
 ) {
-    contacts[k].separate();
-    keys[k].set_touching(false);
-    if keys[k].j() >= end {
-        out[k] = ContactOut::default();
-        live[k] = 0;
-    }
+    separate(k, keys[k].j(), keys, contacts, out, live, end);
 }
 
 /// Lanes of one vector operation: four f64 (one AVX2 register).
@@ -593,18 +607,12 @@ fn scatter(
     let end = first + st.sums.len();
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
-        let c = &mut st.contacts[at];
         let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
+        let c = &mut st.contacts[at];
         if b.touching[k] == 0 {
             if c.touching {
-                c.separate();
-                st.keys[at].set_touching(false);
-                // Its cross-block share, if any, was the last pass's: cleared (the share of
-                // a pair that does not touch is zero, [`BlockState::out`]).
-                if j >= end {
-                    st.out[at] = ContactOut::default();
-                    st.live[at] = 0;
-                }
+                // Its cross-block share, if any, was the last pass's: cleared with the rest.
+                separate(at, j, st.keys, st.contacts, st.out, st.live, end);
             }
             continue;
         }

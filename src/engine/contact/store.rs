@@ -173,15 +173,28 @@ pub fn image_shifts(h: &Matrix) -> [Vector; 32] {
 /// them: one 32-byte record.
 pub type PositionRadius = [f64; 4];
 
-/// Fills `out` with `[H s_k, r_k]` for every particle (`H s` as three products when H is
-/// diagonal, see [`mat_vec`]); blocks in parallel, the same numbers on any number of threads.
+/// A particle's Cartesian position `x = H s` as the force pass forms it: three products when
+/// H is diagonal (`diagonal`, which the caller takes from [`is_diagonal`] once), the matrix
+/// product otherwise (see [`mat_vec`]). Every place that forms an `x` the pass reads
+/// ([`positions_into`], the drift, [`Contact::geometry`]) calls it, so they agree bit for bit.
+#[inline(always)]
+pub fn position(h: &Matrix, diagonal: bool, s: Vector) -> Vector {
+    if diagonal {
+        mat_vec::<true>(h, s)
+    } else {
+        mat_vec::<false>(h, s)
+    }
+}
+
+/// Fills `out` with `[H s_k, r_k]` for every particle ([`position`]); blocks in parallel, the
+/// same numbers on any number of threads.
 pub fn positions_into(h: &Matrix, s: &[Vector], r: &[f64], out: &mut Vec<PositionRadius>) {
     fn fill<const DIAGONAL: bool>(h: &Matrix, s: &[Vector], r: &[f64], out: &mut [PositionRadius]) {
         out.par_chunks_mut(BLOCK)
             .zip(s.par_chunks(BLOCK).zip(r.par_chunks(BLOCK)))
             .for_each(|(out, (s, r))| {
                 for ((o, s), r) in out.iter_mut().zip(s).zip(r) {
-                    let x = mat_vec::<DIAGONAL>(h, *s);
+                    let x = position(h, DIAGONAL, *s);
                     *o = [x.x, x.y, x.z, *r];
                 }
             });
@@ -242,18 +255,14 @@ impl Contact {
     }
 
     /// Branch vector, distance and overlap from fractional positions `s` and radii `r`: the
-    /// expressions of the force pass (positions `x = H s` by [`positions_into`]'s product,
-    /// then [`branch_from_positions`]), so a record recomputes its numbers bit for bit.
+    /// expressions of the force pass (positions `x = H s` by [`position`], then
+    /// [`branch_from_positions`]), so a record recomputes its numbers bit for bit.
     #[inline]
     pub fn geometry(&self, h: &Matrix, s: &[Vector], r: &[f64]) -> Geometry {
         let (i, j) = (self.i as usize, self.j as usize);
         let diagonal = is_diagonal(h);
         let at = |k: usize| -> PositionRadius {
-            let x = if diagonal {
-                mat_vec::<true>(h, s[k])
-            } else {
-                mat_vec::<false>(h, s[k])
-            };
+            let x = position(h, diagonal, s[k]);
             [x.x, x.y, x.z, r[k]]
         };
         let shift = image_shifts(h)[image_code(&self.image)];
@@ -508,15 +517,12 @@ impl ContactStore {
     /// Computes every contact's force from the current state and each particle's sums of
     /// them ([`ContactStore::particle_sums`]), and returns the contact reductions combined in
     /// block order (deterministic, the same on any number of threads).
-    pub fn compute_forces(&mut self, inp: &ForceInputs<'_>) -> ContactSums {
-        self.compute_forces_from(inp, false)
-    }
-
-    /// [`ContactStore::compute_forces`]; with `positions_current` the records `[H s, r]` in
-    /// the store (put there by [`ContactStore::put_positions`]) are taken to be those of the
-    /// particles and cell of `inp`, and not formed again. The caller vouches for that: the
-    /// engine's step passes it only right after the drift that wrote them.
-    pub fn compute_forces_from(
+    ///
+    /// With `positions_current` the records `[H s, r]` in the store (put there by
+    /// [`ContactStore::put_positions`]) are taken to be those of the particles and cell of
+    /// `inp`, and not formed again. The caller vouches for that: the engine's step passes it
+    /// only right after the drift that wrote them.
+    pub fn compute_forces(
         &mut self,
         inp: &ForceInputs<'_>,
         positions_current: bool,

@@ -5,6 +5,8 @@
 //!   packing of 10,000 Toyoura spheres just above jamming;
 //! - `neighbour_rebuild/10k`: one Verlet-list build (wrap, binning, pair search, history merge);
 //! - `step/10k`: one whole engine step (drift, neighbour check, forces, assembly, kick);
+//! - `record/10k`: the read-only snapshot `Engine::record` of that packing (what every record
+//!   of a run costs before its criteria);
 //! - `criteria_row/20k`: `compute_row` of a 20,000-sphere record with the increment from the
 //!   previous record (second-order work) and two percolation thresholds.
 
@@ -35,6 +37,8 @@ fn engine_benches(c: &mut Criterion) {
         b.iter(|| e.bench_neighbor_rebuild().expect("rebuild"))
     });
     c.bench_function("step/10k", |b| b.iter(|| e.step().expect("stable")));
+    e.settle().expect("stable");
+    c.bench_function("record/10k", |b| b.iter(|| e.record()));
 }
 
 fn criteria_benches(c: &mut Criterion) {

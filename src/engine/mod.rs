@@ -36,7 +36,7 @@ use crate::math::{Image, Matrix, Vector};
 use cell::Cell;
 pub use contact::linear_spring::Conventions;
 use contact::linear_spring::LinearSpring;
-use contact::store::{ContactStore, ContactSums, ForceInputs};
+use contact::store::{Contact, ContactStore, ContactSums, ForceInputs};
 pub use control::{AxisControl, CellControl};
 pub use damping::Damping;
 pub use error::EngineError;
@@ -642,11 +642,12 @@ impl Engine {
         let wraps: Vec<Image> = (0..n)
             .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a]))
             .collect();
-        let mut contacts: Vec<ContactRecord> = self
-            .store
-            .contacts
+        // Built once each, in the record's order (`record_order`).
+        let store = &self.store.contacts;
+        let mut contacts: Vec<ContactRecord> = Vec::new();
+        record_order(store, ids)
             .par_iter()
-            .filter(|c| c.touching())
+            .map(|&at| &store[at as usize])
             .map(|c| {
                 let (fi, fj) = (floors[c.i as usize], floors[c.j as usize]);
                 // The force pass's own expressions, so the numbers are the step's to the bit.
@@ -670,9 +671,7 @@ impl Engine {
                     sliding: c.sliding,
                 }
             })
-            .collect();
-        // Keys are unique, so the parallel sort gives the same order on any thread count.
-        contacts.par_sort_unstable_by_key(|c| (c.i, c.j));
+            .collect_into_vec(&mut contacts);
         let mut stress_kinetic = Matrix::zeros();
         for k in 0..n {
             stress_kinetic += p.v[k] * p.v[k].transpose() * p.m[k];
@@ -731,4 +730,37 @@ impl Engine {
             velocities: Some(r.velocities),
         }
     }
+}
+
+/// The touching contacts of the store, as indices, in the record's order: by `(i, j)` in the
+/// packing's numbering (`ids`), by a counting sort on the smaller end and then each particle's
+/// few contacts by the larger. The pairs are unique (one image per pair, the store's
+/// invariant), so the order is the one of any sort, on any number of threads. (A comparison
+/// sort of the 120-byte records, and the image shifts formed for every contact, had made a
+/// record of a dense 10,000-sphere packing cost as much as four steps.)
+fn record_order(contacts: &[Contact], ids: &[u32]) -> Vec<u32> {
+    let n = ids.len();
+    let ends = |c: &Contact| {
+        let (a, b) = (ids[c.i as usize], ids[c.j as usize]);
+        (a.min(b) as usize, a.max(b))
+    };
+    let mut start = vec![0u32; n + 1];
+    for c in contacts.iter().filter(|c| c.touching) {
+        start[ends(c).0 + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut next = start.clone();
+    let mut order = vec![0u32; start[n] as usize];
+    for (at, c) in contacts.iter().enumerate().filter(|(_, c)| c.touching) {
+        let slot = &mut next[ends(c).0];
+        order[*slot as usize] = at as u32;
+        *slot += 1;
+    }
+    for k in 0..n {
+        order[start[k] as usize..start[k + 1] as usize]
+            .sort_unstable_by_key(|&at| ends(&contacts[at as usize]).1);
+    }
+    order
 }

@@ -163,10 +163,14 @@ fn image_code(image: &PairImage) -> usize {
 /// The Cartesian shift `H img` of every image code (m): what the branch vector adds to
 /// `x_j − x_i` for a pair across the cell's faces.
 pub fn image_shifts(h: &Matrix) -> [Vector; 32] {
-    std::array::from_fn(|code| {
-        let [x, y, z] = IMAGE_OF_CODE[code];
-        h * Vector::new(x, y, z)
-    })
+    std::array::from_fn(|code| image_shift(h, code))
+}
+
+/// The Cartesian shift `H img` of one image code (m), the entry `code` of [`image_shifts`].
+#[inline]
+fn image_shift(h: &Matrix, code: usize) -> Vector {
+    let [x, y, z] = IMAGE_OF_CODE[code];
+    h * Vector::new(x, y, z)
 }
 
 /// A particle's Cartesian position `x = H s` (m) and its radius (m), as the force pass reads
@@ -265,7 +269,7 @@ impl Contact {
             let x = position(h, diagonal, s[k]);
             [x.x, x.y, x.z, r[k]]
         };
-        let shift = image_shifts(h)[image_code(&self.image)];
+        let shift = image_shift(h, image_code(&self.image));
         let branch = branch_from_positions(&at(i), &at(j), &shift);
         let dist_m = branch.norm_squared().sqrt();
         Geometry {

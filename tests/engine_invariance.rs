@@ -338,13 +338,29 @@ fn particle_resultants_sum_their_contacts_across_blocks() {
 /// at any points (records, setters), it must give `Engine::step`'s numbers bit for bit: through
 /// a sparse gas, a compression into contact (the dense screen), local damping and drag, a
 /// change of damping between steps, a rectangular cell (diagonal H) and simple shear (a general
-/// H). 2,500 spheres: three particle blocks, so pairs cross between blocks.
+/// H). 2,500 spheres: three particle blocks, so pairs cross between blocks. Run with drag,
+/// without it (the drift's four-lane pass for a rectangular cell) and without local damping.
 #[test]
 fn deferred_half_kick_gives_the_steps_numbers_bit_for_bit() {
-    let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 11).unwrap();
     let mut with_drag = params(0.1);
     with_drag.damping.background_drag = 0.02;
-    let mut a = Engine::new(&gas, frictional(), with_drag).unwrap();
+    let n_contacts = deferred_half_kick_matches_step(with_drag);
+    // (touching, listed) pairs after each stage of the run with drag: the compression went
+    // from a gas into contact, more than 20 % of the listed pairs touching (the dense screen
+    // and gather); the shear stages relax it below (the sparse ones).
+    let fraction = |(touching, listed): (usize, usize)| touching as f64 / listed as f64;
+    assert!(fraction(n_contacts[0]) > 0.2, "{n_contacts:?}");
+    assert!(fraction(n_contacts[2]) < 0.2, "{n_contacts:?}");
+    for p in [params(0.1), params(0.0)] {
+        deferred_half_kick_matches_step(p);
+    }
+}
+
+/// The stages of [`deferred_half_kick_gives_the_steps_numbers_bit_for_bit`] under `params`;
+/// returns the (touching, listed) pairs after each.
+fn deferred_half_kick_matches_step(params: EngineParams) -> Vec<(usize, usize)> {
+    let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 11).unwrap();
+    let mut a = Engine::new(&gas, frictional(), params).unwrap();
     let mut b = a.clone();
     let rate = 1e-4 / a.dt_s();
     let stages = [
@@ -377,12 +393,7 @@ fn deferred_half_kick_gives_the_steps_numbers_bit_for_bit() {
         assert!(a.checkpoint() == b.checkpoint(), "after stage {k}");
         n_contacts.push((a.n_contacts(), a.n_candidate_pairs()));
     }
-    // (touching, listed) pairs after each stage: the compression went from a gas into
-    // contact, more than 20 % of the listed pairs touching (the dense screen and gather);
-    // the shear stages relax it below (the sparse ones).
-    let fraction = |(touching, listed): (usize, usize)| touching as f64 / listed as f64;
-    assert!(fraction(n_contacts[0]) > 0.2, "{n_contacts:?}");
-    assert!(fraction(n_contacts[2]) < 0.2, "{n_contacts:?}");
+    n_contacts
 }
 
 #[test]

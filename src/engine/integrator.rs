@@ -317,6 +317,19 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         &r[..len],
     );
     let with_ref = x_ref.len() == len;
+    if DEFERRED && DIAGONAL && next_diagonal && with_ref && damping.background_drag == 0.0 {
+        // The common case (every stage but simple shear, no drag), with each vector in one
+        // four-lane register.
+        return drift_lanes(
+            (s, v, w, u),
+            (inv_m, inv_i, sums, x_ref, r),
+            x,
+            (h_inv, h_next),
+            dt_s,
+            half,
+            damping.local_alpha,
+        );
+    }
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
     for k in 0..len {
@@ -360,13 +373,171 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     (max_d2, not_finite.none())
 }
 
+/// A 3-vector in four lanes (the fourth 0), so that each of its operations is one vector
+/// instruction; every lane's arithmetic is the scalar one, so the numbers are the same bit for
+/// bit.
+#[derive(Clone, Copy)]
+struct Lanes([f64; 4]);
+
+impl Lanes {
+    #[inline(always)]
+    fn of(v: &Vector) -> Lanes {
+        Lanes([v.x, v.y, v.z, 0.0])
+    }
+
+    #[inline(always)]
+    fn splat(x: f64) -> Lanes {
+        Lanes([x, x, x, 0.0])
+    }
+
+    /// The diagonal of `h` (for `mat_vec::<true>`).
+    #[inline(always)]
+    fn diagonal(h: &Matrix) -> Lanes {
+        Lanes([h[(0, 0)], h[(1, 1)], h[(2, 2)], 0.0])
+    }
+
+    #[inline(always)]
+    fn vector(self) -> Vector {
+        Vector::new(self.0[0], self.0[1], self.0[2])
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
+        Lanes(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+
+    /// `|self|²` as nalgebra's `norm_squared` forms it: `(x² + y²) + z²`.
+    #[inline(always)]
+    fn norm_squared(self) -> f64 {
+        let [x, y, z, _] = self.0;
+        (x * x + y * y) + z * z
+    }
+
+    /// Cundall's local damping of this force against the velocity `v`, as
+    /// [`damping::local`] does it for a non-zero α.
+    #[inline(always)]
+    fn damped(self, v: Lanes, alpha: f64) -> Lanes {
+        self.zip(v, |f, v| {
+            let sign = (if v > 0.0 { 1.0 } else { 0.0 }) - (if v < 0.0 { 1.0 } else { 0.0 });
+            f - alpha * f.abs() * sign
+        })
+    }
+}
+
+impl std::ops::Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        self.zip(o, |a, b| a + b)
+    }
+}
+
+impl std::ops::Sub for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn sub(self, o: Lanes) -> Lanes {
+        self.zip(o, |a, b| a - b)
+    }
+}
+
+impl std::ops::Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        self.zip(o, |a, b| a * b)
+    }
+}
+
+/// The state a lane drift updates: `s`, `v'`, `ω`, `u_na`.
+type LaneState<'a> = (
+    &'a mut [Vector],
+    &'a mut [Vector],
+    &'a mut [Vector],
+    &'a mut [Vector],
+);
+
+/// What it reads: `1/m`, `1/I`, the contact sums, the build's positions and the radii.
+type LaneInputs<'a> = (
+    &'a [f64],
+    &'a [f64],
+    &'a [ParticleSum],
+    &'a [Vector],
+    &'a [f64],
+);
+
+/// [`drift_chunk_any`] for a deferred kick, a rectangular cell before and after the step, a
+/// reference and no drag: the same expressions in the same order (`half_kick_from_sums`,
+/// both kicks, `mat_vec::<true>`, `position`, the displacement and the finite check), with
+/// each 3-vector in one [`Lanes`].
+#[inline(always)]
+fn drift_lanes(
+    (s, v, w, u): LaneState<'_>,
+    (inv_m, inv_i, sums, x_ref, r): LaneInputs<'_>,
+    x: &mut [PositionRadius],
+    (h_inv, h_next): (&Matrix, &Matrix),
+    dt_s: f64,
+    half: f64,
+    alpha: f64,
+) -> (f64, bool) {
+    let len = s.len();
+    let (v, w, u, inv_m, inv_i, sums, x_ref, x, r) = (
+        &mut v[..len],
+        &mut w[..len],
+        &mut u[..len],
+        &inv_m[..len],
+        &inv_i[..len],
+        &sums[..len],
+        &x_ref[..len],
+        &mut x[..len],
+        &r[..len],
+    );
+    let (h_inv, h_next) = (Lanes::diagonal(h_inv), Lanes::diagonal(h_next));
+    let dt = Lanes::splat(dt_s);
+    let mut max_d2 = 0.0f64;
+    let mut not_finite = NotFinite::default();
+    for k in 0..len {
+        let sum = &sums[k];
+        let (mut vk, mut wk) = (Lanes::of(&v[k]), Lanes::of(&w[k]));
+        let f = Lanes::of(&sum.elastic) + Lanes::of(&sum.viscous);
+        let tq = Lanes::of(&sum.torque);
+        // `damping::local` returns the force itself for α = 0 (not `f − 0·|f|·sign`, which
+        // differs for f = −0).
+        let (ft, tt) = if alpha == 0.0 {
+            (f, tq)
+        } else {
+            (f.damped(vk, alpha), tq.damped(wk, alpha))
+        };
+        let (cm, ci) = (Lanes::splat(inv_m[k] * half), Lanes::splat(inv_i[k] * half));
+        // The last step's second half kick, then this step's first.
+        vk = vk + ft * cm;
+        wk = wk + tt * ci;
+        vk = vk + ft * cm;
+        wk = wk + tt * ci;
+        (v[k], w[k]) = (vk.vector(), wk.vector());
+        let vdt = vk * dt;
+        let sk = Lanes::of(&s[k]) + h_inv * vdt;
+        s[k] = sk.vector();
+        u[k] = (Lanes::of(&u[k]) + vdt).vector();
+        let xk = h_next * sk;
+        let [x0, x1, x2, _] = xk.0;
+        x[k] = [x0, x1, x2, r[k]];
+        let d2 = (xk - Lanes::of(&x_ref[k])).norm_squared();
+        if d2 > max_d2 {
+            max_d2 = d2;
+        }
+        not_finite.add(&s[k]);
+    }
+    (max_d2, not_finite.none())
+}
+
 /// The second half kick of one particle from its contact sums (elastic and
 /// dashpot resultants, torque): the total force and torque with Cundall's local damping against the
 /// half-step velocity and spin `(v, w)` and the background drag, then `v' += F Δt/2m`,
 /// `ω += T Δt/2I` (`half` = Δt/2). Returns `(F, T)`. `mass` is `(m, 1/m, 1/I)`; m is read only
 /// for the drag (by reference, so that a pass does not stream the masses when there is none).
 /// Both passes that do this kick ([`assemble_and_kick`], and the drift pass for a deferred
-/// kick) call it, so that they give the same bits.
+/// kick) call it, so that they give the same bits; [`drift_lanes`] writes the same
+/// expressions in lanes (`tests/engine_invariance.rs` checks the three against each other).
 #[inline(always)]
 fn half_kick_from_sums(
     sums: &ParticleSum,

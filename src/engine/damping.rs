@@ -73,7 +73,7 @@ pub fn local(f: Vector, v: Vector, alpha: f64) -> Vector {
 /// 1, −1 or 0 (also for NaN), without a branch: the sign of a velocity component is as
 /// likely one way as the other, so a branch on it is mispredicted half the time.
 #[inline]
-fn sign(x: f64) -> f64 {
+pub(super) fn sign(x: f64) -> f64 {
     let positive = if x > 0.0 { 1.0 } else { 0.0 };
     let negative = if x < 0.0 { 1.0 } else { 0.0 };
     positive - negative

@@ -417,10 +417,7 @@ impl Lanes {
     /// [`damping::local`] does it for a non-zero α.
     #[inline(always)]
     fn damped(self, v: Lanes, alpha: f64) -> Lanes {
-        self.zip(v, |f, v| {
-            let sign = (if v > 0.0 { 1.0 } else { 0.0 }) - (if v < 0.0 { 1.0 } else { 0.0 });
-            f - alpha * f.abs() * sign
-        })
+        self.zip(v, |f, v| f - alpha * f.abs() * damping::sign(v))
     }
 }
 

@@ -4,7 +4,7 @@
 # the same LAMMPS data file of 10,000 Toyoura spheres (mu = 0.25; the packings that
 # examples/step_profile.rs caches) with the same kn, ks, friction, normal dashpot (zeta = 0.3
 # of critical for the median pair), time step (0.1 sqrt(m_min/kn)) and skin (0.3 d_min), one
-# thread, and run two workloads:
+# thread (LAMMPS's input is written by jam: `step_profile --lammps-input`), and run two workloads:
 #   dense: the packing generated at phi = 0.62 (about half the listed pairs touching), isotropic
 #          compression at 1e-6 strain per step;
 #   loose: the packing at phi = 0.59 (about 10 % touching), constant-volume triaxial compression
@@ -36,53 +36,6 @@ mkdir -p "$work"
 $bin 10000 0 >/dev/null
 $bin 10000 0 0.59 shear >/dev/null
 
-# The LAMMPS input of one workload, from the data file (the parameters of
-# jam::engine::testing::profile_setup).
-lammps_input() { # data kind out
-    python3 - "$1" "$2" "$3" <<'EOF'
-import math, sys
-data, kind, out = sys.argv[1:]
-r = []
-with open(data) as f:
-    atoms = False
-    for line in f:
-        w = line.split()
-        if line.startswith("Atoms"):
-            atoms = True
-            continue
-        if atoms and len(w) >= 7:
-            r.append(float(w[2]) / 2)  # atom_style sphere: id type diameter density x y z
-r.sort()
-rho, kn = 2650.0, 1e5
-mass = lambda a: 4 / 3 * math.pi * a**3 * rho
-dt = 0.1 * math.sqrt(mass(r[0]) / kn)
-skin = 0.3 * 2 * r[0]
-gamma_n = 2 * 0.3 * math.sqrt(kn / (mass(r[len(r) // 2]) / 2))
-rate = 1e-6 / dt
-if kind == "dense":
-    deform = f"fix load all deform 1 x trate {-rate:e} y trate {-rate:e} z trate {-rate:e} remap x"
-else:
-    deform = f"fix load all deform 1 x volume y volume z trate {-rate:e} remap x"
-open(out, "w").write(f"""units si
-atom_style sphere
-boundary p p p
-comm_modify vel yes
-read_data {data}
-pair_style gran/hooke/history {kn:e} {kn / 2:e} {gamma_n:e} 0.0 0.25 0
-pair_coeff * *
-neighbor {skin:e} bin
-neigh_modify delay 0 every 1 check yes
-fix integrate all nve/sphere
-timestep {dt:e}
-compute pp all pressure NULL pair
-thermo_style custom step c_pp
-thermo 100
-{deform}
-run ${{S}}
-""")
-EOF
-}
-
 # Total instructions of a callgrind run, and the inclusive count of one function.
 total() { sed -n 's/^summary: *//p' "$1"; }
 # (awk reads to the end: an early exit would end callgrind_annotate by SIGPIPE, which pipefail
@@ -95,11 +48,14 @@ inclusive() {
 printf '| workload | code | listed pairs | instructions per particle-step | force kernel per listed pair |\n'
 printf '| --- | --- | --- | --- | --- |\n'
 for kind in dense loose; do
-    if [ "$kind" = dense ]; then data=target/step_profile_10000.data; jargs=""; else data=target/step_profile_10000_0.59.data; jargs="0.59 shear"; fi
-    lammps_input "$data" "$kind" "$work/in.$kind"
+    if [ "$kind" = dense ]; then jargs=""; else jargs="0.59 shear"; fi
     for s in 0 "$steps"; do
+        # LAMMPS's input of the same workload, written by jam
+        # (jam::engine::testing::profile_lammps_input).
+        # shellcheck disable=SC2086
+        $bin 10000 "$s" $jargs --lammps-input "$work/in.$kind.$s"
         valgrind --tool=callgrind --callgrind-out-file="$work/lammps.$kind.$s.out" \
-            lmp -in "$work/in.$kind" -var S "$s" -log "$work/log.$kind.$s" -screen none \
+            lmp -in "$work/in.$kind.$s" -log "$work/log.$kind.$s" -screen none \
             >"$work/lammps.$kind.$s.txt" 2>&1 &
         # shellcheck disable=SC2086
         valgrind --tool=callgrind --callgrind-out-file="$work/jam.$kind.$s.out" \

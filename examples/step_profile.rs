@@ -6,12 +6,29 @@
 //!
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
 //!  target/release/examples/step_profile [N] [S] [PHI0] [shear]`
+//!
+//! With `--lammps-input FILE` it runs nothing and writes LAMMPS's input of the same workload
+//! (the cached packing, the same law, Δt, skin, rate and S steps) to FILE, for
+//! `bench/instructions-vs-lammps.sh`.
 
-use jam::engine::testing::{cached_toyoura_packing_at, profile_setup};
+use jam::engine::testing::{
+    cached_toyoura_packing_at, cached_toyoura_packing_path, profile_lammps_input, profile_setup,
+    PROFILE_STRAIN_PER_STEP,
+};
 use jam::engine::{CellControl, Engine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
+    let mut all: Vec<String> = std::env::args().skip(1).collect();
+    let lammps_input = match all.iter().position(|a| a == "--lammps-input") {
+        Some(k) if k + 1 < all.len() => {
+            let file = all.remove(k + 1);
+            all.remove(k);
+            Some(file)
+        }
+        Some(_) => return Err("--lammps-input needs a file name".into()),
+        None => None,
+    };
+    let mut args = all.into_iter();
     let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
     let phi0: f64 = args.next().map_or(Ok(0.62), |s| s.parse())?;
@@ -20,13 +37,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // generator).
     let packing = cached_toyoura_packing_at(n, phi0)?;
     let (material, params) = profile_setup();
+    if let Some(file) = lammps_input {
+        let e = Engine::new(&packing, material, params)?;
+        let data = cached_toyoura_packing_path(n, phi0);
+        let text = profile_lammps_input(&e, &packing, &data.to_string_lossy(), shear, steps);
+        std::fs::write(&file, text)?;
+        return Ok(());
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     pool.install(|| -> Result<(), jam::engine::EngineError> {
         let mut e = Engine::new(&packing, material, params)?;
         e.set_control(if shear {
-            CellControl::constant_volume_triaxial(1e-6 / e.dt_s())
+            CellControl::constant_volume_triaxial(PROFILE_STRAIN_PER_STEP / e.dt_s())
         } else {
-            CellControl::isotropic_strain_rate(1e-6 / e.dt_s())
+            CellControl::isotropic_strain_rate(PROFILE_STRAIN_PER_STEP / e.dt_s())
         })?;
         let t = std::time::Instant::now();
         for k in 1..=steps {

@@ -370,6 +370,67 @@ fn run_jam_here(
     })
 }
 
+/// LAMMPS's model of a jam run: pair `gran/hooke/history`, the neighbour skin and the time
+/// step. [`LammpsModel::input_head`] writes the lines from `units` to `timestep` that every
+/// LAMMPS input of jam's benchmarks shares (this module's protocol and the instruction count of
+/// `bench/instructions-vs-lammps.sh`, through [`super::testing::profile_lammps_input`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LammpsModel {
+    /// Normal stiffness k_n (N/m).
+    pub kn_n_per_m: f64,
+    /// Tangential stiffness k_t (N/m).
+    pub kt_n_per_m: f64,
+    /// Normal dashpot per unit effective mass γ_n (1/s): LAMMPS's `c = m_eff γ_n`.
+    pub gamma_n_per_s: f64,
+    /// Coulomb friction coefficient μ.
+    pub friction: f64,
+    /// Neighbour skin (m): LAMMPS's `neighbor` distance.
+    pub skin_m: f64,
+    /// Time step Δt (s).
+    pub dt_s: f64,
+}
+
+impl LammpsModel {
+    /// The model of this module's protocol.
+    pub fn of_setup(setup: &Setup) -> LammpsModel {
+        LammpsModel {
+            kn_n_per_m: setup.config.kn_n_per_m,
+            kt_n_per_m: setup.config.ks_n_per_m,
+            gamma_n_per_s: setup.gamma_n_per_s,
+            friction: setup.config.friction,
+            skin_m: setup.skin_m,
+            dt_s: setup.dt_s,
+        }
+    }
+
+    /// The input from `units` to `timestep`: sphere atoms read from `data_file` (written by
+    /// [`super::sample::write_lammps_data`]) in a periodic cell, the contact law, a neighbour
+    /// list checked every step, and `nve/sphere` with Δt. Numbers are written in Rust's
+    /// shortest round-trip form, so LAMMPS reads jam's values to the last bit.
+    pub fn input_head(&self, data_file: &str) -> String {
+        format!(
+            "units si
+atom_style sphere
+boundary p p p
+comm_modify vel yes
+read_data {data_file}
+pair_style gran/hooke/history {kn:e} {kt:e} {gn:e} 0.0 {mu} 0
+pair_coeff * *
+neighbor {skin:e} bin
+neigh_modify delay 0 every 1 check yes
+fix integrate all nve/sphere
+timestep {dt:e}
+",
+            kn = self.kn_n_per_m,
+            kt = self.kt_n_per_m,
+            gn = self.gamma_n_per_s,
+            mu = self.friction,
+            skin = self.skin_m,
+            dt = self.dt_s,
+        )
+    }
+}
+
 /// The LAMMPS input of the same protocol: `compress_steps` steps of compression (the number
 /// jam needed), then the shear. `data_file` is the packing written by
 /// [`super::sample::write_lammps_data`]. Thermo lines are `step φ p p_xx p_yy p_zz` with the
@@ -384,20 +445,10 @@ pub fn lammps_input(setup: &Setup, compress_steps: u64, data_file: &str) -> Stri
         "# jam lammps_compare: N = {}, written by jam::engine::lammps_compare::lammps_input",
         setup.packing.radii.len()
     );
+    s.push_str(&LammpsModel::of_setup(setup).input_head(data_file));
     let _ = write!(
         s,
-        "units si
-atom_style sphere
-boundary p p p
-comm_modify vel yes
-read_data {data_file}
-pair_style gran/hooke/history {kn:e} {kt:e} {gn:e} 0.0 {mu} 0
-pair_coeff * *
-neighbor {skin:e} bin
-neigh_modify delay 0 every 1 check yes
-fix integrate all nve/sphere
-timestep {dt:e}
-compute pp all pressure NULL pair
+        "compute pp all pressure NULL pair
 compute rad all property/atom radius
 variable vp atom 4.0/3.0*PI*c_rad^3
 compute vs all reduce sum v_vp
@@ -413,12 +464,6 @@ print \"jam-compare: phase shear\"
 fix shear all deform 1 x volume y volume z trate {mshear:e} remap x
 run {shear_steps}
 ",
-        kn = c.kn_n_per_m,
-        kt = c.ks_n_per_m,
-        gn = setup.gamma_n_per_s,
-        mu = c.friction,
-        skin = setup.skin_m,
-        dt = setup.dt_s,
         every = c.record_every,
         mrate = -rate,
         mshear = -shear_rate,

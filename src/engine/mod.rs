@@ -375,6 +375,11 @@ impl Engine {
             .rebuild(&mut self.particles, &self.cell, &mut self.store)
     }
 
+    /// Verlet skin (m): pairs are listed while their gap is below it.
+    pub fn skin_m(&self) -> f64 {
+        self.neighbors.skin_m
+    }
+
     /// Number of pairs in the Verlet list (touching or within the skin).
     pub fn n_candidate_pairs(&self) -> usize {
         self.store.contacts.len()

@@ -150,18 +150,83 @@ pub fn cached_toyoura_packing_at(
     phi0: f64,
 ) -> Result<Packing, Box<dyn std::error::Error>> {
     use super::sample::{generate, read_lammps_data, write_lammps_data};
-    let name = if phi0 == 0.62 {
-        format!("step_profile_{n}.data")
-    } else {
-        format!("step_profile_{n}_{phi0}.data")
-    };
-    let cache = std::path::PathBuf::from(format!("{}/target/{name}", env!("CARGO_MANIFEST_DIR")));
+    let cache = cached_toyoura_packing_path(n, phi0);
     if let Ok(p) = read_lammps_data(&cache) {
         return Ok(p);
     }
     let p = generate(n, &toyoura_psd()?, 2650.0, phi0, 2)?;
     write_lammps_data(&p, &cache)?;
     Ok(p)
+}
+
+/// Where [`cached_toyoura_packing_at`] keeps its LAMMPS data file.
+pub fn cached_toyoura_packing_path(n: usize, phi0: f64) -> std::path::PathBuf {
+    let name = if phi0 == 0.62 {
+        format!("step_profile_{n}.data")
+    } else {
+        format!("step_profile_{n}_{phi0}.data")
+    };
+    std::path::PathBuf::from(format!("{}/target/{name}", env!("CARGO_MANIFEST_DIR")))
+}
+
+/// Strain per step of the profiling workloads (`examples/step_profile.rs`): volumetric per axis
+/// in the isotropic compression, axial in the constant-volume triaxial one.
+pub const PROFILE_STRAIN_PER_STEP: f64 = 1e-6;
+
+/// The LAMMPS input of a profiling workload (`examples/step_profile.rs --lammps-input`, read by
+/// `bench/instructions-vs-lammps.sh`): the packing in `data_file`, run by `e` (an engine of
+/// [`profile_setup`] made from `packing`), for `steps` steps of isotropic compression or, with
+/// `shear`, constant-volume triaxial compression, at [`PROFILE_STRAIN_PER_STEP`], a thermo line
+/// of the pair pressure every 100 steps.
+///
+/// LAMMPS's dashpot is per unit effective mass (`c = m_eff γ_n`), jam's a fraction ζ of each
+/// pair's critical value (`c = 2 ζ sqrt(m_eff k_n)`): γ_n is jam's for two spheres of the
+/// median mass, `γ_n = 2 ζ sqrt(k_n / m_eff)`, `m_eff = m_50 / 2`. The instruction count does
+/// not depend on it; the pressures of the two runs then differ slightly.
+pub fn profile_lammps_input(
+    e: &Engine,
+    packing: &Packing,
+    data_file: &str,
+    shear: bool,
+    steps: u64,
+) -> String {
+    let mut masses: Vec<f64> = packing
+        .radii
+        .iter()
+        .zip(&packing.density_kg_per_m3)
+        .map(|(r, rho)| rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .collect();
+    masses.sort_by(f64::total_cmp);
+    let m_eff_kg = masses.get(masses.len() / 2).copied().unwrap_or(0.0) / 2.0;
+    let material = e.material();
+    let model = super::lammps_compare::LammpsModel {
+        kn_n_per_m: material.kn_n_per_m,
+        kt_n_per_m: material.ks_n_per_m,
+        gamma_n_per_s: e
+            .params()
+            .damping
+            .contact_dashpot(m_eff_kg, material.kn_n_per_m)
+            / m_eff_kg,
+        friction: material.friction,
+        skin_m: e.skin_m(),
+        dt_s: e.dt_s(),
+    };
+    let rate = -PROFILE_STRAIN_PER_STEP / e.dt_s();
+    let deform = if shear {
+        format!("fix load all deform 1 x volume y volume z trate {rate:e} remap x")
+    } else {
+        format!("fix load all deform 1 x trate {rate:e} y trate {rate:e} z trate {rate:e} remap x")
+    };
+    format!(
+        "# jam step_profile, written by jam::engine::testing::profile_lammps_input
+{head}compute pp all pressure NULL pair
+thermo_style custom step c_pp
+thermo 100
+{deform}
+run {steps}
+",
+        head = model.input_head(data_file)
+    )
 }
 
 /// The contact law and run parameters of the profiling examples and benchmarks: kn = 1e5 N/m,
@@ -181,4 +246,45 @@ pub fn profile_setup() -> (Material, EngineParams) {
         ..EngineParams::default()
     };
     (material, params)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The LAMMPS input of a profiling workload gives LAMMPS jam's Δt and skin, and a dashpot
+    /// rate γ_n whose damping ratio for two median-mass spheres, `γ_n / 2 sqrt(k_n / m_eff)`, is
+    /// jam's ζ = 0.3; the deformation rate is 1e-6 strain per step.
+    #[test]
+    fn profile_lammps_input_carries_the_engines_law_and_step() {
+        let packing = random_gas(200, 0.3, 1e-3, 0.2, 2650.0, 7).unwrap();
+        let (material, params) = profile_setup();
+        let e = Engine::new(&packing, material, params).unwrap();
+        let text = profile_lammps_input(&e, &packing, "p.data", true, 50);
+        let words = |prefix: &str| -> Vec<f64> {
+            let line = text.lines().find(|l| l.starts_with(prefix)).unwrap();
+            line[prefix.len()..]
+                .split_whitespace()
+                .filter_map(|w| w.parse().ok())
+                .collect()
+        };
+        let pair = words("pair_style gran/hooke/history");
+        assert_eq!(pair[0], 1e5);
+        assert_eq!(pair[1], 0.5e5);
+        let mut m: Vec<f64> = packing
+            .radii
+            .iter()
+            .map(|r| 2650.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .collect();
+        m.sort_by(f64::total_cmp);
+        let m_eff = m[100] / 2.0;
+        let zeta = pair[2] / (2.0 * (1e5 / m_eff).sqrt());
+        assert!((zeta - 0.3).abs() < 1e-12, "zeta = {zeta}");
+        assert_eq!(pair[4], 0.25);
+        assert_eq!(words("timestep")[0], e.dt_s());
+        assert_eq!(words("neighbor")[0], e.skin_m());
+        let rate = words("fix load all deform 1 x volume y volume z trate")[0];
+        assert!((rate * e.dt_s() + 1e-6).abs() < 1e-18, "rate = {rate}");
+        assert!(text.contains("read_data p.data\n") && text.ends_with("run 50\n"));
+    }
 }

@@ -282,6 +282,88 @@ fn q_peak_of_a_parabolic_stress_strain_curve_is_its_vertex() {
     assert_eq!(q.step, Some(590));
 }
 
+/// A triaxial stage of records 0.1 % of axial strain apart, q(ε) given with ε in %.
+fn triaxial_curve(n: u64, q: impl Fn(f64) -> f64) -> Vec<SeriesRow> {
+    (0..=n)
+        .map(|i| {
+            let mut r = row(2, "triaxial", 10 * i, 0.6);
+            r.eps_a_stage = 0.001 * i as f64;
+            r.q = q(100.0 * r.eps_a_stage);
+            r.p = 2e5;
+            r
+        })
+        .collect()
+}
+
+#[test]
+fn q_max_of_a_parabolic_peak_and_collapse_is_its_vertex_as_q_peak() {
+    // q(ε) = q_max − a (ε − ε*)², falling to 11 kPa (below half the peak) by ε = 12 %: the
+    // parabola through the largest record and its neighbours is the curve itself.
+    let (q_max, a, eps_star) = (50e3, 1e3, 5.783);
+    let rows = triaxial_curve(120, |e| q_max - a * (e - eps_star).powi(2));
+    let t = run(&rows, &DetectConfig::default());
+    let m = one(&t, 2, "q_max");
+    assert!(m.fired && !m.ambiguous, "{m:?}");
+    assert_eq!(m.coordinate, "eps_a_stage");
+    assert!((m.value.unwrap() - eps_star).abs() < 1e-9, "{:?}", m.value);
+    // The largest record: ε = 5.8 %.
+    assert_eq!(m.step, Some(580));
+    let p = one(&t, 2, "q_peak");
+    assert!((p.value.unwrap() - m.value.unwrap()).abs() < 1e-9);
+}
+
+#[test]
+fn q_max_finds_the_top_of_a_plateau_where_q_peak_finds_its_start() {
+    // Two parabolic humps, 245 kPa at 2 % and 250 kPa at 5 %, then a collapse from 6.5 %
+    // (80 kPa per %): the first held decrease is the first hump's top, the maximum the second's.
+    let hump = |h: f64, c: f64, e: f64| h - 5e3 * (e - c).powi(2);
+    let curve = |h1: f64| {
+        move |e: f64| {
+            if e < 3.5 {
+                hump(h1, 2.0, e)
+            } else if e < 6.5 {
+                hump(250e3, 5.0, e)
+            } else {
+                hump(250e3, 5.0, 6.5) - 80e3 * (e - 6.5)
+            }
+        }
+    };
+    let t = run(&triaxial_curve(90, curve(245e3)), &DetectConfig::default());
+    let p = one(&t, 2, "q_peak");
+    assert!((p.value.unwrap() - 2.0).abs() < 1e-9, "{p:?}");
+    let m = one(&t, 2, "q_max");
+    assert!(m.fired && !m.ambiguous, "{m:?}");
+    assert!((m.value.unwrap() - 5.0).abs() < 1e-9, "{m:?}");
+    // A first hump within q_tol (1 kPa) of the top, past a dip: a rival, so ambiguous.
+    let t = run(
+        &triaxial_curve(90, curve(249.5e3)),
+        &DetectConfig::default(),
+    );
+    let m = one(&t, 2, "q_max");
+    assert!(
+        m.fired && m.ambiguous && (m.value.unwrap() - 5.0).abs() < 1e-9,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn q_max_does_not_fire_without_a_collapse() {
+    // Hardening to the end of the stage, and a peak that softens only to 60 % of itself.
+    let hardening = triaxial_curve(60, |e| 1e5 * (1.0 - (-e).exp()));
+    let t = run(&hardening, &DetectConfig::default());
+    assert!(!one(&t, 2, "q_max").fired);
+    let soft = triaxial_curve(60, |e| {
+        if e < 2.0 {
+            5e4 * e
+        } else {
+            1e5 - 1e4 * (e - 2.0)
+        }
+    });
+    let t = run(&soft, &DetectConfig::default());
+    assert!(!one(&t, 2, "q_max").fired);
+    assert!(one(&t, 2, "q_peak").fired);
+}
+
 #[test]
 fn yield_stress_fires_where_the_later_of_q_and_p_crosses() {
     // p = 1 kPa at ε = 1 %, q = 1 kPa at ε = 2.37 % (both linear): q is the later one.
@@ -449,6 +531,7 @@ fn each_stage_kind_gets_its_detectors_one_row_each() {
         }
         let has = |id: &str| ids.iter().any(|i| i == id);
         assert_eq!(has("q_peak"), kind.is_shearing(), "{kind}");
+        assert_eq!(has("q_max"), kind.is_shearing(), "{kind}");
         assert_eq!(has("yield_stress"), kind.is_shearing(), "{kind}");
         assert_eq!(has("energy_ratio"), kind == StageKind::Decompress, "{kind}");
         assert_eq!(

@@ -10,7 +10,7 @@
 //! - GIII: the sample prepared frictionless below the frictionless φ_J starts its shearing
 //!   at μ = 0.25 stress-free and shear-jams (the stress reference fires) inside the stage;
 //! - GIV: the loose jammed sample liquefies under cyclic loading within the stage;
-//! - GV: q peaks (q_peak fires) and p falls below p_tol (static liquefaction) after the peak.
+//! - GV: q peaks (q_peak and q_max fire) and p falls below p_tol (static liquefaction) after the peak.
 
 use jam::criteria::detect::Direction;
 use jam::output::table3::{Group, Table3};
@@ -195,6 +195,13 @@ fn paper_smoke_run_figures_table() {
     assert!(
         peak < unjam,
         "the peak of q ({peak} %) comes before liquefaction ({unjam} %)"
+    );
+    // The maximum of q: a collapse follows it (q falls below half of it), so it fires, before
+    // liquefaction.
+    let top = value(Group::GV, "q_max").expect("GV: q has a maximum and collapses");
+    assert!(
+        top > 0.0 && top < unjam,
+        "the maximum of q ({top} %) comes before liquefaction ({unjam} %)"
     );
     fs::remove_dir_all(&out).unwrap();
 }

@@ -34,6 +34,7 @@ pub(crate) fn detector_colour(detector: &str) -> RGBColor {
     match detector {
         "stress" => RGBColor(0, 0, 0),
         "q_peak" | "yield_stress" => RGBColor(90, 90, 90),
+        "q_max" => RGBColor(0, 150, 170),
         "w2_micro" | "w2_macro" => RGBColor(200, 0, 0),
         "w2_micro_vanish" | "w2_macro_vanish" => RGBColor(120, 0, 40),
         "coord_cr_6" | "coord_star_6" => RGBColor(0, 70, 200),
@@ -499,7 +500,7 @@ pub fn deviator(
             run.dir.display()
         )),
     }
-    let wanted = |d: &str| matches!(d, "q_peak" | "yield_stress" | "w2_macro");
+    let wanted = |d: &str| matches!(d, "q_peak" | "q_max" | "yield_stress" | "w2_macro");
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {

@@ -71,14 +71,16 @@ pub const COLUMNS: [Table3Column; 8] = [
 
 /// Detectors shown beside Table 3's columns in the run-by-run part: the text's C* = 6 (Table 3
 /// uses C^r), both rules of the micro second-order work (sign change and vanishing; one of
-/// them is also the W2 column), the macro second-order work, and the stress reference (for GV,
-/// where the reference is the q peak, this is the liquefaction point).
-pub const EXTRA_RUN_COLUMNS: [(&str, &str); 5] = [
+/// them is also the W2 column), the macro second-order work, the stress reference (for GV,
+/// where the reference is the q peak, this is the liquefaction point), and the maximum of q
+/// (`q_max`, beside GV's reference `q_peak`, the first held decrease of q).
+pub const EXTRA_RUN_COLUMNS: [(&str, &str); 6] = [
     ("C* = 6", "coord_star_6"),
     ("W2μ sign", "w2_micro"),
     ("W2μ vanish", "w2_micro_vanish"),
     ("W2 macro", "w2_macro"),
     ("stress", "stress"),
+    ("q max", "q_max"),
 ];
 
 /// The detector standing in for k = 2.2 when the full network does not percolate but it wraps

@@ -10,7 +10,7 @@
 //! | detector | stage kinds |
 //! | --- | --- |
 //! | `stress`, `coord_cr_6`, `coord_star_6`, `coord_mech_iso`, `coord_mech_thornton_iso`, `nonrattler_0.83`, `epot_zero`, `percolation_k{K}`, `percolation_k{K}_fragile`, `w2_micro`, `w2_macro`, `w2_micro_vanish`, `w2_macro_vanish` | every kind (the vanishing rules fire in unjamming stages only) |
-//! | `q_peak`, `yield_stress` | `triaxial`, `shear` |
+//! | `q_peak`, `q_max`, `yield_stress` | `triaxial`, `shear` |
 //! | `energy_ratio` | `decompress` |
 //! | `pressure_fit` | `compress`, `decompress`, `consolidate` |
 
@@ -23,6 +23,7 @@ pub mod epot;
 pub mod nonrattler;
 pub mod percolation;
 pub mod pressure_fit;
+pub mod q_max;
 pub mod q_peak;
 pub mod second_order_work;
 pub mod second_order_work_vanish;
@@ -340,6 +341,7 @@ pub fn detectors_for(kind: StageKind, cfg: &DetectConfig) -> Vec<String> {
     let mut ids: Vec<String> = vec!["stress".into()];
     if kind.is_shearing() {
         ids.push(q_peak::ID.into());
+        ids.push(q_max::ID.into());
     }
     ids.extend(coordination::IDS.iter().map(|s| s.to_string()));
     ids.push(nonrattler::ID.into());
@@ -375,6 +377,7 @@ pub fn detect_run(stages: &[StageSeries], cfg: &DetectConfig) -> Vec<Transition>
         out.push(stress::detect(&view, cfg));
         if stage.kind.is_shearing() {
             out.push(q_peak::detect(&view, cfg));
+            out.push(q_max::detect(&view, cfg));
         }
         out.extend(coordination::detect(&view, cfg));
         out.push(nonrattler::detect(&view, cfg));

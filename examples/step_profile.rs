@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(file) = lammps_input {
         let e = Engine::new(&packing, material, params)?;
         let data = cached_toyoura_packing_path(n, phi0);
-        let text = profile_lammps_input(&e, &packing, &data.to_string_lossy(), shear, steps);
+        let text = profile_lammps_input(&e, &data.to_string_lossy(), shear, steps);
         std::fs::write(&file, text)?;
         return Ok(());
     }

@@ -175,7 +175,7 @@ pub const PROFILE_STRAIN_PER_STEP: f64 = 1e-6;
 
 /// The LAMMPS input of a profiling workload (`examples/step_profile.rs --lammps-input`, read by
 /// `bench/instructions-vs-lammps.sh`): the packing in `data_file`, run by `e` (an engine of
-/// [`profile_setup`] made from `packing`), for `steps` steps of isotropic compression or, with
+/// [`profile_setup`] made from it), for `steps` steps of isotropic compression or, with
 /// `shear`, constant-volume triaxial compression, at [`PROFILE_STRAIN_PER_STEP`], a thermo line
 /// of the pair pressure every 100 steps.
 ///
@@ -183,19 +183,8 @@ pub const PROFILE_STRAIN_PER_STEP: f64 = 1e-6;
 /// pair's critical value (`c = 2 ζ sqrt(m_eff k_n)`): γ_n is jam's for two spheres of the
 /// median mass, `γ_n = 2 ζ sqrt(k_n / m_eff)`, `m_eff = m_50 / 2`. The instruction count does
 /// not depend on it; the pressures of the two runs then differ slightly.
-pub fn profile_lammps_input(
-    e: &Engine,
-    packing: &Packing,
-    data_file: &str,
-    shear: bool,
-    steps: u64,
-) -> String {
-    let mut masses: Vec<f64> = packing
-        .radii
-        .iter()
-        .zip(&packing.density_kg_per_m3)
-        .map(|(r, rho)| rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-        .collect();
+pub fn profile_lammps_input(e: &Engine, data_file: &str, shear: bool, steps: u64) -> String {
+    let mut masses = e.particles.m.clone();
     masses.sort_by(f64::total_cmp);
     let m_eff_kg = masses.get(masses.len() / 2).copied().unwrap_or(0.0) / 2.0;
     let material = e.material();
@@ -260,7 +249,7 @@ mod tests {
         let packing = random_gas(200, 0.3, 1e-3, 0.2, 2650.0, 7).unwrap();
         let (material, params) = profile_setup();
         let e = Engine::new(&packing, material, params).unwrap();
-        let text = profile_lammps_input(&e, &packing, "p.data", true, 50);
+        let text = profile_lammps_input(&e, "p.data", true, 50);
         let words = |prefix: &str| -> Vec<f64> {
             let line = text.lines().find(|l| l.starts_with(prefix)).unwrap();
             line[prefix.len()..]

@@ -19,6 +19,7 @@
 //!
 //! Owns: that rule. The shear stress is [`super::q_peak::shear_stress_pa`].
 
+use super::crossing::lerp;
 use super::q_peak::shear_stress_pa;
 use super::{DetectConfig, StageView, Transition};
 
@@ -91,14 +92,15 @@ fn vertex(x: &[Option<f64>], t: &[Option<f64>], y: &[f64], k: usize) -> (Option<
     let (lo, hi) = (xa.min(xb), xa.max(xb));
     let xv = xv.clamp(lo, hi);
     // The time, linear in x on the side of k where the vertex lies.
-    let (x0, t0, x1, t1) = if (xv - xk) * (xa - xk) > 0.0 {
-        (xk, t[k], xa, t[k - 1])
+    let (x1, t1) = if (xv - xk) * (xa - xk) > 0.0 {
+        (xa, t[k - 1])
     } else {
-        (xk, t[k], xb, t[k + 1])
+        (xb, t[k + 1])
     };
-    let time = match (t0, t1) {
-        (Some(t0), Some(t1)) if x1 != x0 => Some(t0 + (t1 - t0) * (xv - x0) / (x1 - x0)),
-        _ => t[k],
+    let time = if x1 != xk {
+        lerp(t[k], t1, (xv - xk) / (x1 - xk))
+    } else {
+        None
     };
-    (Some(xv), time)
+    (Some(xv), time.or(t[k]))
 }

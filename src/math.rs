@@ -1,4 +1,8 @@
-//! Type aliases so that hot code reads `Vector`, not `nalgebra::Vector3<f64>`.
+//! Type aliases so that hot code reads `Vector`, not `nalgebra::Vector3<f64>`, the small
+//! helpers on them that more than one module needs, and the four-lane type of the hot loops
+//! ([`lanes`]).
+
+pub mod lanes;
 
 /// A 3-vector of f64 (positions, velocities, forces), SI units.
 pub type Vector = nalgebra::Vector3<f64>;

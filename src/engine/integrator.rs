@@ -12,6 +12,7 @@
 use super::contact::store::{position, ContactStore, ParticleSum, PositionRadius};
 use super::damping::{self, Damping};
 use super::particles::Particles;
+use crate::math::lanes::F4;
 use crate::math::{is_diagonal, mat_vec, Matrix, Vector};
 use rayon::prelude::*;
 
@@ -373,42 +374,35 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     (max_d2, not_finite.none())
 }
 
-/// A 3-vector in four lanes (the fourth 0), so that each of its operations is one vector
-/// instruction; every lane's arithmetic is the scalar one, so the numbers are the same bit for
-/// bit.
-#[derive(Clone, Copy)]
-struct Lanes([f64; 4]);
-
-impl Lanes {
+/// The drift's helpers on [`F4`]: a 3-vector in four lanes (the fourth 0, never read), so
+/// that each of its operations is one vector instruction; every lane's arithmetic is the
+/// scalar one, so the numbers are the same bit for bit.
+impl F4 {
     #[inline(always)]
-    fn of(v: &Vector) -> Lanes {
-        Lanes([v.x, v.y, v.z, 0.0])
+    fn of3(v: &Vector) -> F4 {
+        F4([v.x, v.y, v.z, 0.0])
     }
 
+    /// `x` in the three lanes of a 3-vector.
     #[inline(always)]
-    fn splat(x: f64) -> Lanes {
-        Lanes([x, x, x, 0.0])
+    fn splat3(x: f64) -> F4 {
+        F4([x, x, x, 0.0])
     }
 
     /// The diagonal of `h` (for `mat_vec::<true>`).
     #[inline(always)]
-    fn diagonal(h: &Matrix) -> Lanes {
-        Lanes([h[(0, 0)], h[(1, 1)], h[(2, 2)], 0.0])
+    fn diagonal3(h: &Matrix) -> F4 {
+        F4([h[(0, 0)], h[(1, 1)], h[(2, 2)], 0.0])
     }
 
     #[inline(always)]
-    fn vector(self) -> Vector {
+    fn vector3(self) -> Vector {
         Vector::new(self.0[0], self.0[1], self.0[2])
     }
 
+    /// `|self|²` of the 3-vector as nalgebra's `norm_squared` forms it: `(x² + y²) + z²`.
     #[inline(always)]
-    fn zip(self, o: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
-        Lanes(std::array::from_fn(|l| f(self.0[l], o.0[l])))
-    }
-
-    /// `|self|²` as nalgebra's `norm_squared` forms it: `(x² + y²) + z²`.
-    #[inline(always)]
-    fn norm_squared(self) -> f64 {
+    fn norm3_squared(self) -> f64 {
         let [x, y, z, _] = self.0;
         (x * x + y * y) + z * z
     }
@@ -416,32 +410,8 @@ impl Lanes {
     /// Cundall's local damping of this force against the velocity `v`, as
     /// [`damping::local`] does it for a non-zero α.
     #[inline(always)]
-    fn damped(self, v: Lanes, alpha: f64) -> Lanes {
+    fn damped(self, v: F4, alpha: f64) -> F4 {
         self.zip(v, |f, v| f - alpha * f.abs() * damping::sign(v))
-    }
-}
-
-impl std::ops::Add for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn add(self, o: Lanes) -> Lanes {
-        self.zip(o, |a, b| a + b)
-    }
-}
-
-impl std::ops::Sub for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn sub(self, o: Lanes) -> Lanes {
-        self.zip(o, |a, b| a - b)
-    }
-}
-
-impl std::ops::Mul for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn mul(self, o: Lanes) -> Lanes {
-        self.zip(o, |a, b| a * b)
     }
 }
 
@@ -465,7 +435,7 @@ type LaneInputs<'a> = (
 /// [`drift_chunk_any`] for a deferred kick, a rectangular cell before and after the step, a
 /// reference and no drag: the same expressions in the same order (`half_kick_from_sums`,
 /// both kicks, `mat_vec::<true>`, `position`, the displacement and the finite check), with
-/// each 3-vector in one [`Lanes`].
+/// each 3-vector in one [`F4`].
 #[inline(always)]
 fn drift_lanes(
     (s, v, w, u): LaneState<'_>,
@@ -488,15 +458,15 @@ fn drift_lanes(
         &mut x[..len],
         &r[..len],
     );
-    let (h_inv, h_next) = (Lanes::diagonal(h_inv), Lanes::diagonal(h_next));
-    let dt = Lanes::splat(dt_s);
+    let (h_inv, h_next) = (F4::diagonal3(h_inv), F4::diagonal3(h_next));
+    let dt = F4::splat3(dt_s);
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
     for k in 0..len {
         let sum = &sums[k];
-        let (mut vk, mut wk) = (Lanes::of(&v[k]), Lanes::of(&w[k]));
-        let f = Lanes::of(&sum.elastic) + Lanes::of(&sum.viscous);
-        let tq = Lanes::of(&sum.torque);
+        let (mut vk, mut wk) = (F4::of3(&v[k]), F4::of3(&w[k]));
+        let f = F4::of3(&sum.elastic) + F4::of3(&sum.viscous);
+        let tq = F4::of3(&sum.torque);
         // `damping::local` returns the force itself for α = 0 (not `f − 0·|f|·sign`, which
         // differs for f = −0).
         let (ft, tt) = if alpha == 0.0 {
@@ -504,21 +474,21 @@ fn drift_lanes(
         } else {
             (f.damped(vk, alpha), tq.damped(wk, alpha))
         };
-        let (cm, ci) = (Lanes::splat(inv_m[k] * half), Lanes::splat(inv_i[k] * half));
+        let (cm, ci) = (F4::splat3(inv_m[k] * half), F4::splat3(inv_i[k] * half));
         // The last step's second half kick, then this step's first.
         vk = vk + ft * cm;
         wk = wk + tt * ci;
         vk = vk + ft * cm;
         wk = wk + tt * ci;
-        (v[k], w[k]) = (vk.vector(), wk.vector());
+        (v[k], w[k]) = (vk.vector3(), wk.vector3());
         let vdt = vk * dt;
-        let sk = Lanes::of(&s[k]) + h_inv * vdt;
-        s[k] = sk.vector();
-        u[k] = (Lanes::of(&u[k]) + vdt).vector();
+        let sk = F4::of3(&s[k]) + h_inv * vdt;
+        s[k] = sk.vector3();
+        u[k] = (F4::of3(&u[k]) + vdt).vector3();
         let xk = h_next * sk;
         let [x0, x1, x2, _] = xk.0;
         x[k] = [x0, x1, x2, r[k]];
-        let d2 = (xk - Lanes::of(&x_ref[k])).norm_squared();
+        let d2 = (xk - F4::of3(&x_ref[k])).norm3_squared();
         if d2 > max_d2 {
             max_d2 = d2;
         }

@@ -29,6 +29,7 @@ use super::store::{
     branch_from_positions, Contact, ContactOut, ContactSums, ForceInputs, PairKey, ParticleSum,
     PositionRadius,
 };
+use crate::math::lanes::{F4, M4, W};
 use crate::math::Vector;
 
 /// Contacts per screen–law–scatter round: the buffers (about 30 arrays of this length) stay
@@ -387,98 +388,10 @@ fn separate_now(
     separate(k, keys[k].j(), keys, contacts, out, live, end);
 }
 
-/// Lanes of one vector operation: four f64 (one AVX2 register).
-const W: usize = 4;
-
-/// W numbers handled together; every operation is the scalar one lane by lane (the compiler
-/// turns these loops into vector instructions).
-#[derive(Clone, Copy)]
-struct F([f64; W]);
-
-/// W conditions.
-#[derive(Clone, Copy)]
-struct M([bool; W]);
-
-impl F {
-    #[inline(always)]
-    fn splat(x: f64) -> F {
-        F([x; W])
-    }
-    #[inline(always)]
-    fn load(a: &[f64; CHUNK], at: usize) -> F {
-        F(std::array::from_fn(|l| a[at + l]))
-    }
-    #[inline(always)]
-    fn store(self, a: &mut [f64; CHUNK], at: usize) {
-        a[at..at + W].copy_from_slice(&self.0);
-    }
-    #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> F {
-        F(std::array::from_fn(|l| f(self.0[l])))
-    }
-    #[inline(always)]
-    fn zip(self, o: F, f: impl Fn(f64, f64) -> f64) -> F {
-        F(std::array::from_fn(|l| f(self.0[l], o.0[l])))
-    }
-    #[inline(always)]
-    fn test(self, o: F, f: impl Fn(f64, f64) -> bool) -> M {
-        M(std::array::from_fn(|l| f(self.0[l], o.0[l])))
-    }
-    #[inline(always)]
-    fn sqrt(self) -> F {
-        self.map(f64::sqrt)
-    }
-    #[inline(always)]
-    fn abs(self) -> F {
-        self.map(f64::abs)
-    }
-    /// `f64::min` lane by lane (the other operand where one is NaN).
-    #[inline(always)]
-    fn min(self, o: F) -> F {
-        self.zip(o, f64::min)
-    }
-}
-
-impl M {
-    #[inline(always)]
-    fn and(self, o: M) -> M {
-        M(std::array::from_fn(|l| self.0[l] && o.0[l]))
-    }
-    /// `a` where the condition holds, `b` elsewhere.
-    #[inline(always)]
-    fn select(self, a: F, b: F) -> F {
-        F(std::array::from_fn(
-            |l| if self.0[l] { a.0[l] } else { b.0[l] },
-        ))
-    }
-    #[inline(always)]
-    fn store(self, a: &mut [u8; CHUNK], at: usize) {
-        for l in 0..W {
-            a[at + l] = self.0[l] as u8;
-        }
-    }
-}
-
-macro_rules! lane_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl std::ops::$tr for F {
-            type Output = F;
-            #[inline(always)]
-            fn $f(self, o: F) -> F {
-                self.zip(o, |a, b| a $op b)
-            }
-        }
-    };
-}
-lane_op!(Add, add, +);
-lane_op!(Sub, sub, -);
-lane_op!(Mul, mul, *);
-lane_op!(Div, div, /);
-
 /// `((a0 b0 + a1 b1) + a2 b2)`: nalgebra's order for a 3-vector dot product and for a row of
 /// a 3×3 matrix times a vector.
 #[inline(always)]
-fn dot3(a0: F, a1: F, a2: F, b0: F, b1: F, b2: F) -> F {
+fn dot3(a0: F4, a1: F4, a2: F4, b0: F4, b1: F4, b2: F4) -> F4 {
     a0 * b0 + a1 * b1 + a2 * b2
 }
 
@@ -489,23 +402,27 @@ fn dot3(a0: F, a1: F, a2: F, b0: F, b1: F, b2: F) -> F {
 #[inline(always)]
 fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
     let lm = inp.l;
-    let e = |r: usize, c: usize| F::splat(lm[(r, c)]);
+    let e = |r: usize, c: usize| F4::splat(lm[(r, c)]);
     let (l00, l01, l02) = (e(0, 0), e(0, 1), e(0, 2));
     let (l10, l11, l12) = (e(1, 0), e(1, 1), e(1, 2));
     let (l20, l21, l22) = (e(2, 0), e(2, 1), e(2, 2));
     let affine = inp.affine_contact_velocity;
-    let kn = F::splat(inp.law.kn_n_per_m);
-    let ks_dt = F::splat(inp.law.ks_n_per_m * inp.dt_s);
-    let mu = F::splat(inp.law.friction);
+    let kn = F4::splat(inp.law.kn_n_per_m);
+    let ks_dt = F4::splat(inp.law.ks_n_per_m * inp.dt_s);
+    let mu = F4::splat(inp.law.friction);
     let tangential = !(inp.law.friction == 0.0 || inp.law.ks_n_per_m == 0.0);
     let lammps = inp.law.conventions == Conventions::Lammps;
-    let (half_inv_kn, half_inv_ks) = (F::splat(inp.half_inv_kn), F::splat(inp.half_inv_ks));
-    let (zero, one) = (F::splat(0.0), F::splat(1.0));
-    let sliding_from = F::splat(1.0 - SLIDING_TOLERANCE);
+    let (half_inv_kn, half_inv_ks) = (F4::splat(inp.half_inv_kn), F4::splat(inp.half_inv_ks));
+    let (zero, one) = (F4::splat(0.0), F4::splat(1.0));
+    let sliding_from = F4::splat(1.0 - SLIDING_TOLERANCE);
     for at in (0..m.min(CHUNK)).step_by(W) {
-        let (lx, ly, lz) = (F::load(&b.lx, at), F::load(&b.ly, at), F::load(&b.lz, at));
-        let dist = F::load(&b.d2, at).sqrt();
-        let overlap = F::load(&b.ri, at) + F::load(&b.rj, at) - dist;
+        let (lx, ly, lz) = (
+            F4::load(&b.lx, at),
+            F4::load(&b.ly, at),
+            F4::load(&b.lz, at),
+        );
+        let dist = F4::load(&b.d2, at).sqrt();
+        let overlap = F4::load(&b.ri, at) + F4::load(&b.rj, at) - dist;
         let touching = overlap
             .test(zero, |a, z| a > z)
             .and(dist.test(zero, |d, z| d != z));
@@ -513,15 +430,15 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
         let (nx, ny, nz) = (lx * inv, ly * inv, lz * inv);
         // spin = (ω_i r_i + ω_j r_j) × n̂
         let (ax, ay, az) = (
-            F::load(&b.wrx, at),
-            F::load(&b.wry, at),
-            F::load(&b.wrz, at),
+            F4::load(&b.wrx, at),
+            F4::load(&b.wry, at),
+            F4::load(&b.wrz, at),
         );
         let (sx, sy, sz) = (ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx);
         let (mut vx, mut vy, mut vz) = (
-            F::load(&b.dvx, at),
-            F::load(&b.dvy, at),
-            F::load(&b.dvz, at),
+            F4::load(&b.dvx, at),
+            F4::load(&b.dvy, at),
+            F4::load(&b.dvz, at),
         );
         if affine {
             vx = vx + dot3(l00, l01, l02, lx, ly, lz);
@@ -532,16 +449,16 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
         // LinearSpring::force
         let fn_elastic = kn * overlap;
         let vn = dot3(vx, vy, vz, nx, ny, nz);
-        let dashpot = F::load(&b.dashpot, at);
+        let dashpot = F4::load(&b.dashpot, at);
         let fvs = dashpot.map(|c| -c) * vn;
         let (fvx, fvy, fvz) = (nx * fvs, ny * fvs, nz * fvs);
         let (mut ftx, mut fty, mut ftz) = (zero, zero, zero);
-        let mut sliding = M([false; W]);
+        let mut sliding = M4([false; W]);
         if tangential {
             let (px, py, pz) = (
-                F::load(&b.ftx, at),
-                F::load(&b.fty, at),
-                F::load(&b.ftz, at),
+                F4::load(&b.ftx, at),
+                F4::load(&b.fty, at),
+                F4::load(&b.ftz, at),
             );
             let pn = dot3(px, py, pz, nx, ny, nz);
             let (qx, qy, qz) = (px - nx * pn, py - ny * pn, pz - nz * pn);

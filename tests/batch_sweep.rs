@@ -134,6 +134,47 @@ fn sweep_results_do_not_depend_on_jobs() {
         means.push(num(9));
     }
     assert!(means[1] < means[0] - 0.01, "{means:?}");
+    // Narrowed: one detector, an explicit x key, decades, into another folder; the written
+    // table is still the whole one. A key or detector the diagram lacks is an error that
+    // names the ones it has.
+    let diagram = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_jam"))
+            .args(["diagram", "tests/batch/sweep.jam", "--out"])
+            .arg(&a)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let figs = a.join("narrowed");
+    let o = diagram(&[
+        "--x",
+        "friction",
+        "--detector",
+        "stress",
+        "--log-y",
+        "--figures",
+        figs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        printed.contains("stress") && !printed.contains("w2_micro"),
+        "{printed}"
+    );
+    assert!(std::fs::metadata(figs.join("diagram.png")).unwrap().len() > 10_000);
+    assert_eq!(
+        std::fs::read_to_string(exp.join("diagram.csv")).unwrap(),
+        csv
+    );
+    let o = diagram(&["--x", "mu"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("its keys are: friction"),
+        "{err}"
+    );
+    let o = diagram(&["--detector", "stres"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("stress"), "{err}");
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }

@@ -365,13 +365,15 @@ pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String>
 }
 
 /// `jam diagram`: rebuilds the jamming diagram of the experiment in `experiment_dir` from its
-/// finished runs, writes `diagram.{parquet,csv}` and draws `diagram.{png,svg}` beside them
-/// (or into `figures_dir`), one panel per stage (only `stages` when given); returns the diagram
-/// and the figure files.
+/// finished runs, writes `diagram.{parquet,csv}` (every key, stage and detector) and draws
+/// `diagram.{png,svg}` beside them (or into `figures_dir`) against `x_key` (the first swept key
+/// when `None`), as `view` chooses; returns the diagram (with `x_key` first) and the figure
+/// files.
 pub fn diagram(
     experiment_dir: &Path,
     figures_dir: Option<&Path>,
-    stages: Option<&[u32]>,
+    x_key: Option<&str>,
+    view: &crate::figures::diagram::DiagramView<'_>,
 ) -> Result<(Diagram, Vec<PathBuf>), String> {
     let runs: Vec<RunTransitions> =
         crate::output::summary::collect_runs(experiment_dir).map_err(|e| e.to_string())?;
@@ -395,8 +397,24 @@ pub fn diagram(
     diagram
         .write(experiment_dir, &Provenance::new("", experiment))
         .map_err(|e| e.to_string())?;
+    let diagram = match x_key {
+        Some(k) => diagram
+            .with_key_first(k)
+            .map_err(|e| format!("{}: {e}", experiment_dir.display()))?,
+        None => diagram,
+    };
+    if let Some(wanted) = view.detectors {
+        let known = diagram.detectors();
+        if let Some(w) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
+            return Err(format!(
+                "{}: no detector `{w}` in this diagram; its detectors are: {}",
+                experiment_dir.display(),
+                known.join(", ")
+            ));
+        }
+    }
     let mut files = Vec::new();
-    if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram, stages) {
+    if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram, view) {
         let dir = figures_dir.unwrap_or(experiment_dir);
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         files = figure.write(dir).map_err(|e| e.to_string())?;

@@ -111,6 +111,17 @@ enum Command {
         /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
         #[arg(long = "stage", value_name = "N")]
         stages: Vec<u32>,
+        /// The swept key of the x axis (default: the first the run ids name), e.g. --x q_cyc
+        /// for a consumer whose ids start with its producer's keys.
+        #[arg(long = "x", value_name = "KEY")]
+        x_key: Option<String>,
+        /// Show and draw only this detector (repeatable), e.g. --detector stress; the default
+        /// is the Table 3 detectors and the pressure fit (and C* = 6 on the plot).
+        #[arg(long = "detector", value_name = "NAME")]
+        detectors: Vec<String>,
+        /// Draw the transition axis in decades (cycles to liquefaction, say).
+        #[arg(long)]
+        log_y: bool,
     },
     /// Rebuild every experiment's summary from the finished run folders of a results folder
     /// (what the last job of a Slurm submission runs).
@@ -246,7 +257,20 @@ pub fn main() -> ExitCode {
             out,
             figures,
             stages,
-        } => diagram(&targets, &out, figures.as_deref(), &stages),
+            x_key,
+            detectors,
+            log_y,
+        } => diagram(
+            &targets,
+            &out,
+            figures.as_deref(),
+            &DiagramOptions {
+                stages,
+                x_key,
+                detectors,
+                log_y,
+            },
+        ),
         Command::Status {
             dir,
             files,
@@ -256,15 +280,24 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// `jam diagram`'s choices of what to show.
+struct DiagramOptions {
+    stages: Vec<u32>,
+    x_key: Option<String>,
+    detectors: Vec<String>,
+    log_y: bool,
+}
+
 /// `jam diagram`: for each target (a .jam file, read from `out/<stem>`, or an experiment
 /// folder) rebuild and print the diagram and draw it.
 fn diagram(
     targets: &[PathBuf],
     out: &std::path::Path,
     figures: Option<&std::path::Path>,
-    stages: &[u32],
+    options: &DiagramOptions,
 ) -> ExitCode {
     use crate::output::summary::TABLE3_DETECTORS;
+    let stages = &options.stages;
     let mut failed = false;
     for t in targets {
         let dir = if t.is_dir() {
@@ -286,14 +319,24 @@ fn diagram(
                 f.to_path_buf()
             }
         });
-        let only = (!stages.is_empty()).then_some(stages);
-        match crate::batch::diagram(&dir, sub.as_deref(), only) {
+        let only = (!stages.is_empty()).then_some(stages.as_slice());
+        let view = crate::figures::diagram::DiagramView {
+            stages: only,
+            detectors: (!options.detectors.is_empty()).then_some(options.detectors.as_slice()),
+            log_y: options.log_y,
+        };
+        match crate::batch::diagram(&dir, sub.as_deref(), options.x_key.as_deref(), &view) {
             Ok((mut d, files)) => {
                 if let Some(st) = only {
                     d.rows.retain(|r| st.contains(&r.stage));
                 }
-                let mut shown: Vec<&str> = TABLE3_DETECTORS.to_vec();
-                shown.push("pressure_fit");
+                let shown: Vec<&str> = if options.detectors.is_empty() {
+                    let mut shown = TABLE3_DETECTORS.to_vec();
+                    shown.push("pressure_fit");
+                    shown
+                } else {
+                    options.detectors.iter().map(String::as_str).collect()
+                };
                 println!("{}:", dir.display());
                 print!("{}", d.render(Some(&shown)));
                 println!(

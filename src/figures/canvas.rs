@@ -189,7 +189,14 @@ fn decade_label(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-6 {
         format!("10{}", superscript(v.round() as i64))
     } else {
-        format!("{:.1e}", 10f64.powf(*v))
+        // Between decades: two significant digits, plainly where that is short.
+        let x = 10f64.powf(*v);
+        if (1e-3..1e4).contains(&x) {
+            let digits = (1 - x.log10().floor() as i32).max(0) as usize;
+            format!("{x:.digits$}")
+        } else {
+            format!("{x:.1e}")
+        }
     }
 }
 
@@ -424,7 +431,10 @@ mod tests {
     fn decade_labels_use_superscripts() {
         assert_eq!(decade_label(&-3.0), "10⁻³");
         assert_eq!(decade_label(&2.0), "10²");
-        assert_eq!(decade_label(&-0.5), "3.2e-1");
+        assert_eq!(decade_label(&-0.5), "0.32");
+        assert_eq!(decade_label(&1.5), "32");
+        assert_eq!(decade_label(&0.5), "3.2");
+        assert_eq!(decade_label(&5.5), "3.2e5");
     }
 
     #[test]

@@ -10,12 +10,34 @@
 use super::canvas::{Curve, Figure, Panel, YScale};
 use super::coordinate::Coordinate;
 use super::plots::detector_colour;
-use crate::output::diagram::{Diagram, DiagramRow};
+use crate::output::diagram::{compare_points, Diagram, DiagramRow};
 use crate::output::summary::TABLE3_DETECTORS;
+use crate::program::SweptValue;
+use plotters::style::RGBColor;
 
-/// Detectors drawn on the diagram.
-fn drawn(detector: &str) -> bool {
+/// Detectors drawn on the diagram by default.
+fn drawn_by_default(detector: &str) -> bool {
     TABLE3_DETECTORS.contains(&detector) || matches!(detector, "pressure_fit" | "coord_star_6")
+}
+
+/// What to draw of a diagram (`jam diagram`'s options).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DiagramView<'a> {
+    /// Only these stages (all when `None`).
+    pub stages: Option<&'a [u32]>,
+    /// Only these detectors (the Table 3 ones, the pressure fit and C* = 6 when `None`).
+    pub detectors: Option<&'a [String]>,
+    /// The transition axis in decades (cycles to liquefaction spanning 1 to 30, say).
+    pub log_y: bool,
+}
+
+impl DiagramView<'_> {
+    fn draws(&self, detector: &str) -> bool {
+        match self.detectors {
+            Some(d) => d.iter().any(|x| x == detector),
+            None => drawn_by_default(detector),
+        }
+    }
 }
 
 /// The x value of a row: the first key as written (in its unit, π included) when every run
@@ -29,10 +51,10 @@ fn x_of(d: &Diagram, r: &DiagramRow) -> Option<f64> {
     }
 }
 
-/// The diagram's figure `diagram.{png,svg}`, one panel per stage (only `stages` when given);
-/// `None` when no key is swept besides the seed, or when the first key is not numeric, or when
-/// no drawn detector fired.
-pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
+/// The diagram's figure `diagram.{png,svg}` against its first key, one panel per stage (as
+/// `view` chooses stages, detectors and the scale); `None` when no key is swept besides the
+/// seed, or when the first key is not numeric, or when no drawn detector fired.
+pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
     let key = d.keys.first()?;
     let unitless = d
         .rows
@@ -44,7 +66,7 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
         None => format!("{} (SI units)", key.name),
     };
     // Stages in order, each its own panel.
-    let wanted_stages = stages;
+    let wanted_stages = view.stages;
     let mut stages: Vec<u32> = d.rows.iter().map(|r| r.stage).collect();
     stages.sort_unstable();
     stages.dedup();
@@ -54,7 +76,7 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
         let rows: Vec<&DiagramRow> = d
             .rows
             .iter()
-            .filter(|r| r.stage == stage && drawn(&r.detector) && r.mean.is_some())
+            .filter(|r| r.stage == stage && view.draws(&r.detector) && r.mean.is_some())
             .collect();
         let Some(first) = rows.first() else {
             continue;
@@ -80,8 +102,9 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
         } else {
             0.02 * lo.abs().max(1.0)
         };
-        // One curve per detector and combination of the other keys.
-        let mut series: Vec<(String, String, Vec<&DiagramRow>)> = Vec::new();
+        // One curve per detector and combination of the other keys, in the detectors' order
+        // (as asked, else Table 3's), then the combinations' (by value).
+        let mut series: Vec<Series> = Vec::new();
         for r in &rows {
             let others: Vec<String> = r.point[1..]
                 .iter()
@@ -92,23 +115,69 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
             } else {
                 format!("{}, {}", r.detector, others.join(", "))
             };
-            match series.iter_mut().find(|s| s.0 == label) {
-                Some(s) => s.2.push(r),
-                None => series.push((label, r.detector.clone(), vec![r])),
+            match series.iter_mut().find(|s| s.label == label) {
+                Some(s) => s.rows.push(r),
+                None => series.push(Series {
+                    label,
+                    detector: r.detector.clone(),
+                    others: r.point[1..].to_vec(),
+                    rows: vec![r],
+                }),
             }
         }
-        series.sort_by_key(|s| {
-            TABLE3_DETECTORS
-                .iter()
-                .position(|d| *d == s.1)
-                .unwrap_or(TABLE3_DETECTORS.len())
+        let rank = |detector: &str| match view.detectors {
+            Some(d) => d.iter().position(|x| x == detector),
+            None => TABLE3_DETECTORS.iter().position(|d| *d == detector),
+        };
+        series.sort_by(|a, b| {
+            let (ra, rb) = (rank(&a.detector), rank(&b.detector));
+            ra.unwrap_or(usize::MAX)
+                .cmp(&rb.unwrap_or(usize::MAX))
+                .then_with(|| compare_points(&a.others, &b.others))
         });
+        // Colour: by the other keys' values when one detector is drawn (one curve per value,
+        // from a palette that colour-blind readers can tell apart), else by detector.
+        let mut combos: Vec<Vec<SweptValue>> = Vec::new();
+        for s in &series {
+            if !combos.iter().any(|c| same_values(c, &s.others)) {
+                combos.push(s.others.clone());
+            }
+        }
+        combos.sort_by(|a, b| compare_points(a, b));
+        let one_detector = series.iter().all(|s| s.detector == series[0].detector);
+        let by_value = one_detector && combos.len() > 1;
+        let colours: Vec<RGBColor> = series
+            .iter()
+            .map(|s| {
+                if by_value {
+                    let k = combos
+                        .iter()
+                        .position(|c| same_values(c, &s.others))
+                        .unwrap_or(0);
+                    OKABE_ITO[k % OKABE_ITO.len()]
+                } else {
+                    detector_colour(&s.detector)
+                }
+            })
+            .collect();
         let coordinate = Coordinate::from_transition_name(&first.coordinate);
         let y_label = coordinate.map_or(first.coordinate.clone(), |c| {
             format!("transition at {}", c.axis_label())
         });
         let mut curves = Vec::new();
-        for (n, (label, detector, mut pts)) in series.into_iter().enumerate() {
+        for (
+            n,
+            (
+                Series {
+                    label,
+                    detector,
+                    others,
+                    rows: mut pts,
+                },
+                colour,
+            ),
+        ) in series.into_iter().zip(colours).enumerate()
+        {
             pts.sort_by(|a, b| {
                 x_of(d, a)
                     .partial_cmp(&x_of(d, b))
@@ -141,11 +210,23 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
                     }
                 }
             }
+            // Curves sharing a colour are told apart by dashes: the percolation family, and
+            // every second combination of the other keys when colour tells detectors apart.
+            let combo = combos
+                .iter()
+                .position(|c| same_values(c, &others))
+                .unwrap_or(0);
+            let dashed = if by_value {
+                false
+            } else if combos.len() > 1 {
+                combo % 2 == 1
+            } else {
+                n % 2 == 1 && detector.starts_with("percolation")
+            };
             curves.push(Curve {
                 label,
-                colour: detector_colour(&detector),
-                // Detectors sharing a colour (the percolation family) are told apart by dashes.
-                dashed: n % 2 == 1 && detector.starts_with("percolation"),
+                colour,
+                dashed,
                 segments,
             });
         }
@@ -160,7 +241,11 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
             curves,
             markers: Vec::new(),
             zero_line: false,
-            y_scale: YScale::Linear,
+            y_scale: if view.log_y {
+                YScale::Log10
+            } else {
+                YScale::Linear
+            },
             y_range: None,
         });
     }
@@ -168,6 +253,30 @@ pub fn diagram_figure(d: &Diagram, stages: Option<&[u32]>) -> Option<Figure> {
         stem: "diagram".to_string(),
         panels,
     })
+}
+
+/// One curve of a panel: a detector at one combination of the other keys.
+struct Series<'a> {
+    label: String,
+    detector: String,
+    others: Vec<SweptValue>,
+    rows: Vec<&'a DiagramRow>,
+}
+
+/// The Okabe–Ito palette (Okabe & Ito, "Color Universal Design", 2008), distinguishable with
+/// the common colour-vision deficiencies; yellow is left out (unreadable on white).
+const OKABE_ITO: [RGBColor; 7] = [
+    RGBColor(0, 0, 0),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 158, 115),
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(204, 121, 167),
+];
+
+fn same_values(a: &[SweptValue], b: &[SweptValue]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.text == y.text)
 }
 
 /// The stages to draw: all, or those asked for.

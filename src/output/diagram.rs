@@ -193,6 +193,48 @@ impl Diagram {
         Some(Diagram { keys, rows })
     }
 
+    /// The same diagram with the key `name` first (the figure's x axis), the other keys in
+    /// their order after it, and the rows ordered again by point; an error naming the swept
+    /// keys when `name` is not one of them.
+    pub fn with_key_first(&self, name: &str) -> Result<Diagram, String> {
+        let Some(at) = self.keys.iter().position(|k| k.name == name) else {
+            let keys: Vec<&str> = self.keys.iter().map(|k| k.name.as_str()).collect();
+            return Err(format!(
+                "`{name}` is not a swept key of this diagram; its keys are: {} (the seeds are \
+                 averaged over)",
+                keys.join(", ")
+            ));
+        };
+        let order: Vec<usize> = std::iter::once(at)
+            .chain((0..self.keys.len()).filter(|&k| k != at))
+            .collect();
+        let mut d = Diagram {
+            keys: order.iter().map(|&k| self.keys[k].clone()).collect(),
+            rows: self
+                .rows
+                .iter()
+                .map(|r| DiagramRow {
+                    point: order.iter().map(|&k| r.point[k].clone()).collect(),
+                    ..r.clone()
+                })
+                .collect(),
+        };
+        // A stable sort: within a point, the rows keep their stage and detector order.
+        d.rows.sort_by(|a, b| compare_points(&a.point, &b.point));
+        Ok(d)
+    }
+
+    /// The detectors that have a row, in order of first appearance.
+    pub fn detectors(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        for r in &self.rows {
+            if !out.contains(&r.detector.as_str()) {
+                out.push(&r.detector);
+            }
+        }
+        out
+    }
+
     /// Column names: one per key (its SI value), one `<key>_text` per key (as written), then
     /// the row's fields.
     fn column_names(&self) -> Vec<String> {
@@ -395,7 +437,7 @@ fn same_point(a: &[SweptValue], b: &[SweptValue]) -> bool {
 }
 
 /// Points ordered key by key: by SI value where both have one, else by text.
-fn compare_points(a: &[SweptValue], b: &[SweptValue]) -> std::cmp::Ordering {
+pub(crate) fn compare_points(a: &[SweptValue], b: &[SweptValue]) -> std::cmp::Ordering {
     for (x, y) in a.iter().zip(b) {
         let o = match (x.si, y.si) {
             (Some(p), Some(q)) => p.total_cmp(&q),
@@ -508,6 +550,58 @@ mod tests {
         assert_eq!(d.keys[0].unit.as_deref(), Some("kPa"));
         assert_eq!(d.rows[0].point[0].si, Some(5e3));
         assert_eq!(d.rows[1].point[0].si, Some(1e4));
+    }
+
+    /// A consumer's run ids name the producer's keys first (`mu_prep=…,seed=…,q_cyc=…`):
+    /// with `q_cyc` put first, every row keeps its own point and statistics, and the rows are
+    /// ordered by q_cyc, then by mu_prep; an unknown key is an error that names the keys.
+    #[test]
+    fn a_key_can_be_put_first() {
+        let mut runs = Vec::new();
+        for (mu, q, cycles) in [
+            ("0.22", "5kPa", 20.0),
+            ("0.22", "10kPa", 4.0),
+            ("0.24", "5kPa", 2.0),
+            ("0.24", "10kPa", 1.0),
+        ] {
+            for seed in [1, 2] {
+                runs.push(run(
+                    &format!("mu_prep={mu},seed={seed},q_cyc={q}"),
+                    vec![t(0, "stress", Some(cycles + seed as f64))],
+                ));
+            }
+        }
+        let d = Diagram::from_runs(&runs).unwrap();
+        let names = |d: &Diagram| d.keys.iter().map(|k| k.name.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&d), ["mu_prep", "q_cyc"]);
+        let e = d.with_key_first("q_cyc").unwrap();
+        assert_eq!(names(&e), ["q_cyc", "mu_prep"]);
+        let points: Vec<(String, String, f64)> = e
+            .rows
+            .iter()
+            .map(|r| {
+                (
+                    r.point[0].text.clone(),
+                    r.point[1].text.clone(),
+                    r.mean.unwrap(),
+                )
+            })
+            .collect();
+        let want = [
+            ("5kPa", "0.22", 21.5),
+            ("5kPa", "0.24", 3.5),
+            ("10kPa", "0.22", 5.5),
+            ("10kPa", "0.24", 2.5),
+        ];
+        assert_eq!(points.len(), want.len());
+        for (got, want) in points.iter().zip(want) {
+            assert_eq!((got.0.as_str(), got.1.as_str()), (want.0, want.1));
+            assert!((got.2 - want.2).abs() < 1e-12, "{got:?}");
+        }
+        assert_eq!(e.rows[0].std, d.rows[0].std);
+        let err = d.with_key_first("friction").unwrap_err();
+        assert!(err.contains("mu_prep, q_cyc"), "{err}");
+        assert_eq!(d.detectors(), ["stress"]);
     }
 
     #[test]

@@ -223,6 +223,24 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             } else {
                 n % 2 == 1 && detector.starts_with("percolation")
             };
+            // The points of the stage where this detector fired in no run, named in the
+            // legend: where a diagram's curve stops is as much its content as where it runs.
+            let unfired: Vec<&str> = d
+                .rows
+                .iter()
+                .filter(|r| {
+                    r.stage == stage
+                        && r.detector == detector
+                        && r.mean.is_none()
+                        && same_values(&r.point[1..], &others)
+                })
+                .map(|r| r.point[0].text.as_str())
+                .collect();
+            let label = if unfired.is_empty() {
+                label
+            } else {
+                format!("{label}; none at {}", unfired.join(", "))
+            };
             curves.push(Curve {
                 label,
                 colour,
@@ -284,5 +302,74 @@ fn stages_filter(all: Vec<u32>, wanted: Option<&[u32]>) -> Vec<u32> {
     match wanted {
         Some(w) => all.into_iter().filter(|s| w.contains(s)).collect(),
         None => all,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::criteria::detect::{Direction, StageKind, Transition};
+    use crate::output::summary::RunTransitions;
+
+    fn run(id: &str, value: Option<f64>) -> RunTransitions {
+        RunTransitions {
+            run_id: id.into(),
+            transitions: vec![Transition {
+                stage: 1,
+                stage_kind: StageKind::Triaxial,
+                detector: "stress".into(),
+                fired: value.is_some(),
+                ambiguous: false,
+                direction: Direction::Jamming,
+                coordinate: "eps_a_stage".into(),
+                value,
+                step: None,
+                time: None,
+            }],
+        }
+    }
+
+    /// A 2 × 2 diagram put on its second key, one detector: one curve per value of the
+    /// other key, in value order and in two colours, each through its own points; the point
+    /// where a detector fired in no run is named in its curve's legend, not drawn.
+    #[test]
+    fn one_detector_is_one_curve_per_value_with_its_unfired_points_named() {
+        let runs = vec![
+            run("phi=0.61,seed=1,mu=0.5", Some(9.0)),
+            run("phi=0.63,seed=1,mu=0.5", Some(1.0)),
+            run("phi=0.61,seed=1,mu=0.1", None),
+            run("phi=0.63,seed=1,mu=0.1", Some(11.0)),
+        ];
+        let d = Diagram::from_runs(&runs).unwrap();
+        let detectors = ["stress".to_string()];
+        let view = DiagramView {
+            stages: None,
+            detectors: Some(&detectors),
+            log_y: true,
+        };
+        let f = diagram_figure(&d, &view).unwrap();
+        assert_eq!(f.panels.len(), 1);
+        let p = &f.panels[0];
+        assert!(matches!(p.y_scale, YScale::Log10));
+        assert_eq!(p.x_label, "phi");
+        let labels: Vec<&str> = p.curves.iter().map(|c| c.label.as_str()).collect();
+        assert_eq!(labels, ["stress, mu=0.1; none at 0.61", "stress, mu=0.5"]);
+        assert_ne!(p.curves[0].colour, p.curves[1].colour);
+        // Curve mu=0.5 joins (0.61, 9) and (0.63, 1); mu=0.1 is the single point (0.63, 11).
+        let first = |c: &Curve| c.segments[0].clone();
+        assert_eq!(first(&p.curves[1]), vec![(0.61, 9.0), (0.63, 1.0)]);
+        assert_eq!(first(&p.curves[0]), vec![(0.63, 11.0)]);
+        // Put on mu instead, the curves are per phi.
+        let e = d.with_key_first("mu").unwrap();
+        let f = diagram_figure(&e, &view).unwrap();
+        let labels: Vec<&str> = f.panels[0]
+            .curves
+            .iter()
+            .map(|c| c.label.as_str())
+            .collect();
+        assert_eq!(
+            labels,
+            ["stress, phi=0.61; none at 0.1", "stress, phi=0.63"]
+        );
     }
 }

@@ -174,7 +174,10 @@ fn sweep_results_do_not_depend_on_jobs() {
     );
     let o = diagram(&["--detector", "stres"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("stress"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("did you mean `stress`?"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }

@@ -406,8 +406,11 @@ pub fn diagram(
     if let Some(wanted) = view.detectors {
         let known = diagram.detectors();
         if let Some(w) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
+            let hint = crate::lang::diagnostic::closest(w, known.iter().copied())
+                .map(|k| format!("did you mean `{k}`? "))
+                .unwrap_or_default();
             return Err(format!(
-                "{}: no detector `{w}` in this diagram; its detectors are: {}",
+                "{}: no detector `{w}` in this diagram; {hint}its detectors are: {}",
                 experiment_dir.display(),
                 known.join(", ")
             ));

@@ -10,7 +10,7 @@
 use super::canvas::{Curve, Figure, Panel, YScale};
 use super::coordinate::Coordinate;
 use super::plots::detector_colour;
-use crate::output::diagram::{compare_points, Diagram, DiagramRow};
+use crate::output::diagram::{compare_points, same_point, Diagram, DiagramRow};
 use crate::output::summary::TABLE3_DETECTORS;
 use crate::program::SweptValue;
 use plotters::style::RGBColor;
@@ -139,7 +139,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
         // from a palette that colour-blind readers can tell apart), else by detector.
         let mut combos: Vec<Vec<SweptValue>> = Vec::new();
         for s in &series {
-            if !combos.iter().any(|c| same_values(c, &s.others)) {
+            if !combos.iter().any(|c| same_point(c, &s.others)) {
                 combos.push(s.others.clone());
             }
         }
@@ -152,7 +152,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
                 if by_value {
                     let k = combos
                         .iter()
-                        .position(|c| same_values(c, &s.others))
+                        .position(|c| same_point(c, &s.others))
                         .unwrap_or(0);
                     OKABE_ITO[k % OKABE_ITO.len()]
                 } else {
@@ -214,7 +214,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             // every second combination of the other keys when colour tells detectors apart.
             let combo = combos
                 .iter()
-                .position(|c| same_values(c, &others))
+                .position(|c| same_point(c, &others))
                 .unwrap_or(0);
             let dashed = if by_value {
                 false
@@ -232,7 +232,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
                     r.stage == stage
                         && r.detector == detector
                         && r.mean.is_none()
-                        && same_values(&r.point[1..], &others)
+                        && same_point(&r.point[1..], &others)
                 })
                 .map(|r| r.point[0].text.as_str())
                 .collect();
@@ -292,10 +292,6 @@ const OKABE_ITO: [RGBColor; 7] = [
     RGBColor(213, 94, 0),
     RGBColor(204, 121, 167),
 ];
-
-fn same_values(a: &[SweptValue], b: &[SweptValue]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.text == y.text)
-}
 
 /// The stages to draw: all, or those asked for.
 fn stages_filter(all: Vec<u32>, wanted: Option<&[u32]>) -> Vec<u32> {

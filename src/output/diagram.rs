@@ -199,9 +199,12 @@ impl Diagram {
     pub fn with_key_first(&self, name: &str) -> Result<Diagram, String> {
         let Some(at) = self.keys.iter().position(|k| k.name == name) else {
             let keys: Vec<&str> = self.keys.iter().map(|k| k.name.as_str()).collect();
+            let hint = crate::lang::diagnostic::closest(name, keys.iter().copied())
+                .map(|k| format!("did you mean `{k}`? "))
+                .unwrap_or_default();
             return Err(format!(
-                "`{name}` is not a swept key of this diagram; its keys are: {} (the seeds are \
-                 averaged over)",
+                "`{name}` is not a swept key of this diagram; {hint}its keys are: {} (the seeds \
+                 are averaged over)",
                 keys.join(", ")
             ));
         };
@@ -432,7 +435,8 @@ impl Diagram {
     }
 }
 
-fn same_point(a: &[SweptValue], b: &[SweptValue]) -> bool {
+/// Whether two points name the same values (as written).
+pub(crate) fn same_point(a: &[SweptValue], b: &[SweptValue]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.text == y.text)
 }
 
@@ -600,7 +604,9 @@ mod tests {
         }
         assert_eq!(e.rows[0].std, d.rows[0].std);
         let err = d.with_key_first("friction").unwrap_err();
-        assert!(err.contains("mu_prep, q_cyc"), "{err}");
+        assert!(err.contains("its keys are: mu_prep, q_cyc"), "{err}");
+        let err = d.with_key_first("q_cy").unwrap_err();
+        assert!(err.contains("did you mean `q_cyc`?"), "{err}");
         assert_eq!(d.detectors(), ["stress"]);
     }
 

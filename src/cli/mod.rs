@@ -111,15 +111,23 @@ enum Command {
         /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
         #[arg(long = "stage", value_name = "N")]
         stages: Vec<u32>,
-        /// The swept key of the x axis (default: the first the run ids name), e.g. --x q_cyc
-        /// for a consumer whose ids start with its producer's keys.
+        /// The swept key the curves run along, on the x axis (on y with --flip); default: the
+        /// first the run ids name. E.g. --x q_cyc for a consumer whose ids start with its
+        /// producer's keys.
         #[arg(long = "x", value_name = "KEY")]
         x_key: Option<String>,
         /// Show and draw only this detector (repeatable), e.g. --detector stress; the default
         /// is the Table 3 detectors and the pressure fit (and C* = 6 on the plot).
         #[arg(long = "detector", value_name = "NAME")]
         detectors: Vec<String>,
-        /// Draw the transition axis in decades (cycles to liquefaction, say).
+        /// Put the swept key on the y axis and the transition on x (a resistance curve:
+        /// q_cyc against the cycles to liquefaction).
+        #[arg(long)]
+        flip: bool,
+        /// Draw the x axis in decades.
+        #[arg(long)]
+        log_x: bool,
+        /// Draw the y axis in decades (cycles to liquefaction, say).
         #[arg(long)]
         log_y: bool,
     },
@@ -259,6 +267,8 @@ pub fn main() -> ExitCode {
             stages,
             x_key,
             detectors,
+            flip,
+            log_x,
             log_y,
         } => diagram(
             &targets,
@@ -268,6 +278,8 @@ pub fn main() -> ExitCode {
                 stages,
                 x_key,
                 detectors,
+                flip,
+                log_x,
                 log_y,
             },
         ),
@@ -285,6 +297,8 @@ struct DiagramOptions {
     stages: Vec<u32>,
     x_key: Option<String>,
     detectors: Vec<String>,
+    flip: bool,
+    log_x: bool,
     log_y: bool,
 }
 
@@ -323,6 +337,8 @@ fn diagram(
         let view = crate::figures::diagram::DiagramView {
             stages: only,
             detectors: (!options.detectors.is_empty()).then_some(options.detectors.as_slice()),
+            flip: options.flip,
+            log_x: options.log_x,
             log_y: options.log_y,
         };
         match crate::batch::diagram(&dir, sub.as_deref(), options.x_key.as_deref(), &view) {

@@ -64,9 +64,9 @@ pub struct Marker {
     pub colour: RGBColor,
 }
 
-/// How the y axis maps values.
+/// How an axis maps values.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum YScale {
+pub enum Scale {
     /// Linear.
     Linear,
     /// Decades; values ≤ 0 are left out.
@@ -88,8 +88,10 @@ pub struct Panel {
     pub markers: Vec<Marker>,
     /// Draw the line y = 0.
     pub zero_line: bool,
+    /// x mapping.
+    pub x_scale: Scale,
     /// y mapping.
-    pub y_scale: YScale,
+    pub y_scale: Scale,
     /// Fixed y range; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
 }
@@ -226,9 +228,9 @@ fn draw_panel<DB: DrawingBackend>(
     let (width, _) = area.dim_in_pixel();
     let (plot_area, legend_area) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH_PX));
 
-    let to_y = |y: f64| match panel.y_scale {
-        YScale::Linear => Some(y),
-        YScale::Log10 => (y > 0.0).then(|| y.log10()),
+    let map = |scale: Scale, v: f64| match scale {
+        Scale::Linear => Some(v),
+        Scale::Log10 => (v > 0.0).then(|| v.log10()),
     };
     let curves: Vec<Vec<Vec<(f64, f64)>>> = panel
         .curves
@@ -238,7 +240,9 @@ fn draw_panel<DB: DrawingBackend>(
                 .iter()
                 .map(|s| {
                     s.iter()
-                        .filter_map(|&(x, y)| to_y(y).map(|y| (x, y)))
+                        .filter_map(|&(x, y)| {
+                            Some((map(panel.x_scale, x)?, map(panel.y_scale, y)?))
+                        })
                         .filter(|(x, y)| x.is_finite() && y.is_finite())
                         .collect()
                 })
@@ -249,7 +253,7 @@ fn draw_panel<DB: DrawingBackend>(
     let x_range = padded_range(
         all_points()
             .map(|p| p.0)
-            .chain(panel.markers.iter().map(|m| m.x)),
+            .chain(panel.markers.iter().filter_map(|m| map(panel.x_scale, m.x))),
     )
     .unwrap_or((0.0, 1.0));
     let y_range = match panel.y_range {
@@ -268,7 +272,7 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(80)
         .y_label_area_size(115)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
-    let log = panel.y_scale == YScale::Log10;
+    let (log_x, log_y) = (panel.x_scale == Scale::Log10, panel.y_scale == Scale::Log10);
     let x_label = |v: &f64| linear_label(v, x_range.1 - x_range.0);
     let y_label = |v: &f64| linear_label(v, y_range.1 - y_range.0);
     chart
@@ -279,8 +283,8 @@ fn draw_panel<DB: DrawingBackend>(
         .label_style((FAMILY, TEXT_PX))
         .x_labels(8)
         .y_labels(8)
-        .x_label_formatter(&x_label)
-        .y_label_formatter(if log { &decade_label } else { &y_label })
+        .x_label_formatter(if log_x { &decade_label } else { &x_label })
+        .y_label_formatter(if log_y { &decade_label } else { &y_label })
         .light_line_style(RGBColor(238, 238, 238))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()?;
@@ -315,9 +319,12 @@ fn draw_panel<DB: DrawingBackend>(
     }
 
     for (i, m) in panel.markers.iter().enumerate() {
+        let Some(mx) = map(panel.x_scale, m.x) else {
+            continue;
+        };
         let style = m.colour.stroke_width(2);
         chart.draw_series(DashedLineSeries::new(
-            vec![(m.x, y_range.0), (m.x, y_range.1)],
+            vec![(mx, y_range.0), (mx, y_range.1)],
             10,
             6,
             style,
@@ -331,7 +338,7 @@ fn draw_panel<DB: DrawingBackend>(
             .unwrap_or((0, 0));
         let top = 6 + LEGEND_ROW_PX * i as i32;
         // A light backing keeps the tag readable where it crosses the neighbouring lines.
-        let tag = EmptyElement::at((m.x, y_range.1))
+        let tag = EmptyElement::at((mx, y_range.1))
             + Rectangle::new(
                 [(4, top - 2), (8 + w as i32, top + h as i32 + 3)],
                 WHITE.mix(0.85).filled(),

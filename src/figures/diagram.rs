@@ -7,7 +7,7 @@
 //! readable; the table `diagram.csv` has them all. Owns: this drawing. May not touch: the
 //! table's numbers (it draws [`Diagram`] as read).
 
-use super::canvas::{Curve, Figure, Panel, YScale};
+use super::canvas::{Curve, Figure, Panel, Scale};
 use super::coordinate::Coordinate;
 use super::plots::detector_colour;
 use crate::output::diagram::{compare_points, same_point, Diagram, DiagramRow};
@@ -27,7 +27,12 @@ pub struct DiagramView<'a> {
     pub stages: Option<&'a [u32]>,
     /// Only these detectors (the Table 3 ones, the pressure fit and C* = 6 when `None`).
     pub detectors: Option<&'a [String]>,
-    /// The transition axis in decades (cycles to liquefaction spanning 1 to 30, say).
+    /// The swept key on the y axis and the transition on x (the geotechnical way to draw a
+    /// resistance curve: the cyclic stress against the number of cycles).
+    pub flip: bool,
+    /// The drawn x axis in decades.
+    pub log_x: bool,
+    /// The drawn y axis in decades (cycles to liquefaction spanning 1 to 30, say).
     pub log_y: bool,
 }
 
@@ -241,6 +246,16 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             } else {
                 format!("{label}; none at {}", unfired.join(", "))
             };
+            // Flipped: the swept key up the y axis, the transition along x (a resistance
+            // curve, q_cyc against the cycles to liquefaction); the bars turn horizontal.
+            let segments = if view.flip {
+                segments
+                    .into_iter()
+                    .map(|seg| seg.into_iter().map(|(x, y)| (y, x)).collect())
+                    .collect()
+            } else {
+                segments
+            };
             curves.push(Curve {
                 label,
                 colour,
@@ -248,22 +263,25 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
                 segments,
             });
         }
+        let (x_label, y_label) = if view.flip {
+            (y_label, x_label.clone())
+        } else {
+            (x_label.clone(), y_label)
+        };
+        let scale = |log: bool| if log { Scale::Log10 } else { Scale::Linear };
         panels.push(Panel {
             title: format!(
                 "Stage {stage}, {} ({}): mean over seeds, bars: range",
                 first.stage_kind.name(),
                 first.direction.name(),
             ),
-            x_label: x_label.clone(),
+            x_label,
             y_label,
             curves,
             markers: Vec::new(),
             zero_line: false,
-            y_scale: if view.log_y {
-                YScale::Log10
-            } else {
-                YScale::Linear
-            },
+            x_scale: scale(view.log_x),
+            y_scale: scale(view.log_y),
             y_range: None,
         });
     }
@@ -342,11 +360,12 @@ mod tests {
             stages: None,
             detectors: Some(&detectors),
             log_y: true,
+            ..DiagramView::default()
         };
         let f = diagram_figure(&d, &view).unwrap();
         assert_eq!(f.panels.len(), 1);
         let p = &f.panels[0];
-        assert!(matches!(p.y_scale, YScale::Log10));
+        assert!(matches!(p.y_scale, Scale::Log10));
         assert_eq!(p.x_label, "phi");
         let labels: Vec<&str> = p.curves.iter().map(|c| c.label.as_str()).collect();
         assert_eq!(labels, ["stress, mu=0.1; none at 0.61", "stress, mu=0.5"]);
@@ -367,5 +386,29 @@ mod tests {
             labels,
             ["stress, phi=0.61; none at 0.1", "stress, phi=0.63"]
         );
+        // Flipped, with decades along x: the same curves with x and y swapped, the axis labels
+        // swapped, and the figure draws.
+        let flipped = DiagramView {
+            flip: true,
+            log_x: true,
+            log_y: false,
+            ..view
+        };
+        let g = diagram_figure(&d, &flipped).unwrap();
+        let q = &g.panels[0];
+        assert_eq!(q.y_label, "phi");
+        assert_eq!(q.x_label, p.y_label);
+        assert!(matches!(
+            (q.x_scale, q.y_scale),
+            (Scale::Log10, Scale::Linear)
+        ));
+        assert_eq!(q.curves[1].segments[0], vec![(9.0, 0.61), (1.0, 0.63)]);
+        let dir = std::env::temp_dir().join(format!("jam-diagram-flip-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = g.write(&dir).unwrap();
+        assert!(files
+            .iter()
+            .all(|f| std::fs::metadata(f).unwrap().len() > 5_000));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

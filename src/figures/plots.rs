@@ -4,7 +4,7 @@
 
 use plotters::style::RGBColor;
 
-use super::canvas::{Curve, Figure, Marker, Panel, YScale};
+use super::canvas::{Curve, Figure, Marker, Panel, Scale};
 use super::coordinate::Coordinate;
 use super::run::{Run, Stage};
 use super::FigureError;
@@ -219,7 +219,8 @@ pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>
             curves,
             markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
             zero_line: false,
-            y_scale: YScale::Linear,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             y_range: None,
         }],
     }))
@@ -255,7 +256,8 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
             curves,
             markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
             zero_line: false,
-            y_scale: YScale::Log10,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Log10,
             y_range: None,
         }],
     }))
@@ -322,7 +324,8 @@ pub fn coordination(
             markers: markers(run, c, &stages, &wanted),
             curves,
             zero_line: false,
-            y_scale: YScale::Linear,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             y_range: None,
         }],
     }))
@@ -359,7 +362,8 @@ pub fn second_order_work(
             markers: markers(run, c, &stages, &wanted),
             curves,
             zero_line: true,
-            y_scale: YScale::Linear,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             y_range: None,
         }],
     }))
@@ -432,7 +436,8 @@ pub fn percolation(
             curves,
             markers,
             zero_line: false,
-            y_scale: YScale::Linear,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             y_range: Some((0.0, 1.05)),
         });
     }
@@ -510,7 +515,8 @@ pub fn deviator(
             markers: markers(run, c, &stages, &wanted),
             curves,
             zero_line: true,
-            y_scale: YScale::Linear,
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             y_range: None,
         }],
     }))

@@ -404,17 +404,9 @@ pub fn diagram(
         None => diagram,
     };
     if let Some(wanted) = view.detectors {
-        let known = diagram.detectors();
-        if let Some(w) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
-            let hint = crate::lang::diagnostic::closest(w, known.iter().copied())
-                .map(|k| format!("did you mean `{k}`? "))
-                .unwrap_or_default();
-            return Err(format!(
-                "{}: no detector `{w}` in this diagram; {hint}its detectors are: {}",
-                experiment_dir.display(),
-                known.join(", ")
-            ));
-        }
+        diagram
+            .check_detectors(wanted)
+            .map_err(|e| format!("{}: {e}", experiment_dir.display()))?;
     }
     let mut files = Vec::new();
     if let Some(figure) = crate::figures::diagram::diagram_figure(&diagram, view) {

@@ -108,28 +108,8 @@ enum Command {
         /// Write the plot here instead of beside diagram.csv.
         #[arg(long)]
         figures: Option<PathBuf>,
-        /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
-        #[arg(long = "stage", value_name = "N")]
-        stages: Vec<u32>,
-        /// The swept key the curves run along, on the x axis (on y with --flip); default: the
-        /// first the run ids name. E.g. --x q_cyc for a consumer whose ids start with its
-        /// producer's keys.
-        #[arg(long = "x", value_name = "KEY")]
-        x_key: Option<String>,
-        /// Show and draw only this detector (repeatable), e.g. --detector stress; the default
-        /// is the Table 3 detectors and the pressure fit (and C* = 6 on the plot).
-        #[arg(long = "detector", value_name = "NAME")]
-        detectors: Vec<String>,
-        /// Put the swept key on the y axis and the transition on x (a resistance curve:
-        /// q_cyc against the cycles to liquefaction).
-        #[arg(long)]
-        flip: bool,
-        /// Draw the x axis in decades.
-        #[arg(long)]
-        log_x: bool,
-        /// Draw the y axis in decades (cycles to liquefaction, say).
-        #[arg(long)]
-        log_y: bool,
+        #[command(flatten)]
+        options: DiagramOptions,
     },
     /// Rebuild every experiment's summary from the finished run folders of a results folder
     /// (what the last job of a Slurm submission runs).
@@ -264,25 +244,8 @@ pub fn main() -> ExitCode {
             targets,
             out,
             figures,
-            stages,
-            x_key,
-            detectors,
-            flip,
-            log_x,
-            log_y,
-        } => diagram(
-            &targets,
-            &out,
-            figures.as_deref(),
-            &DiagramOptions {
-                stages,
-                x_key,
-                detectors,
-                flip,
-                log_x,
-                log_y,
-            },
-        ),
+            options,
+        } => diagram(&targets, &out, figures.as_deref(), &options),
         Command::Status {
             dir,
             files,
@@ -293,12 +256,29 @@ pub fn main() -> ExitCode {
 }
 
 /// `jam diagram`'s choices of what to show.
+#[derive(clap::Args, Debug)]
 struct DiagramOptions {
+    /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
+    #[arg(long = "stage", value_name = "N")]
     stages: Vec<u32>,
+    /// The swept key the curves run along, on the x axis (on y with --flip); default: the
+    /// first the run ids name. E.g. --x q_cyc for a consumer whose ids start with its
+    /// producer's keys.
+    #[arg(long = "x", value_name = "KEY")]
     x_key: Option<String>,
+    /// Show and draw only this detector (repeatable), e.g. --detector stress; the default
+    /// is the Table 3 detectors and the pressure fit (and C* = 6 on the plot).
+    #[arg(long = "detector", value_name = "NAME")]
     detectors: Vec<String>,
+    /// Put the swept key on the y axis and the transition on x (a resistance curve:
+    /// q_cyc against the cycles to liquefaction).
+    #[arg(long)]
     flip: bool,
+    /// Draw the x axis in decades.
+    #[arg(long)]
     log_x: bool,
+    /// Draw the y axis in decades (cycles to liquefaction, say).
+    #[arg(long)]
     log_y: bool,
 }
 

@@ -9,11 +9,10 @@
 
 use super::canvas::{Curve, Figure, Panel, Scale};
 use super::coordinate::Coordinate;
-use super::plots::detector_colour;
+use super::plots::{detector_colour, SERIES_COLOURS};
 use crate::output::diagram::{compare_points, same_point, Diagram, DiagramRow};
 use crate::output::summary::TABLE3_DETECTORS;
 use crate::program::SweptValue;
-use plotters::style::RGBColor;
 
 /// Detectors drawn on the diagram by default.
 fn drawn_by_default(detector: &str) -> bool {
@@ -140,8 +139,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
                 .cmp(&rb.unwrap_or(usize::MAX))
                 .then_with(|| compare_points(&a.others, &b.others))
         });
-        // Colour: by the other keys' values when one detector is drawn (one curve per value,
-        // from a palette that colour-blind readers can tell apart), else by detector.
+        // Each series' combination of the other keys, as an index in value order.
         let mut combos: Vec<Vec<SweptValue>> = Vec::new();
         for s in &series {
             if !combos.iter().any(|c| same_point(c, &s.others)) {
@@ -149,22 +147,19 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             }
         }
         combos.sort_by(|a, b| compare_points(a, b));
-        let one_detector = series.iter().all(|s| s.detector == series[0].detector);
-        let by_value = one_detector && combos.len() > 1;
-        let colours: Vec<RGBColor> = series
+        let combo_of: Vec<usize> = series
             .iter()
             .map(|s| {
-                if by_value {
-                    let k = combos
-                        .iter()
-                        .position(|c| same_point(c, &s.others))
-                        .unwrap_or(0);
-                    OKABE_ITO[k % OKABE_ITO.len()]
-                } else {
-                    detector_colour(&s.detector)
-                }
+                combos
+                    .iter()
+                    .position(|c| same_point(c, &s.others))
+                    .unwrap_or(0)
             })
             .collect();
+        // Colour: by the other keys' values when one detector is drawn (one curve per value,
+        // from the figures' colour-blind-safe cycle), else by detector.
+        let one_detector = series.iter().all(|s| s.detector == series[0].detector);
+        let by_value = one_detector && combos.len() > 1;
         let coordinate = Coordinate::from_transition_name(&first.coordinate);
         let y_label = coordinate.map_or(first.coordinate.clone(), |c| {
             format!("transition at {}", c.axis_label())
@@ -179,10 +174,15 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
                     others,
                     rows: mut pts,
                 },
-                colour,
+                combo,
             ),
-        ) in series.into_iter().zip(colours).enumerate()
+        ) in series.into_iter().zip(combo_of).enumerate()
         {
+            let colour = if by_value {
+                SERIES_COLOURS[combo % SERIES_COLOURS.len()]
+            } else {
+                detector_colour(&detector)
+            };
             pts.sort_by(|a, b| {
                 x_of(d, a)
                     .partial_cmp(&x_of(d, b))
@@ -217,10 +217,6 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             }
             // Curves sharing a colour are told apart by dashes: the percolation family, and
             // every second combination of the other keys when colour tells detectors apart.
-            let combo = combos
-                .iter()
-                .position(|c| same_point(c, &others))
-                .unwrap_or(0);
             let dashed = if by_value {
                 false
             } else if combos.len() > 1 {
@@ -298,18 +294,6 @@ struct Series<'a> {
     others: Vec<SweptValue>,
     rows: Vec<&'a DiagramRow>,
 }
-
-/// The Okabe–Ito palette (Okabe & Ito, "Color Universal Design", 2008), distinguishable with
-/// the common colour-vision deficiencies; yellow is left out (unreadable on white).
-const OKABE_ITO: [RGBColor; 7] = [
-    RGBColor(0, 0, 0),
-    RGBColor(230, 159, 0),
-    RGBColor(86, 180, 233),
-    RGBColor(0, 158, 115),
-    RGBColor(0, 114, 178),
-    RGBColor(213, 94, 0),
-    RGBColor(204, 121, 167),
-];
 
 /// The stages to draw: all, or those asked for.
 fn stages_filter(all: Vec<u32>, wanted: Option<&[u32]>) -> Vec<u32> {

@@ -12,8 +12,10 @@ use super::FigureError;
 /// Pa → kPa on stress axes.
 const KPA_PER_PA: f64 = 1e-3;
 
-/// Stage colours (a colour-blind-safe ten-colour cycle).
-const STAGE_COLOURS: [RGBColor; 10] = [
+/// Colours of a figure's series, stages or sweep values (a colour-blind-safe ten-colour
+/// cycle: six of Okabe and Ito's "Color Universal Design" colours, without black and yellow,
+/// and four more).
+pub(crate) const SERIES_COLOURS: [RGBColor; 10] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -155,7 +157,7 @@ fn per_stage_curves(
         .enumerate()
         .map(|(i, s)| Curve {
             label: s.label(),
-            colour: STAGE_COLOURS[i % STAGE_COLOURS.len()],
+            colour: SERIES_COLOURS[i % SERIES_COLOURS.len()],
             dashed: false,
             segments: segments(s, x, x_scale, y, y_scale),
         })

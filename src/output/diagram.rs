@@ -199,9 +199,7 @@ impl Diagram {
     pub fn with_key_first(&self, name: &str) -> Result<Diagram, String> {
         let Some(at) = self.keys.iter().position(|k| k.name == name) else {
             let keys: Vec<&str> = self.keys.iter().map(|k| k.name.as_str()).collect();
-            let hint = crate::lang::diagnostic::closest(name, keys.iter().copied())
-                .map(|k| format!("did you mean `{k}`? "))
-                .unwrap_or_default();
+            let hint = did_you_mean(name, &keys);
             return Err(format!(
                 "`{name}` is not a swept key of this diagram; {hint}its keys are: {} (the seeds \
                  are averaged over)",
@@ -225,6 +223,19 @@ impl Diagram {
         // A stable sort: within a point, the rows keep their stage and detector order.
         d.rows.sort_by(|a, b| compare_points(&a.point, &b.point));
         Ok(d)
+    }
+
+    /// An error naming the first of `wanted` that has no row, with the detectors that do.
+    pub fn check_detectors(&self, wanted: &[String]) -> Result<(), String> {
+        let known = self.detectors();
+        match wanted.iter().find(|w| !known.contains(&w.as_str())) {
+            Some(w) => Err(format!(
+                "no detector `{w}` in this diagram; {}its detectors are: {}",
+                did_you_mean(w, &known),
+                known.join(", ")
+            )),
+            None => Ok(()),
+        }
     }
 
     /// The detectors that have a row, in order of first appearance.
@@ -433,6 +444,13 @@ impl Diagram {
         }
         out
     }
+}
+
+/// "did you mean `x`? " for the nearest of `known` to a mistyped `name`, else nothing.
+fn did_you_mean(name: &str, known: &[&str]) -> String {
+    crate::lang::diagnostic::closest(name, known.iter().copied())
+        .map(|k| format!("did you mean `{k}`? "))
+        .unwrap_or_default()
 }
 
 /// Whether two points name the same values (as written).

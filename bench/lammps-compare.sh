@@ -4,13 +4,19 @@
 # strain rate through jamming to p d50/kn = 1e-4 and (b) constant-volume triaxial shear for a
 # fixed number of steps, with the same kn, ks, mu, viscous normal damping (gamma_n per unit
 # effective mass), time step, skin, step counts and record interval. LAMMPS runs serial
-# (`lmp -in`), jam with 1 and with 2 threads. Then jam alone: 1 vs 2 threads on 50,000 spheres.
-# Prints the table of particle-steps/s and the p-phi agreement checks (PASS/FAIL); exit 1 on FAIL.
+# (`lmp -in`), jam with 1 and with 2 threads. Then jam alone: 1 vs 2 threads on 50,000 spheres,
+# three rounds. Prints the table of particle-steps/s and the p-phi agreement checks, with jam's
+# pressure in LAMMPS's definition (elastic + dashpot): the phi's are judged on the one packing
+# (PASS/FAIL, exit 1 on FAIL), dp/dphi and the pressures only reported (one realisation scatters
+# by 10-13 %); their 5 % is judged on an ensemble's paired means.
 #
-#   bench/lammps-compare.sh            # the full comparison (3 to 8 min on 2 shared cores)
+#   bench/lammps-compare.sh            # the full comparison (3 to 9 min on 2 cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
-#   bench/lammps-compare.sh --ensemble 8   # the compression for seeds 1..8 in both codes: the p-phi
-#                                          # checks on the means over the seeds (about 10 min)
+#   bench/lammps-compare.sh --ensemble 40  # the compression for seeds 1..40 in both codes (LAMMPS
+#                                          # on one core while jam runs the next seed on the
+#                                          # other): the p-phi checks on the paired means over
+#                                          # the seeds (about 28 min); series kept in WORK/seed-k/
+#   bench/lammps-compare.sh --ensemble 40 --reanalyse   # the same checks from those series again
 #
 # Extra arguments go to the harness (examples/lammps_compare.rs), e.g. --n 20000, --no-lammps,
 # --scaling-n 0. Work files (packing.data, in.compare, log.lammps, *.csv): target/lammps-compare.

@@ -3,10 +3,12 @@
 //! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
-//!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]`
+//!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
+//!  [--reanalyse]`
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
-//! means over the seeds (no timing table, no scaling).
+//! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV
+//! in `WORK/seed-k/`. With `--reanalyse`, the checks of those CSVs again, without running.
 //!
 //! jam runs LAMMPS's conventions of the contact law unless `--jam-law` is given.
 //!
@@ -37,6 +39,7 @@ struct Args {
     rate: Option<f64>,
     every: Option<u64>,
     ensemble: usize,
+    reanalyse: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -53,6 +56,7 @@ fn parse_args() -> Result<Args, String> {
         rate: None,
         every: None,
         ensemble: 0,
+        reanalyse: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(x) = it.next() {
@@ -61,6 +65,7 @@ fn parse_args() -> Result<Args, String> {
             "--smoke" => a.smoke = true,
             "--no-lammps" => a.no_lammps = true,
             "--jam-law" => a.jam_law = true,
+            "--reanalyse" => a.reanalyse = true,
             "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
             "--work" => a.work = PathBuf::from(val("--work")?),
             "--lmp" => a.lmp = val("--lmp")?,
@@ -102,62 +107,102 @@ fn parse_args() -> Result<Args, String> {
 
 fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(f, "step,phi,p_pa,q_pa")?;
+    writeln!(f, "step,phi,p_pa,q_pa,p_dashpot_pa")?;
     for x in s {
-        writeln!(f, "{},{},{},{}", x.step, x.phi, x.p_pa, x.q_pa)?;
+        writeln!(
+            f,
+            "{},{},{},{},{}",
+            x.step, x.phi, x.p_pa, x.q_pa, x.p_dashpot_pa
+        )?;
     }
     Ok(())
 }
 
-/// Prints agreement checks as a Markdown table under `header` (its cells joined by ` | `),
-/// the last cell `verdict[0]` where a check passes and `verdict[1]` where it fails; returns
-/// whether all pass.
-fn print_checks(header: &str, checks: &[Agreement], verdict: [&str; 2]) -> bool {
-    println!("| {header} |");
-    println!("| --- | --- | --- | --- | --- | --- |");
-    for c in checks {
+/// Prints the checks of one packing as a Markdown table: jam against LAMMPS, and beside it
+/// jam against its twin (the same checks between two realisations of jam); returns whether
+/// every line judged on one run passes (the `ensemble_only` lines are reported, not judged).
+fn print_checks(checks: &[Agreement], twin: &[Agreement]) -> bool {
+    println!("| check (compression, one packing) | jam | LAMMPS | difference | jam against itself, sphere 0 moved by 1e-9 d50 | tolerance | result |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    for (c, t) in checks.iter().zip(twin) {
+        let result = match (c.ensemble_only, c.pass()) {
+            (true, _) => "one realisation (checked on an ensemble)",
+            (false, true) => "PASS",
+            (false, false) => "FAIL",
+        };
         println!(
-            "| {} | {:.6} | {:.6} | {:+.4} | {} | {} |",
-            c.what,
-            c.jam,
-            c.lammps,
-            c.difference,
-            c.tolerance,
-            verdict[usize::from(!c.pass())]
+            "| {} | {:.6} | {:.6} | {:+.4} | {:+.4} | {} | {result} |",
+            c.what, c.jam, c.lammps, c.difference, t.difference, c.tolerance,
         );
     }
-    checks.iter().all(|c| c.pass())
+    checks.iter().all(|c| c.ensemble_only || c.pass())
 }
 
-/// Runs the protocol in LAMMPS (serial) for `compress_steps` of compression, in `args.work`
-/// (the packing must be there as `packing.data`); its compression and shear phases.
+/// LAMMPS started on one packing in its own folder, so that jam can run the next seed on the
+/// other core meanwhile.
+struct LammpsJob {
+    child: std::process::Child,
+    dir: PathBuf,
+}
+
+/// Starts the protocol in LAMMPS (serial) for `compress_steps` of compression, in `dir`
+/// (created; the packing is written there as `packing.data`, the input as `in.compare`).
+fn spawn_lammps(
+    args: &Args,
+    dir: &Path,
+    s: &Setup,
+    compress_steps: u64,
+) -> Result<LammpsJob, Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(dir)?;
+    write_lammps_data(&s.packing, &dir.join("packing.data"))?;
+    std::fs::write(
+        dir.join("in.compare"),
+        lammps_input(s, compress_steps, "packing.data"),
+    )?;
+    let child = Command::new(&args.lmp)
+        .current_dir(dir)
+        .env("OMP_NUM_THREADS", "1")
+        .args(["-in", "in.compare", "-log", "log.lammps", "-screen", "none"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()?;
+    Ok(LammpsJob {
+        child,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// Waits for a LAMMPS run and reads its compression and shear phases from its log.
+fn finish_lammps(job: LammpsJob) -> Result<Vec<Phase>, Box<dyn std::error::Error>> {
+    let out = job.child.wait_with_output()?;
+    if !out.status.success() {
+        return Err(format!(
+            "LAMMPS failed ({}): {}; see {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim(),
+            job.dir.join("log.lammps").display()
+        )
+        .into());
+    }
+    let log = std::fs::read_to_string(job.dir.join("log.lammps"))?;
+    Ok(parse_lammps_log(&log)?)
+}
+
+/// Runs the protocol in LAMMPS (serial) for `compress_steps` of compression, in `args.work`;
+/// its compression and shear phases.
 fn run_lammps(
     args: &Args,
     s: &Setup,
     compress_steps: u64,
 ) -> Result<Vec<Phase>, Box<dyn std::error::Error>> {
-    let input = lammps_input(s, compress_steps, "packing.data");
-    std::fs::write(args.work.join("in.compare"), input)?;
-    let out = Command::new(&args.lmp)
-        .current_dir(&args.work)
-        .env("OMP_NUM_THREADS", "1")
-        .args(["-in", "in.compare", "-log", "log.lammps", "-screen", "none"])
-        .output()?;
-    if !out.status.success() {
-        return Err(format!(
-            "LAMMPS failed ({}); see {}",
-            out.status,
-            args.work.join("log.lammps").display()
-        )
-        .into());
-    }
-    let log = std::fs::read_to_string(args.work.join("log.lammps"))?;
-    Ok(parse_lammps_log(&log)?)
+    finish_lammps(spawn_lammps(args, &args.work, s, compress_steps)?)
 }
 
 /// `--ensemble K`: the compression alone (a token shear) for seeds 1..=K in both codes (jam on
 /// one thread), and the p–φ checks on the means over the seeds, at distances above φ_J fixed
-/// by the first seed. Returns whether every check passes.
+/// by the first seed. LAMMPS runs seed k (in `work/seed-k`, with both series as CSV) while jam
+/// runs seed k + 1, so the two cores are busy and the wall times are not a speed comparison.
+/// Returns whether every check passes.
 fn run_ensemble(
     args: &Args,
     mut cfg: CompareConfig,
@@ -166,30 +211,91 @@ fn run_ensemble(
     cfg.shear_steps = cfg.record_every;
     let mut runs = Vec::new();
     let mut d50 = 0.0;
-    println!("| seed | N | phi0 | jam steps | jam wall s | LAMMPS wall s |");
-    println!("| --- | --- | --- | --- | --- | --- |");
+    println!("| seed | N | phi0 | jam steps | jam wall s | LAMMPS wall s | jam phi_J | LAMMPS phi_J | jam dashpot share of p at the end |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut pending: Option<(u64, f64, Phase, LammpsJob)> = None;
+    let finish = |(seed, phi0, jam, job): (u64, f64, Phase, LammpsJob),
+                  runs: &mut Vec<(Vec<Point>, Vec<Point>)>,
+                  d50: f64|
+     -> Result<(), Box<dyn std::error::Error>> {
+        let dir = job.dir.clone();
+        let lmp = finish_lammps(job)?;
+        write_series(&dir.join("jam_compress.csv"), &jam.series)?;
+        write_series(&dir.join("lammps_compress.csv"), &lmp[0].series)?;
+        let p_of = |reduced: f64| reduced * cfg.kn_n_per_m / d50;
+        let u = p_of(cfg.unjammed_reduced_pressure);
+        let phi_j = |s: &[Point]| {
+            fraction_at_pressure(jamming_branch(s, u), p_of(cfg.jamming_reduced_pressure))
+                .unwrap_or(f64::NAN)
+        };
+        let end = jam
+            .series
+            .last()
+            .copied()
+            .expect("a series has its first point");
+        println!(
+            "| {seed} | {} | {phi0:.4} | {} | {:.1} | {:.1} | {:.6} | {:.6} | {:+.4} |",
+            cfg.n,
+            jam.steps,
+            jam.wall_s,
+            lmp[0].wall_s,
+            phi_j(&jam.series),
+            phi_j(&lmp[0].series),
+            end.p_dashpot_pa / end.p_pa
+        );
+        runs.push((jam.series, lmp[0].series.clone()));
+        Ok(())
+    };
     for seed in 1..=args.ensemble as u64 {
         cfg.seed = seed;
         let s = setup(&cfg, psd)?;
         d50 = s.d50_m;
-        write_lammps_data(&s.packing, &args.work.join("packing.data"))?;
         let jam = run_jam(&s, 1, None)?;
         if !jam.reached_target {
             return Err(format!("seed {seed}: jam did not reach the target pressure").into());
         }
-        let lmp = run_lammps(args, &s, jam.compress.steps)?;
-        println!(
-            "| {seed} | {} | {:.4} | {} | {:.1} | {:.1} |",
-            s.packing.radii.len(),
-            s.packing.solid_fraction(),
+        if let Some(p) = pending.take() {
+            finish(p, &mut runs, d50)?;
+        }
+        let job = spawn_lammps(
+            args,
+            &args.work.join(format!("seed-{seed}")),
+            &s,
             jam.compress.steps,
-            jam.compress.wall_s,
-            lmp[0].wall_s
-        );
-        runs.push((jam.compress.series, lmp[0].series.clone()));
+        )?;
+        pending = Some((seed, s.packing.solid_fraction(), jam.compress, job));
     }
-    // The distances above φ_J: 0.3, 0.6 and 0.9 of the first seed's jam branch from φ_J to φ at
-    // 0.8 of the target pressure (as in the single comparison).
+    if let Some(p) = pending.take() {
+        finish(p, &mut runs, d50)?;
+    }
+    print_ensemble_checks(&cfg, d50, &runs)
+}
+
+/// `--ensemble K --reanalyse`: the series of seeds 1..=K read back from `WORK/seed-k/`.
+fn reanalyse_ensemble(
+    args: &Args,
+    cfg: &CompareConfig,
+    psd: &Psd,
+) -> Result<bool, Box<dyn std::error::Error>> {
+    let mut runs = Vec::new();
+    for seed in 1..=args.ensemble {
+        let dir = args.work.join(format!("seed-{seed}"));
+        runs.push((
+            read_series(&dir.join("jam_compress.csv"))?,
+            read_series(&dir.join("lammps_compress.csv"))?,
+        ));
+    }
+    print_ensemble_checks(cfg, psd.d50_by_mass(), &runs)
+}
+
+/// The ensemble's checks as a table; returns whether all pass. The distances above φ_J are
+/// 0.3, 0.6 and 0.9 of the first seed's jam branch from φ_J to φ at 0.8 of the target
+/// pressure (as in the single comparison).
+fn print_ensemble_checks(
+    cfg: &CompareConfig,
+    d50: f64,
+    runs: &[(Vec<Point>, Vec<Point>)],
+) -> Result<bool, Box<dyn std::error::Error>> {
     let p_of = |reduced: f64| reduced * cfg.kn_n_per_m / d50;
     let first = jamming_branch(&runs[0].0, p_of(cfg.unjammed_reduced_pressure));
     let j0 = fraction_at_pressure(first, p_of(cfg.jamming_reduced_pressure)).unwrap_or(f64::NAN);
@@ -199,11 +305,11 @@ fn run_ensemble(
     )
     .unwrap_or(f64::NAN);
     let dphi: Vec<f64> = [0.3, 0.6, 0.9].iter().map(|k| k * (j1 - j0)).collect();
-    let checks = compare_ensemble(&cfg, d50, &runs, &dphi);
+    let checks = compare_ensemble(cfg, d50, runs, &dphi);
     println!();
     println!(
-        "| check over {} seeds (mean ± standard error) | jam | LAMMPS | difference | its standard error | tolerance | result |",
-        args.ensemble
+        "| check over {} seeds (mean ± standard error) | jam | LAMMPS | difference (paired) | its standard error | tolerance | result |",
+        runs.len()
     );
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     let mut pass = true;
@@ -223,6 +329,30 @@ fn run_ensemble(
         pass &= c.pass();
     }
     Ok(pass)
+}
+
+/// Reads a series written by [`write_series`].
+fn read_series(path: &Path) -> Result<Vec<Point>, Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let w: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, String> {
+            w.get(i).and_then(|x| x.parse().ok()).ok_or(format!(
+                "{}:{}: expected 5 numbers",
+                path.display(),
+                k + 1
+            ))
+        };
+        out.push(Point {
+            step: num(0)? as u64,
+            phi: num(1)?,
+            p_pa: num(2)?,
+            q_pa: num(3)?,
+            p_dashpot_pa: num(4)?,
+        });
+    }
+    Ok(out)
 }
 
 fn main() {
@@ -259,7 +389,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         "/experiments/data/toyoura_psd.csv"
     )))?;
     if args.ensemble > 0 {
-        let pass = run_ensemble(&args, cfg, &psd)?;
+        let pass = if args.reanalyse {
+            reanalyse_ensemble(&args, &cfg, &psd)?
+        } else {
+            run_ensemble(&args, cfg, &psd)?
+        };
         println!();
         println!("overall: {}", if pass { "PASS" } else { "FAIL" });
         if !pass {
@@ -377,8 +511,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let end = |ph: &Phase| ph.series.last().copied();
     if let (Some(a), Some(b)) = (end(&jam1.shear), end(&jam1.compress)) {
         println!(
-            "jam: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa",
-            b.phi, b.p_pa, a.phi, a.p_pa, a.q_pa
+            "jam: end of compression phi = {:.5}, p = {:.4e} Pa (of which the dashpot {:+.4e} Pa); end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa",
+            b.phi, b.p_pa, b.p_dashpot_pa, a.phi, a.p_pa, a.q_pa
         );
     }
     if let Some(l) = &lammps {
@@ -389,22 +523,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         println!();
-        pass &= print_checks(
-            "check (compression) | jam | LAMMPS | difference | tolerance | result",
-            &compare_compression(&s, &jam1.compress.series, &l[0].series),
-            ["PASS", "FAIL"],
-        );
         // How far one code is from itself: the same preparation with one sphere moved by
         // 1e-9 d50 is another realisation of the same packing (the dynamics is chaotic), so the
         // same checks against it measure the spread the comparison with LAMMPS cannot beat.
         let mut twin = s.clone();
         twin.packing.positions[0].x += 1e-9 * s.d50_m;
         let jam_twin = run_jam(&twin, 1, Some(jam1.compress.steps))?;
-        println!();
-        print_checks(
-            "same checks, jam against itself with sphere 0 moved by 1e-9 d50 | jam | jam (moved) | difference | tolerance | within",
+        pass &= print_checks(
+            &compare_compression(&s, &jam1.compress.series, &l[0].series),
             &compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series),
-            ["yes", "no"],
+        );
+        println!(
+            "dp/dphi and p: one realisation each, reported; their 5 % is checked on the paired means of an ensemble: bench/lammps-compare.sh --ensemble 40"
         );
     }
 
@@ -425,9 +555,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             skin_fraction: cfg.skin_fraction,
             ..EngineParams::default()
         };
+        // Three rounds of 1 then 2 threads: one pair of 400-step runs scatters by ±0.3 in
+        // the ratio on these VMs, the median of three by less.
         let mut rates = Vec::new();
         let mut prints = Vec::new();
-        for threads in [1, 2] {
+        for threads in [1, 2, 1, 2, 1, 2] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()?;
@@ -463,16 +595,20 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             rates.push(rate);
             prints.push(fp);
         }
+        let mut ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
+        let rounds = ratios
+            .iter()
+            .map(|r| format!("{r:.2}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        ratios.sort_by(f64::total_cmp);
+        let identical = prints.iter().all(|p| *p == prints[0]);
         println!(
-            "scaling: 2 threads / 1 thread = {:.2} (target 1.7); bit-identical: {}",
-            rates[1] / rates[0],
-            if prints[0] == prints[1] {
-                "PASS"
-            } else {
-                "FAIL"
-            }
+            "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
+            ratios[ratios.len() / 2],
+            if identical { "PASS" } else { "FAIL" }
         );
-        pass &= prints[0] == prints[1];
+        pass &= identical;
     }
     println!();
     println!("overall: {}", if pass { "PASS" } else { "FAIL" });

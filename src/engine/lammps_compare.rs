@@ -31,8 +31,10 @@
 //! LAMMPS's log and the agreement checks. May not touch: the engine's state beyond its public
 //! API; it never runs an external program (the `lammps_compare` example does).
 
+use super::record::Record;
 use super::sample::{generate, Packing, Psd};
 use super::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};
+use crate::math::Matrix;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -198,10 +200,14 @@ pub struct Point {
     pub step: u64,
     /// Solid fraction φ.
     pub phi: f64,
-    /// Mean contact stress p (Pa), compression positive.
+    /// Mean pair stress p (Pa), compression positive, in LAMMPS's definition (`compute
+    /// pressure NULL pair`: the virial of the whole pair force, elastic and dashpot). For jam:
+    /// its elastic contact stress plus [`dashpot_stress_pa`].
     pub p_pa: f64,
-    /// Deviator `q = σ_zz − (σ_xx + σ_yy)/2` (Pa).
+    /// Deviator `q = σ_zz − (σ_xx + σ_yy)/2` of the same stress (Pa).
     pub q_pa: f64,
+    /// The dashpot's part of `p_pa` (Pa); jam only (LAMMPS's log does not separate it: NaN).
+    pub p_dashpot_pa: f64,
 }
 
 /// One phase of one run: steps, wall time and the records.
@@ -254,13 +260,43 @@ pub fn run_jam(
     pool.install(|| run_jam_here(setup, threads, compress_steps))
 }
 
-fn point(e: &Engine) -> Point {
+/// The normal dashpot's part of the pair stress at a record, `(1/V) Σ_c f_v^c ⊗ l^c` over the
+/// touching contacts, with the dashpot force on j `f_v = −m_eff γ_n (v_rel · n̂) n̂`,
+/// `m_eff = m_i m_j / (m_i + m_j)`, `n̂ = l/|l|` and `v_rel = v_j − v_i` (+ `L l` where
+/// `affine`: jam's own law; LAMMPS's conventions leave the affine part out). Compression
+/// positive: an approaching pair (`v_rel · n̂ < 0`) adds a positive `f_v · l`. This is what
+/// LAMMPS's `compute pressure NULL pair` counts beside the elastic stress jam reports.
+/// The velocities are the record's settled ones (the force pass used the half-step ones,
+/// `Δt F / 2m` from them).
+pub fn dashpot_stress_pa(record: &Record, gamma_n_per_s: f64, affine: bool) -> Matrix {
+    let mut s = Matrix::zeros();
+    for c in &record.contacts {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (mi, mj) = (record.masses[i], record.masses[j]);
+        let l = c.branch;
+        let mut v_rel = record.velocities[j] - record.velocities[i];
+        if affine {
+            v_rel += record.velocity_gradient * l;
+        }
+        let n = l / l.norm();
+        let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
+        s += f_v * l.transpose();
+    }
+    s / record.volume_m3()
+}
+
+/// A point of jam's series from a record: the elastic contact stress plus the dashpot's, as
+/// LAMMPS measures it.
+fn point(e: &Engine, record: &Record, gamma_n_per_s: f64, affine: bool) -> Point {
     let o = e.observables();
+    let d = dashpot_stress_pa(record, gamma_n_per_s, affine);
+    let s = o.stress_pa + d;
     Point {
         step: o.step,
         phi: o.phi,
-        p_pa: o.p_pa,
-        q_pa: o.q_pa,
+        p_pa: s.trace() / 3.0,
+        q_pa: s[(2, 2)] - 0.5 * (s[(0, 0)] + s[(1, 1)]),
+        p_dashpot_pa: d.trace() / 3.0,
     }
 }
 
@@ -286,8 +322,9 @@ fn run_jam_here(
     ))?;
     let p_target = c.target_reduced_pressure * c.kn_n_per_m / setup.d50_m;
     let p_unjammed = c.unjammed_reduced_pressure * c.kn_n_per_m / setup.d50_m;
+    let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);
     let mut was_unjammed = false;
-    let mut series = vec![point(&e)];
+    let mut series = vec![point(&e, &e.record(), gamma, affine)];
     let builds0 = e.neighbor_builds();
     let mut reached_target = false;
     let max = compress_steps.unwrap_or(c.max_compress_steps);
@@ -313,8 +350,7 @@ fn run_jam_here(
             e.settle()?;
             // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
             let record = e.record();
-            std::hint::black_box(&record);
-            let pt = point(&e);
+            let pt = point(&e, &record, gamma, affine);
             series.push(pt);
             was_unjammed |= pt.p_pa < p_unjammed;
             if was_unjammed && pt.p_pa >= p_target {
@@ -335,15 +371,14 @@ fn run_jam_here(
         c.shear_strain_per_step / setup.dt_s,
     ))?;
     let builds0 = e.neighbor_builds();
-    let mut series = vec![point(&e)];
+    let mut series = vec![point(&e, &e.record(), gamma, affine)];
     let t = Instant::now();
     for k in 1..=c.shear_steps {
         e.advance()?;
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
             let record = e.record();
-            std::hint::black_box(&record);
-            series.push(point(&e));
+            series.push(point(&e, &record, gamma, affine));
         }
     }
     let shear = Phase {
@@ -524,6 +559,7 @@ pub fn parse_lammps_log(text: &str) -> Result<Vec<Phase>, String> {
                     phi: w[1],
                     p_pa: w[2],
                     q_pa: w[5] - 0.5 * (w[3] + w[4]),
+                    p_dashpot_pa: f64::NAN,
                 });
             }
         }
@@ -578,6 +614,31 @@ pub fn pressure_at_fraction(series: &[Point], phi: f64) -> Option<f64> {
     Some(a.p_pa + w * (b.p_pa - a.p_pa))
 }
 
+/// The slope `dp/dφ` (Pa per unit φ) of a jamming branch between `p_lo_pa` and `p_hi_pa`:
+/// the least-squares line through its records from the first at or above `p_lo_pa` to the
+/// last before one above `p_hi_pa` (at least three records, else `None`). It uses every
+/// record of the band, so it scatters less from one realisation to the next than the
+/// pressure at one φ, which a plateau or a jump of the branch moves.
+pub fn jammed_slope(branch: &[Point], p_lo_pa: f64, p_hi_pa: f64) -> Option<f64> {
+    let start = branch.iter().position(|x| x.p_pa >= p_lo_pa)?;
+    let band: Vec<&Point> = branch[start..]
+        .iter()
+        .take_while(|x| x.p_pa <= p_hi_pa)
+        .collect();
+    if band.len() < 3 {
+        return None;
+    }
+    let n = band.len() as f64;
+    let (mx, my) = band
+        .iter()
+        .fold((0.0, 0.0), |(a, b), x| (a + x.phi / n, b + x.p_pa / n));
+    let (sxy, sxx) = band.iter().fold((0.0, 0.0), |(a, b), x| {
+        let dx = x.phi - mx;
+        (a + dx * (x.p_pa - my), b + dx * dx)
+    });
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
 /// One line of the physics check.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Agreement {
@@ -591,10 +652,19 @@ pub struct Agreement {
     pub difference: f64,
     /// The tolerance.
     pub tolerance: f64,
+    /// The tolerance applies to an ensemble's mean ([`compare_ensemble`]), not to one
+    /// realisation: the pressures of one packing's run scatter from one realisation of the
+    /// dynamics to the next by more than the tolerance (the paired jam − LAMMPS differences
+    /// of one packing: a standard deviation of 9 % for dp/dφ and 10–13 % for p at a given
+    /// φ − φ_J over 40 seeds, `docs/performance.md`), so one run's difference is reported and
+    /// not judged. The φ's are judged on one run: theirs scatter by 6e-4, a fifth of the
+    /// tolerance.
+    pub ensemble_only: bool,
 }
 
 impl Agreement {
-    /// Whether the difference is within the tolerance.
+    /// Whether the difference is within the tolerance (for an `ensemble_only` line: whether
+    /// this one realisation happens to be).
     pub fn pass(&self) -> bool {
         self.difference.abs() <= self.tolerance
     }
@@ -610,9 +680,10 @@ pub const PRESSURE_TOLERANCE: f64 = 0.05;
 
 /// Compares the jamming branches ([`jamming_branch`]) of two compression series: φ at the
 /// jamming level (φ_J) and at [`UPPER_LEVEL_OF_TARGET`] of the target within [`PHI_TOLERANCE`],
-/// and p at three distances `φ − φ_J` (0.3, 0.6 and 0.9 of jam's φ(upper level) − φ_J) above
-/// each code's φ_J within
-/// [`PRESSURE_TOLERANCE`]. A series that never reaches a level fails.
+/// and, for an ensemble's tolerance ([`Agreement::ensemble_only`]), the slope `dp/dφ` of the
+/// jammed branch ([`jammed_slope`]) and p at three distances `φ − φ_J` (0.3, 0.6 and 0.9 of
+/// jam's φ(upper level) − φ_J) above each code's φ_J, within [`PRESSURE_TOLERANCE`]. A series
+/// that never reaches a level fails.
 pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Vec<Agreement> {
     let c = &setup.config;
     let mut out = Vec::new();
@@ -636,12 +707,28 @@ pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Ve
                 a - b
             },
             tolerance: PHI_TOLERANCE,
+            ensemble_only: false,
         });
     }
     // The jammed branch is narrow (p̃ = 1e-4 lies a few 1e-4 in φ above jamming), so a shift of
     // the jamming point by a few 1e-4 — well within the statistics of one packing — changes p at a
     // fixed φ by tens of percent. The pressures are therefore compared at the same distance
     // φ − φ_J above each code's own jamming point.
+    let a = jammed_slope(jam, p_j, p_t).unwrap_or(f64::NAN);
+    let b = jammed_slope(lammps, p_j, p_t).unwrap_or(f64::NAN);
+    let d = (a - b) / (0.5 * (a + b));
+    out.push(Agreement {
+        what: format!(
+            "dp/dphi (Pa) from p d50/kn = {:.1e} to {:.1e}",
+            c.jamming_reduced_pressure,
+            c.target_reduced_pressure * UPPER_LEVEL_OF_TARGET
+        ),
+        jam: a,
+        lammps: b,
+        difference: if d.is_nan() { f64::INFINITY } else { d },
+        tolerance: PRESSURE_TOLERANCE,
+        ensemble_only: true,
+    });
     let j0 = fraction_at_pressure(jam, p_j).unwrap_or(f64::NAN);
     let l0 = fraction_at_pressure(lammps, p_j).unwrap_or(f64::NAN);
     let j1 = fraction_at_pressure(jam, p_t).unwrap_or(f64::NAN);
@@ -656,6 +743,7 @@ pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Ve
             lammps: b,
             difference: if d.is_nan() { f64::INFINITY } else { d },
             tolerance: PRESSURE_TOLERANCE,
+            ensemble_only: true,
         });
     }
     out
@@ -671,9 +759,11 @@ pub struct EnsembleCheck {
     pub jam: (f64, f64),
     /// LAMMPS's mean and standard error of the mean.
     pub lammps: (f64, f64),
-    /// Difference of the means (absolute for φ, relative to their average for p).
+    /// Mean of the per-seed differences jam − LAMMPS over the seeds where both codes reach
+    /// the level (absolute for φ; for p and dp/dφ relative to the mean of both codes over
+    /// those seeds).
     pub difference: f64,
-    /// Standard error of that difference.
+    /// Standard error of that mean (of the paired differences).
     pub difference_se: f64,
     /// The tolerance.
     pub tolerance: f64,
@@ -698,9 +788,13 @@ fn mean_se(x: &[f64]) -> (f64, f64) {
 }
 
 /// Compares the compressions of an ensemble of seeds, one `(jam, LAMMPS)` pair of series per
-/// seed: φ_J (φ at `p d50/k_n` = the jamming level) of each code, and p at the distances
-/// `dphi` above each run's own φ_J (the same distances for every seed). Seeds where a code
-/// never reaches a level are left out of that check's mean.
+/// seed: φ_J (φ at `p d50/k_n` = the jamming level) of each code, the slope `dp/dφ` of the
+/// jammed branch ([`jammed_slope`], from the jamming level to [`UPPER_LEVEL_OF_TARGET`] of the
+/// target), and p at the distances `dphi` above each run's own φ_J (the same distances for
+/// every seed). Each code's mean is over the seeds where it reaches the level. The difference
+/// is the mean of the per-seed differences over the seeds where both do, with its standard
+/// error: both codes start each seed from the same packing, so a pair shares what that
+/// packing decides, and the paired error is the one that tells the codes apart.
 pub fn compare_ensemble(
     config: &CompareConfig,
     d50_m: f64,
@@ -709,54 +803,70 @@ pub fn compare_ensemble(
 ) -> Vec<EnsembleCheck> {
     let p_of = |reduced: f64| reduced * config.kn_n_per_m / d50_m;
     let p_j = p_of(config.jamming_reduced_pressure);
+    let p_t = p_of(config.target_reduced_pressure) * UPPER_LEVEL_OF_TARGET;
+    let u = p_of(config.unjammed_reduced_pressure);
     let branches: Vec<(&[Point], &[Point])> = runs
         .iter()
-        .map(|(a, b)| {
-            let u = p_of(config.unjammed_reduced_pressure);
-            (jamming_branch(a, u), jamming_branch(b, u))
-        })
+        .map(|(a, b)| (jamming_branch(a, u), jamming_branch(b, u)))
         .collect();
+    let check =
+        |what: String, f: &dyn Fn(&[Point]) -> Option<f64>, relative: bool, tolerance: f64| {
+            let finite = |s: &[Point]| f(s).filter(|x| x.is_finite());
+            let values: Vec<(Option<f64>, Option<f64>)> = branches
+                .iter()
+                .map(|(a, b)| (finite(a), finite(b)))
+                .collect();
+            let js: Vec<f64> = values.iter().filter_map(|v| v.0).collect();
+            let ls: Vec<f64> = values.iter().filter_map(|v| v.1).collect();
+            let pairs: Vec<(f64, f64)> = values.iter().filter_map(|v| Some((v.0?, v.1?))).collect();
+            let n = pairs.len() as f64;
+            let scale = if relative {
+                pairs.iter().map(|(a, b)| 0.5 * (a + b)).sum::<f64>() / n
+            } else {
+                1.0
+            };
+            let diffs: Vec<f64> = pairs.iter().map(|(a, b)| (a - b) / scale).collect();
+            let (difference, difference_se) = mean_se(&diffs);
+            EnsembleCheck {
+                what: format!(
+                    "{what}, {} + {} runs, {} pairs",
+                    js.len(),
+                    ls.len(),
+                    pairs.len()
+                ),
+                jam: mean_se(&js),
+                lammps: mean_se(&ls),
+                difference,
+                difference_se,
+                tolerance,
+            }
+        };
     let phi_j = |s: &[Point]| fraction_at_pressure(s, p_j);
-    let collect = |f: &dyn Fn(&[Point]) -> Option<f64>, code: usize| -> Vec<f64> {
-        branches
-            .iter()
-            .filter_map(|(a, b)| f(if code == 0 { a } else { b }))
-            .filter(|x| x.is_finite())
-            .collect()
-    };
-    let mut out = Vec::new();
-    let (js, ls) = (collect(&phi_j, 0), collect(&phi_j, 1));
-    let (jm, lm) = (mean_se(&js), mean_se(&ls));
-    out.push(EnsembleCheck {
-        what: format!(
-            "phi_J (p d50/kn = {:.1e}), {} + {} runs",
-            config.jamming_reduced_pressure,
-            js.len(),
-            ls.len()
+    let mut out = vec![
+        check(
+            format!("phi_J (p d50/kn = {:.1e})", config.jamming_reduced_pressure),
+            &phi_j,
+            false,
+            PHI_TOLERANCE,
         ),
-        jam: jm,
-        lammps: lm,
-        difference: jm.0 - lm.0,
-        difference_se: (jm.1 * jm.1 + lm.1 * lm.1).sqrt(),
-        tolerance: PHI_TOLERANCE,
-    });
-    for &d in dphi {
-        let p_above = |s: &[Point]| phi_j(s).and_then(|f| pressure_at_fraction(s, f + d));
-        let (js, ls) = (collect(&p_above, 0), collect(&p_above, 1));
-        let (jm, lm) = (mean_se(&js), mean_se(&ls));
-        let avg = 0.5 * (jm.0 + lm.0);
-        out.push(EnsembleCheck {
-            what: format!(
-                "p (Pa) at phi - phi_J = {d:.3e}, {} + {} runs",
-                js.len(),
-                ls.len()
+        check(
+            format!(
+                "dp/dphi (Pa) from p d50/kn = {:.1e} to {:.1e}",
+                config.jamming_reduced_pressure,
+                config.target_reduced_pressure * UPPER_LEVEL_OF_TARGET
             ),
-            jam: jm,
-            lammps: lm,
-            difference: (jm.0 - lm.0) / avg,
-            difference_se: (jm.1 * jm.1 + lm.1 * lm.1).sqrt() / avg,
-            tolerance: PRESSURE_TOLERANCE,
-        });
+            &|s: &[Point]| jammed_slope(s, p_j, p_t),
+            true,
+            PRESSURE_TOLERANCE,
+        ),
+    ];
+    for &d in dphi {
+        out.push(check(
+            format!("p (Pa) at phi - phi_J = {d:.3e}"),
+            &|s: &[Point]| phi_j(s).and_then(|f| pressure_at_fraction(s, f + d)),
+            true,
+            PRESSURE_TOLERANCE,
+        ));
     }
     out
 }
@@ -771,6 +881,7 @@ mod tests {
             phi,
             p_pa,
             q_pa: 0.0,
+            p_dashpot_pa: 0.0,
         }
     }
 
@@ -813,7 +924,16 @@ Neighbor list builds = 2
         assert_eq!(p[0].series.len(), 2);
         // q = p_zz − (p_xx + p_yy)/2 = 3 − 1.5.
         assert_eq!(p[0].series[1].q_pa, 1.5);
-        assert_eq!(p[1].series[1], pt(150, 0.56, 3.0).with_q(3.0));
+        let last = p[1].series[1];
+        let want = pt(150, 0.56, 3.0).with_q(3.0);
+        assert_eq!(
+            (last.step, last.phi, last.p_pa, last.q_pa),
+            (want.step, want.phi, want.p_pa, want.q_pa)
+        );
+        assert!(
+            last.p_dashpot_pa.is_nan(),
+            "LAMMPS's log does not separate the dashpot"
+        );
         assert!(parse_lammps_log("Step v_phi\n").is_err());
     }
 
@@ -853,14 +973,128 @@ Neighbor list builds = 2
         assert!((checks[0].jam.1 - 0.005).abs() < 1e-9);
         assert!((checks[0].lammps.1 - 0.003).abs() < 1e-9);
         assert!(checks[0].difference.abs() < 1e-9 && checks[0].pass());
+        // Paired: the per-seed differences are −0.002 and +0.002, their mean's error 0.002.
+        assert!(
+            (checks[0].difference_se - 0.002).abs() < 1e-9,
+            "{:?}",
+            checks[0]
+        );
         // p at φ_J + d (linear interpolation between records 1e-4 apart: 1e-5 relative).
         let jm = 0.5 * p_j * ((300.0 * d).exp() + (400.0 * d).exp());
         let lm = p_j * (300.0 * d).exp();
-        assert!((checks[1].jam.0 / jm - 1.0).abs() < 1e-4, "{:?}", checks[1]);
-        assert!((checks[1].lammps.0 / lm - 1.0).abs() < 1e-4);
-        assert!(checks[1].lammps.1 < 1e-4 * lm);
+        assert!((checks[2].jam.0 / jm - 1.0).abs() < 1e-4, "{:?}", checks[2]);
+        assert!((checks[2].lammps.0 / lm - 1.0).abs() < 1e-4);
+        assert!(checks[2].lammps.1 < 1e-4 * lm);
         let rel = (jm - lm) / (0.5 * (jm + lm));
-        assert!((checks[1].difference - rel).abs() < 1e-4);
-        assert!(!checks[1].pass(), "a {rel:.3} difference is beyond 5 %");
+        assert!((checks[2].difference - rel).abs() < 1e-4);
+        assert!(!checks[2].pass(), "a {rel:.3} difference is beyond 5 %");
+    }
+
+    /// A straight jammed branch `p = p_J + K (φ − φ_c)` gives back K exactly, whatever lies
+    /// outside the band (here a flowing start and a jump above it); two seeds with K = 1e6
+    /// and 1.1e6 against LAMMPS's 1e6 both times differ by 0.05/1.025 in the mean slope.
+    #[test]
+    fn jammed_slope_is_the_least_squares_line_of_the_band() {
+        let cfg = CompareConfig::full();
+        let d50 = 1.0;
+        let p_j = cfg.jamming_reduced_pressure * cfg.kn_n_per_m / d50;
+        let p_t = cfg.target_reduced_pressure * cfg.kn_n_per_m / d50 * UPPER_LEVEL_OF_TARGET;
+        let branch = |phi_c: f64, k: f64| -> Vec<Point> {
+            let mut s = vec![
+                pt(0, phi_c - 0.01, 0.5 * p_j),
+                pt(1, phi_c - 0.005, 0.9 * p_j),
+            ];
+            let mut phi = phi_c;
+            let mut step = 2;
+            while p_j + k * (phi - phi_c) <= p_t {
+                s.push(pt(step, phi, p_j + k * (phi - phi_c)));
+                phi += 1e-7;
+                step += 1;
+            }
+            s.push(pt(step, phi, 10.0 * p_t));
+            s
+        };
+        let a = branch(0.6, 1e6);
+        let k = jammed_slope(&a, p_j, p_t).unwrap();
+        assert!((k / 1e6 - 1.0).abs() < 1e-9, "{k}");
+        assert_eq!(
+            jammed_slope(&a[..3], p_j, p_t),
+            None,
+            "one record in the band"
+        );
+        let runs = vec![
+            (branch(0.600, 1e6), branch(0.601, 1e6)),
+            (branch(0.602, 1.1e6), branch(0.603, 1e6)),
+        ];
+        let checks = compare_ensemble(&cfg, d50, &runs, &[]);
+        assert_eq!(checks.len(), 2);
+        assert!(
+            (checks[1].jam.0 / 1.05e6 - 1.0).abs() < 1e-9,
+            "{:?}",
+            checks[1]
+        );
+        assert!((checks[1].jam.1 / 0.05e6 - 1.0).abs() < 1e-9);
+        assert!((checks[1].difference - 0.05 / 1.025).abs() < 1e-9);
+        // The paired differences 0 and 0.1/1.025: their mean's error is half their spread.
+        assert!((checks[1].difference_se - 0.05 / 1.025).abs() < 1e-9);
+        assert!(checks[1].pass(), "a 4.9 % difference is within 5 %");
+    }
+
+    /// Two spheres of radius r = 1 mm, mass m, overlapping along z by δ and approaching at
+    /// speed u (each at u/2): the dashpot pushes them apart with `m_eff γ_n u`, m_eff = m/2,
+    /// and adds `m_eff γ_n u |l| / V` to σ_zz only, so p gains a third of it. Parting at the
+    /// same speed gives the opposite; with the affine part, a cell compressing at rate ε̇ on z
+    /// adds the approach `ε̇ |l|`.
+    #[test]
+    fn dashpot_stress_of_two_approaching_spheres() {
+        use crate::engine::sample::Packing;
+        use crate::math::Vector;
+        let (r, delta, u, gamma) = (1e-3, 1e-6, 0.02, 300.0);
+        let side = 0.01;
+        let l = 2.0 * r - delta;
+        let make = |sign: f64| Packing {
+            cell: Matrix::identity() * side,
+            positions: vec![
+                Vector::new(0.005, 0.005, 0.005 - 0.5 * l),
+                Vector::new(0.005, 0.005, 0.005 + 0.5 * l),
+            ],
+            radii: vec![r, r],
+            density_kg_per_m3: vec![GRAIN_DENSITY_KG_PER_M3; 2],
+            velocities: Some(vec![
+                Vector::new(0.0, 0.0, sign * 0.5 * u),
+                Vector::new(0.0, 0.0, -sign * 0.5 * u),
+            ]),
+        };
+        let material = Material {
+            kn_n_per_m: 1e5,
+            ks_n_per_m: 5e4,
+            friction: 0.25,
+        };
+        let m = GRAIN_DENSITY_KG_PER_M3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        let want = 0.5 * m * gamma * u * l / side.powi(3);
+        for sign in [1.0, -1.0] {
+            let e = Engine::new(&make(sign), material, EngineParams::default()).unwrap();
+            let rec = e.record();
+            assert_eq!(rec.contacts.len(), 1);
+            let s = dashpot_stress_pa(&rec, gamma, false);
+            assert!((s[(2, 2)] / (sign * want) - 1.0).abs() < 1e-12, "{s}");
+            for (a, b) in [(0, 0), (1, 1), (0, 1), (0, 2), (1, 2), (2, 0)] {
+                assert!(s[(a, b)].abs() < 1e-12 * want, "{s}");
+            }
+            assert!((s.trace() / 3.0 / (sign * want / 3.0) - 1.0).abs() < 1e-12);
+        }
+        // At rest (no fluctuation) in a cell compressing isotropically at ε̇: the affine
+        // approach ε̇ |l| alone, and only with the affine part.
+        let mut rec = Engine::new(&make(1.0), material, EngineParams::default())
+            .unwrap()
+            .record();
+        let rate = 5.0;
+        rec.velocities = vec![Vector::zeros(); 2];
+        rec.velocity_gradient = Matrix::identity() * -rate;
+        let s = dashpot_stress_pa(&rec, gamma, true);
+        let want_affine = 0.5 * m * gamma * rate * l * l / side.powi(3);
+        assert!(s[(0, 0)].abs() < 1e-12 * want_affine && s[(1, 1)].abs() < 1e-12 * want_affine);
+        assert!((s[(2, 2)] / want_affine - 1.0).abs() < 1e-9, "{s}");
+        assert_eq!(dashpot_stress_pa(&rec, gamma, false), Matrix::zeros());
     }
 }

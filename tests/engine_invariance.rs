@@ -404,3 +404,52 @@ fn an_unsettled_engine_refuses_to_be_recorded() {
     e.advance().unwrap();
     let _ = e.record();
 }
+
+/// The reach ladder (`contact::store`): a step's force pass reads only the listed pairs whose
+/// gap at the neighbour build is within the approach bound plus a rung, and must give the
+/// numbers of the pass that screens every pair, bit for bit: through a gas compressed into
+/// contact (the dense screen), simple shear and constant-volume triaxial shear (the sparse
+/// one, relaxed), across neighbour rebuilds and reorderings, three particle blocks. The
+/// ladder must also have skipped pairs: in the relaxed shear most listed pairs are apart and
+/// farther than the bound, so fewer than 80 % of them are read at some step.
+#[test]
+fn reach_ladder_reads_fewer_pairs_and_gives_the_same_bits() {
+    let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 13).unwrap();
+    let mut a = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+    let mut b = a.clone();
+    b.set_reach_ladder(false);
+    let rate = 1e-4 / a.dt_s();
+    let stages = [
+        (CellControl::isotropic_strain_rate(rate), 1700u64),
+        (CellControl::simple_shear(rate), 400),
+        (CellControl::constant_volume_triaxial(rate), 400),
+    ];
+    let builds0 = a.neighbor_builds();
+    let mut least_read = 1.0f64;
+    for (k, (control, steps)) in stages.into_iter().enumerate() {
+        a.set_control(control).unwrap();
+        b.set_control(control).unwrap();
+        for s in 1..=steps {
+            a.advance().unwrap();
+            b.advance().unwrap();
+            assert_eq!(b.n_pairs_read(), None);
+            if let Some(read) = a.n_pairs_read() {
+                least_read = least_read.min(read as f64 / a.n_candidate_pairs() as f64);
+            }
+            if s % 50 == 0 {
+                a.settle().unwrap();
+                b.settle().unwrap();
+                assert!(a.checkpoint() == b.checkpoint(), "stage {k}, step {s}");
+            }
+        }
+    }
+    assert!(
+        a.neighbor_builds() - builds0 >= 3,
+        "{} builds",
+        a.neighbor_builds() - builds0
+    );
+    assert!(
+        least_read < 0.8,
+        "the ladder read {least_read:.2} of the pairs at least"
+    );
+}

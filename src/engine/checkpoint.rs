@@ -422,6 +422,7 @@ impl Engine {
             ids,
             conventions: super::Conventions::Jam,
             kick_pending: false,
+            reach_ladder: true,
         })
     }
 }

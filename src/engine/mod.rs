@@ -106,6 +106,9 @@ pub struct Engine {
     /// spins are those of the half step, the stored forces are stale. Not state: a settled
     /// engine is what [`Engine::step`] leaves, and what is saved and recorded.
     kick_pending: bool,
+    /// The force pass of a step reads only the pairs that may touch (the store's reach
+    /// ladder). Not state: it changes no number ([`Engine::set_reach_ladder`]).
+    reach_ladder: bool,
 }
 
 impl Engine {
@@ -220,6 +223,7 @@ impl Engine {
             ids: (0..n as u32).collect(),
             conventions: Conventions::Jam,
             kick_pending: false,
+            reach_ladder: true,
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -322,7 +326,11 @@ impl Engine {
         }
         // Contact forces, in parallel into the store, reductions in fixed order (from the
         // drift's records, unless a rebuild wrapped or reordered the particles since).
-        self.compute_contact_forces_with(drift.positions_written && !rebuilt);
+        let approach = self
+            .neighbors
+            .approach_max_m()
+            .filter(|_| self.reach_ladder);
+        self.compute_contact_forces_with(drift.positions_written && !rebuilt, approach);
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
@@ -375,6 +383,20 @@ impl Engine {
             .rebuild(&mut self.particles, &self.cell, &mut self.store)
     }
 
+    /// Test and benchmark hook: with `false`, every step's force pass screens every listed
+    /// pair, as a pass outside a step does, instead of only those the reach ladder keeps
+    /// (`contact::store`). The numbers are the same either way (`tests/engine_invariance.rs`).
+    #[doc(hidden)]
+    pub fn set_reach_ladder(&mut self, on: bool) {
+        self.reach_ladder = on;
+    }
+
+    /// How many listed pairs the last step's force pass read (the reach ladder's active
+    /// pairs), when it used the ladder; `None` when it screened all of them.
+    pub fn n_pairs_read(&self) -> Option<usize> {
+        self.store.ladder_pairs()
+    }
+
     /// Verlet skin (m): pairs are listed while their gap is below it.
     pub fn skin_m(&self) -> f64 {
         self.neighbors.skin_m
@@ -394,13 +416,20 @@ impl Engine {
     }
 
     fn compute_contact_forces(&mut self) {
-        self.compute_contact_forces_with(false);
+        self.compute_contact_forces_with(false, None);
     }
 
     /// The contact forces; `positions_current`: the store's records `[H s, r]` are those of
     /// the current s and H (the drift of this step wrote them, and nothing moved a particle
-    /// since), so the pass need not form them again.
-    fn compute_contact_forces_with(&mut self, positions_current: bool) {
+    /// since), so the pass need not form them again. `approach_max_m`: the neighbour list's
+    /// bound on how much closer than at its build any listed pair may have come (a step's
+    /// pass, [`Neighbors::approach_max_m`]), which lets the pass skip the pairs that were
+    /// farther apart than that; `None` screens every pair.
+    fn compute_contact_forces_with(
+        &mut self,
+        positions_current: bool,
+        approach_max_m: Option<f64>,
+    ) {
         let inp = ForceInputs {
             particles: &self.particles,
             h: &self.cell.h,
@@ -421,6 +450,8 @@ impl Engine {
                 0.0
             },
             affine_contact_velocity: self.conventions == Conventions::Jam,
+            approach_max_m,
+            skin_m: self.neighbors.skin_m,
         };
         self.sums = self.store.compute_forces(&inp, positions_current);
     }

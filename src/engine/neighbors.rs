@@ -40,6 +40,11 @@ pub struct Neighbors {
     x_ref: Vec<Vector>,
     /// Number of builds so far.
     pub builds: u64,
+    /// The largest approach bound (`2 max_k |Δx_k| + Σ_c |ΔH e_c|`, m) of the steps since the
+    /// last build, when every step since was measured: no listed pair has come closer than
+    /// its distance at the build minus this. `None` when unknown (before a build after a
+    /// restore); the force pass then screens every listed pair.
+    approach_max_m: Option<f64>,
     bin_start: Vec<u32>,
     bin_items: Vec<u32>,
     bin_of: Vec<u32>,
@@ -91,9 +96,9 @@ impl Neighbors {
         cell: &Cell,
         store: &mut ContactStore,
     ) -> Result<bool, EngineError> {
-        if self.s_ref.len() == p.len()
-            && self.approach_bound_m(max_displacement_m, cell) <= self.skin_m
-        {
+        let bound = self.approach_bound_m(max_displacement_m, cell);
+        if self.s_ref.len() == p.len() && bound <= self.skin_m {
+            self.approach_max_m = self.approach_max_m.map(|m| m.max(bound));
             return Ok(false);
         }
         self.rebuild(p, cell, store)?;
@@ -222,7 +227,14 @@ impl Neighbors {
         self.h_ref = h;
         self.refresh_x_ref();
         self.builds += 1;
+        self.approach_max_m = Some(0.0);
         Ok(())
+    }
+
+    /// [`Neighbors::approach_max_m`]: how much closer than at the last build any listed pair
+    /// may have come (m), or `None` when that is not known.
+    pub fn approach_max_m(&self) -> Option<f64> {
+        self.approach_max_m
     }
 
     /// Recomputes `x_ref = H_ref s_ref` after `s_ref` or `h_ref` changed (a build, a

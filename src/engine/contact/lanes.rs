@@ -83,6 +83,10 @@ pub(super) struct BlockState<'a> {
     pub live: &'a mut [u8],
     /// The sums of the block's particles (elastic and dashpot resultants, torques).
     pub sums: &'a mut [ParticleSum],
+    /// The block's contacts that may touch (indices into `contacts`, ascending), when the
+    /// store's reach ladder knows them; every other listed pair is apart, not flagged
+    /// touching, and its share zero, so the pass need not read it. `None`: every contact.
+    pub active: Option<&'a [u32]>,
 }
 
 /// Structure-of-arrays buffers of one chunk's hot contacts: inputs, then the law's outputs.
@@ -219,31 +223,62 @@ fn block_pass_any(
     let mut sums = ContactSums::default();
     let mut b = Buffers::new();
     let n_contacts = st.contacts.len();
-    let mut start = 0;
-    while start < n_contacts {
-        let stop = (start + CHUNK).min(n_contacts);
+    // One round: screen at most CHUNK contacts, the law over the kept ones, their scatter.
+    #[inline(always)]
+    fn round(
+        st: &mut BlockState<'_>,
+        pairs: impl Iterator<Item = usize>,
+        (first, end): (usize, usize),
+        inp: &ForceInputs<'_>,
+        view: &View<'_>,
+        b: &mut Buffers,
+        sums: &mut ContactSums,
+    ) {
         let m = screen(
             st.keys,
             st.contacts,
             st.dashpots,
             st.out,
             st.live,
-            start,
-            stop,
+            pairs,
             end,
             view,
-            &mut b,
+            b,
         );
-        law(&mut b, m, inp);
-        scatter(&mut st, &b, m, first, view.r, &mut sums);
-        start = stop;
+        law(b, m, inp);
+        scatter(st, b, m, first, view.r, sums);
+    }
+    match st.active {
+        Some(active) => {
+            for chunk in active.chunks(CHUNK) {
+                let pairs = chunk.iter().map(|&k| k as usize);
+                round(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
+            }
+        }
+        None => {
+            let mut start = 0;
+            while start < n_contacts {
+                let stop = (start + CHUNK).min(n_contacts);
+                round(
+                    &mut st,
+                    start..stop,
+                    (first, end),
+                    inp,
+                    view,
+                    &mut b,
+                    &mut sums,
+                );
+                start = stop;
+            }
+        }
     }
     sums
 }
 
-/// Phase 1 over `contacts[start..stop]`: pairs clearly apart are marked apart; the others
-/// are copied into the buffers (by [`select`], sparse or dense as `view.sparse` says), then
-/// their velocities, spins and histories are fetched. Returns their number.
+/// Phase 1 over the contacts `pairs` (at most [`CHUNK`], ascending): pairs clearly apart are
+/// marked apart; the others are copied into the buffers (by [`select`], sparse or dense as
+/// `view.sparse` says), then their velocities, spins and histories are fetched. Returns their
+/// number.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn screen(
@@ -252,8 +287,7 @@ fn screen(
     dashpots: &[f64],
     out: &mut [ContactOut],
     live: &mut [u8],
-    start: usize,
-    stop: usize,
+    pairs: impl Iterator<Item = usize>,
     end: usize,
     view: &View<'_>,
     b: &mut Buffers,
@@ -261,9 +295,9 @@ fn screen(
     let n = view.r.len();
     let (v, w) = (&view.v[..n], &view.w[..n]);
     let m = if view.sparse {
-        select::<true>(keys, contacts, out, live, start, stop, end, view, b)
+        select::<true>(keys, contacts, out, live, pairs, end, view, b)
     } else {
-        select::<false>(keys, contacts, out, live, start, stop, end, view, b)
+        select::<false>(keys, contacts, out, live, pairs, end, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them).
     for k in 0..m.min(CHUNK) {
@@ -309,7 +343,7 @@ fn beyond(i: usize, j: usize, n: usize) -> ! {
     panic!("contact ({i}, {j}) beyond {n} particles")
 }
 
-/// Selection of the hot pairs of `contacts[start..stop]` into the buffers; returns their
+/// Selection of the hot pairs among the contacts `pairs` into the buffers; returns their
 /// number. Every pair is read by its [`PairKey`]; its contact only if it separates now (a
 /// touching pair now clearly apart loses its force and history, and its cross-block share,
 /// [`separate_now`]). The shares of the hot pairs are the scatter's: it writes a touching
@@ -328,14 +362,13 @@ fn select<const SPARSE: bool>(
     contacts: &mut [Contact],
     out: &mut [ContactOut],
     live: &mut [u8],
-    start: usize,
-    stop: usize,
+    pairs: impl Iterator<Item = usize>,
     end: usize,
     view: &View<'_>,
     b: &mut Buffers,
 ) -> usize {
     let mut m = 0;
-    for k in start..stop {
+    for k in pairs {
         let pair = keys[k];
         let (l, d2, ri, rj, hot) = classify(pair, view);
         if !hot && pair.touching() {
@@ -667,6 +700,8 @@ mod tests {
             half_inv_kn: 0.5 / law.kn_n_per_m,
             half_inv_ks: 0.5 / law.ks_n_per_m,
             affine_contact_velocity: law.conventions == Conventions::Jam,
+            approach_max_m: None,
+            skin_m: 0.0,
         }
     }
 
@@ -725,6 +760,7 @@ mod tests {
                 out: &mut out,
                 live: &mut live,
                 sums: &mut ps,
+                active: None,
             },
             &view,
         );

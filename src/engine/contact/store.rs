@@ -16,6 +16,14 @@
 //! force are recomputed from the positions when a record asks for them ([`Contact::geometry`],
 //! the very expressions of the force pass).
 //!
+//! The reach ladder. A step's pass does not even read the key of a pair that cannot touch: a
+//! pair whose gap at the neighbour build exceeds the list's approach bound (how much closer
+//! any listed pair may have come since, [`ForceInputs::approach_max_m`]) is apart. The pass
+//! keeps, per block, the pairs whose gap lies within a rung of the bound, and makes the list
+//! again one rung up when the bound passes it ([`ContactStore::climb_ladder`]): a two-level
+//! skin inside the Verlet list. The pairs it skips are those the screen would have found apart
+//! and left alone, so the numbers are the same bit for bit.
+//!
 //! Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
 //! (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
 //! contacts of a block (its particles as `i`) are one slice. The force pass walks each block's
@@ -27,9 +35,9 @@
 //! is bit-identical whatever the thread count. With the particles in spatial order
 //! (`engine::ordering`) most contacts stay inside their block.
 //!
-//! Owns: pairs, history, the contact forces of the current step, their per-particle sums and
-//! the contact reductions (stress, energy, servo stiffness). May not touch: particle state (it
-//! only reads it).
+//! Owns: pairs, history, the contact forces of the current step, their per-particle sums, the
+//! contact reductions (stress, energy, servo stiffness) and the reach ladder. May not touch:
+//! particle state (it only reads it).
 
 use super::lanes::{self, BlockState, View};
 use super::linear_spring::LinearSpring;
@@ -341,6 +349,13 @@ pub struct ForceInputs<'a> {
     /// Whether the contact velocity includes the affine part `L l` (jam); LAMMPS's
     /// `fix deform remap x` leaves it out (side-by-side runs only).
     pub affine_contact_velocity: bool,
+    /// How much closer than at the neighbour build any listed pair may have come (m), when
+    /// known (a step's pass: [`crate::engine::neighbors::Neighbors::approach_max_m`]). The
+    /// pass then screens only the pairs whose gap could have closed ([`ContactStore`]'s
+    /// reach ladder); `None` screens every pair. The same numbers either way.
+    pub approach_max_m: Option<f64>,
+    /// The Verlet skin (m): the ladder's rungs are a fraction of it.
+    pub skin_m: f64,
 }
 
 /// One particle's share of the contact forces of the last force pass, summed in ascending
@@ -408,7 +423,24 @@ pub struct ContactStore {
     /// Fewer than [`lanes::SPARSE_BELOW`] of the pairs touched at the last pass (chooses the
     /// screen, not the numbers).
     sparse: bool,
+    /// The reach ladder ([`ContactStore::climb_ladder`]; not state, it chooses which pairs are
+    /// read, not the numbers): for each contact a lower bound of its gap `|l| − r_i − r_j` at
+    /// the neighbour build (m); empty until the first step's pass after a build.
+    gaps: Vec<f64>,
+    /// The contacts that may touch while the approach bound stays at or below
+    /// `active_until_m`: block-local indices, ascending, block b's at
+    /// `active[active_start[b]..active_start[b + 1]]`.
+    active: Vec<u32>,
+    active_start: Vec<usize>,
+    active_until_m: f64,
+    /// The last pass read only the ladder's active pairs.
+    ladder_used: bool,
 }
+
+/// The reach ladder's rung: the active pairs are those whose gap at the build is within the
+/// approach bound plus this fraction of the skin, so the list is made again about this many
+/// times per life of the neighbour list.
+const LADDER_RUNGS: f64 = 16.0;
 
 impl ContactStore {
     /// Replaces the pairs by `new_pairs` (sorted by `(i, j)`), carrying the tangential history
@@ -451,6 +483,10 @@ impl ContactStore {
         // share of a pair that is not touching at zero).
         self.out.clear();
         self.live.clear();
+        // New pairs: the ladder starts again from their gaps.
+        self.gaps.clear();
+        self.active.clear();
+        self.active_start.clear();
         self.keys.clear();
         self.keys.extend(self.contacts.iter().map(PairKey::of));
         let n_blocks = n.div_ceil(BLOCK).max(1);
@@ -543,6 +579,13 @@ impl ContactStore {
             positions_into(inp.h, &p.s, &p.r, &mut self.positions);
         }
         let shifts = image_shifts(inp.h);
+        let ladder = match inp.approach_max_m {
+            Some(approach_m) if approach_m.is_finite() => {
+                self.climb_ladder(approach_m, inp.skin_m, &shifts);
+                true
+            }
+            _ => false,
+        };
         let view = View {
             sparse: self.sparse,
             x: &self.positions[..n],
@@ -571,7 +614,9 @@ impl ContactStore {
                 live: &mut self.live[..],
                 sums: &mut ps[..n],
                 partials: &mut self.partials[..],
+                active: ladder.then_some(&self.active[..]),
             },
+            &self.active_start,
             inp,
             &view,
         );
@@ -619,7 +664,58 @@ impl ContactStore {
             total.add(s);
         }
         self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
+        self.ladder_used = ladder;
         total
+    }
+
+    /// How many pairs the last pass read, when it used the reach ladder.
+    pub fn ladder_pairs(&self) -> Option<usize> {
+        self.ladder_used.then_some(self.active.len())
+    }
+
+    /// The reach ladder. A listed pair whose gap `g_b = |l_b| − r_i − r_j` at the neighbour
+    /// build exceeds the approach bound `A` (the largest `2 max_k |Δx_k| + Σ_c |ΔH e_c|` since
+    /// the build, [`ForceInputs::approach_max_m`]) is apart: `|l| ≥ |l_b| − A`. So the pass
+    /// need read only the pairs with `g_b` within a rung of `A` (and those flagged touching);
+    /// the list of them holds until `A` passes the rung, and is then made again one rung up.
+    /// The skipped pairs are exactly those the screen would have found apart and left alone,
+    /// so the numbers are the same.
+    ///
+    /// `g_b` is bounded from below at the first step's pass after the build (or after a pass
+    /// that had no bound) as `g(t) − A(t) − ε`: `|l_b| ≥ |l(t)| − A(t)`, and ε = 1e-9 of the
+    /// reach and skin covers the round-off of the screen's own test. A NaN gap stays active
+    /// (it goes on to the law, as the screen sends it).
+    fn climb_ladder(&mut self, approach_m: f64, skin_m: f64, shifts: &[Vector; 32]) {
+        let nc = self.contacts.len();
+        if self.gaps.len() != nc {
+            let x = &self.positions;
+            self.gaps.clear();
+            self.gaps.extend(self.keys.iter().map(|k| {
+                let (xi, xj) = (&x[k.i()], &x[k.j()]);
+                let l = branch_from_positions(xi, xj, &shifts[k.image_code()]);
+                let reach = xi[3] + xj[3];
+                l.norm() - reach - approach_m - 1e-9 * (reach + skin_m)
+            }));
+            self.active_start.clear();
+        }
+        if self.active_start.len() == self.block_start.len() && approach_m <= self.active_until_m {
+            return;
+        }
+        let until = approach_m + skin_m / LADDER_RUNGS;
+        self.active.clear();
+        self.active_start.clear();
+        for b in 0..self.block_start.len() - 1 {
+            self.active_start.push(self.active.len());
+            let first = self.block_start[b];
+            for k in first..self.block_start[b + 1] {
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(self.gaps[k] > until) || self.keys[k].touching() {
+                    self.active.push((k - first) as u32);
+                }
+            }
+        }
+        self.active_start.push(self.active.len());
+        self.active_until_m = until;
     }
 
     /// Takes the buffer of the records `[H s, r]` out of the store (for the drift to fill).
@@ -648,11 +744,20 @@ struct Blocks<'a> {
     live: &'a mut [u8],
     sums: &'a mut [ParticleSum],
     partials: &'a mut [ContactSums],
+    /// The reach ladder's active contacts of these blocks (`ContactStore::active`), if used.
+    active: Option<&'a [u32]>,
 }
 
 impl<'a> Blocks<'a> {
-    /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`.
-    fn split(self, block_start: &[usize], b0: usize, mid: usize) -> (Blocks<'a>, Blocks<'a>) {
+    /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`
+    /// (`active_start`: the ladder's block offsets, read only when it is used).
+    fn split(
+        self,
+        block_start: &[usize],
+        active_start: &[usize],
+        b0: usize,
+        mid: usize,
+    ) -> (Blocks<'a>, Blocks<'a>) {
         let nc = block_start[mid] - block_start[b0];
         let np = ((mid - b0) * BLOCK).min(self.sums.len());
         let (k0, k1) = self.keys.split_at_mut(nc);
@@ -662,6 +767,13 @@ impl<'a> Blocks<'a> {
         let (l0, l1) = self.live.split_at_mut(nc);
         let (p0, p1) = self.sums.split_at_mut(np);
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
+        let (a0, a1) = match self.active {
+            Some(a) => {
+                let (a0, a1) = a.split_at(active_start[mid] - active_start[b0]);
+                (Some(a0), Some(a1))
+            }
+            None => (None, None),
+        };
         let first = Blocks {
             keys: k0,
             contacts: c0,
@@ -670,6 +782,7 @@ impl<'a> Blocks<'a> {
             live: l0,
             sums: p0,
             partials: s0,
+            active: a0,
         };
         let second = Blocks {
             keys: k1,
@@ -679,6 +792,7 @@ impl<'a> Blocks<'a> {
             live: l1,
             sums: p1,
             partials: s1,
+            active: a1,
         };
         (first, second)
     }
@@ -692,6 +806,7 @@ fn blocks(
     b0: usize,
     b1: usize,
     st: Blocks<'_>,
+    active_start: &[usize],
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) {
@@ -699,18 +814,18 @@ fn blocks(
         // Too little work to share: the blocks one after the other (the same work per block).
         let mut rest = st;
         for b in b0..b1 {
-            let (one, others) = rest.split(block_start, b, b + 1);
-            blocks(block_start, b, b + 1, one, inp, view);
+            let (one, others) = rest.split(block_start, active_start, b, b + 1);
+            blocks(block_start, b, b + 1, one, active_start, inp, view);
             rest = others;
         }
         return;
     }
     if b1 - b0 > 1 {
         let mid = (b0 + b1) / 2;
-        let (left, right) = st.split(block_start, b0, mid);
+        let (left, right) = st.split(block_start, active_start, b0, mid);
         rayon::join(
-            || blocks(block_start, b0, mid, left, inp, view),
-            || blocks(block_start, mid, b1, right, inp, view),
+            || blocks(block_start, b0, mid, left, active_start, inp, view),
+            || blocks(block_start, mid, b1, right, active_start, inp, view),
         );
         return;
     }
@@ -723,6 +838,7 @@ fn blocks(
             out: st.out,
             live: st.live,
             sums: st.sums,
+            active: st.active,
         },
         b0 * BLOCK,
         inp,

@@ -256,19 +256,9 @@ fn block_pass_any(
             }
         }
         None => {
-            let mut start = 0;
-            while start < n_contacts {
-                let stop = (start + CHUNK).min(n_contacts);
-                round(
-                    &mut st,
-                    start..stop,
-                    (first, end),
-                    inp,
-                    view,
-                    &mut b,
-                    &mut sums,
-                );
-                start = stop;
+            for start in (0..n_contacts).step_by(CHUNK) {
+                let pairs = start..(start + CHUNK).min(n_contacts);
+                round(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
             }
         }
     }

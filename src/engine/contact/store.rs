@@ -681,10 +681,10 @@ impl ContactStore {
     /// The skipped pairs are exactly those the screen would have found apart and left alone,
     /// so the numbers are the same.
     ///
-    /// `g_b` is bounded from below at the first step's pass after the build (or after a pass
-    /// that had no bound) as `g(t) − A(t) − ε`: `|l_b| ≥ |l(t)| − A(t)`, and ε = 1e-9 of the
-    /// reach and skin covers the round-off of the screen's own test. A NaN gap stays active
-    /// (it goes on to the law, as the screen sends it).
+    /// `g_b` is bounded from below at the first pass with a bound after the pairs changed (a
+    /// build or a reordering) as `g(t) − A(t) − ε`: `|l_b| ≥ |l(t)| − A(t)`, and ε = 1e-9 of
+    /// the reach and skin covers the round-off of the screen's own test. A NaN gap stays
+    /// active (it goes on to the law, as the screen sends it).
     fn climb_ladder(&mut self, approach_m: f64, skin_m: f64, shifts: &[Vector; 32]) {
         let nc = self.contacts.len();
         if self.gaps.len() != nc {

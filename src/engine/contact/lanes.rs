@@ -707,6 +707,7 @@ mod tests {
         contacts: &[Contact],
         dashpots: &[f64],
         sparse: bool,
+        active: Option<&[u32]>,
         pass: impl Fn(BlockState<'_>, &View<'_>) -> ContactSums,
     ) -> Result {
         let stale = ContactOut {
@@ -750,7 +751,7 @@ mod tests {
                 out: &mut out,
                 live: &mut live,
                 sums: &mut ps,
-                active: None,
+                active,
             },
             &view,
         );
@@ -772,7 +773,7 @@ mod tests {
         dashpots: &[f64],
         inp: &ForceInputs<'_>,
     ) -> Result {
-        run(p, inp.h, contacts, dashpots, false, |st, view| {
+        run(p, inp.h, contacts, dashpots, false, None, |st, view| {
             let mut sums = ContactSums::default();
             for (k, c) in st.contacts.iter_mut().enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
@@ -841,7 +842,8 @@ mod tests {
     /// The lanes give the scalar law's numbers bit for bit — forces, torques, histories,
     /// flags, cross-block shares and reductions — for both conventions, with and without
     /// friction, under a velocity gradient, on the baseline instruction set and with AVX2,
-    /// with the sparse (branching) and the dense (branchless) screen.
+    /// with the sparse (branching) and the dense (branchless) screen, and reading only a
+    /// reach ladder's list of the pairs (the touching and flagged ones and some apart).
     #[test]
     fn lanes_reproduce_the_scalar_law_bit_for_bit() {
         let h = Matrix::new(1.0, 0.02, 0.0, 0.0, 0.97, 0.01, 0.0, 0.0, 1.03);
@@ -869,16 +871,45 @@ mod tests {
                 assert!(want.5.n_touching > 50, "too few touching pairs to test");
                 assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
                 for sparse in [false, true] {
-                    let got = run(&p, &h, &contacts, dashpots, sparse, |st, view| {
+                    let got = run(&p, &h, &contacts, dashpots, sparse, None, |st, view| {
                         block_pass_any(st, 0, &inp, view)
                     });
                     assert_eq!(
                         got, want,
                         "seed {seed}, mu {friction}, {conventions:?}, sparse {sparse}"
                     );
+                    // The reach ladder's list: every pair that touches now or is flagged
+                    // touching, plus every third pair apart (a list may hold pairs apart);
+                    // the others are skipped, and must have been apart and left alone.
+                    let active: Vec<u32> = (0..contacts.len())
+                        .filter(|&k| {
+                            let c = &contacts[k];
+                            let l = c.geometry(&h, &p.s, &p.r).branch;
+                            let reach = p.r[c.i as usize] + p.r[c.j as usize];
+                            c.touching || l.norm() <= reach * (1.0 + 1e-9) || k % 3 == 0
+                        })
+                        .map(|k| k as u32)
+                        .collect();
+                    assert!(
+                        active.len() < contacts.len() * 9 / 10,
+                        "too few pairs skipped"
+                    );
+                    let laddered = run(
+                        &p,
+                        &h,
+                        &contacts,
+                        dashpots,
+                        sparse,
+                        Some(&active),
+                        |st, view| block_pass_any(st, 0, &inp, view),
+                    );
+                    assert_eq!(
+                        laddered, want,
+                        "ladder, seed {seed}, mu {friction}, {conventions:?}, sparse {sparse}"
+                    );
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2") {
-                        let avx = run(&p, &h, &contacts, dashpots, sparse, |st, view| {
+                        let avx = run(&p, &h, &contacts, dashpots, sparse, None, |st, view| {
                             // SAFETY: AVX2 is present (checked above).
                             unsafe { block_pass_avx2(st, 0, &inp, view) }
                         });

@@ -145,16 +145,14 @@ struct LammpsJob {
     dir: PathBuf,
 }
 
-/// Starts the protocol in LAMMPS (serial) for `compress_steps` of compression, in `dir`
-/// (created; the packing is written there as `packing.data`, the input as `in.compare`).
+/// Starts the protocol in LAMMPS (serial) for `compress_steps` of compression, in `dir` (the
+/// packing must be there as `packing.data`; the input is written there as `in.compare`).
 fn spawn_lammps(
     args: &Args,
     dir: &Path,
     s: &Setup,
     compress_steps: u64,
 ) -> Result<LammpsJob, Box<dyn std::error::Error>> {
-    std::fs::create_dir_all(dir)?;
-    write_lammps_data(&s.packing, &dir.join("packing.data"))?;
     std::fs::write(
         dir.join("in.compare"),
         lammps_input(s, compress_steps, "packing.data"),
@@ -188,8 +186,8 @@ fn finish_lammps(job: LammpsJob) -> Result<Vec<Phase>, Box<dyn std::error::Error
     Ok(parse_lammps_log(&log)?)
 }
 
-/// Runs the protocol in LAMMPS (serial) for `compress_steps` of compression, in `args.work`;
-/// its compression and shear phases.
+/// Runs the protocol in LAMMPS (serial) for `compress_steps` of compression, in `args.work`
+/// (the packing must be there as `packing.data`); its compression and shear phases.
 fn run_lammps(
     args: &Args,
     s: &Setup,
@@ -215,6 +213,7 @@ fn run_ensemble(
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut pending: Option<(u64, f64, Phase, LammpsJob)> = None;
     let finish = |(seed, phi0, jam, job): (u64, f64, Phase, LammpsJob),
+                  cfg: &CompareConfig,
                   runs: &mut Vec<(Vec<Point>, Vec<Point>)>,
                   d50: f64|
      -> Result<(), Box<dyn std::error::Error>> {
@@ -222,12 +221,7 @@ fn run_ensemble(
         let lmp = finish_lammps(job)?;
         write_series(&dir.join("jam_compress.csv"), &jam.series)?;
         write_series(&dir.join("lammps_compress.csv"), &lmp[0].series)?;
-        let p_of = |reduced: f64| reduced * cfg.kn_n_per_m / d50;
-        let u = p_of(cfg.unjammed_reduced_pressure);
-        let phi_j = |s: &[Point]| {
-            fraction_at_pressure(jamming_branch(s, u), p_of(cfg.jamming_reduced_pressure))
-                .unwrap_or(f64::NAN)
-        };
+        let phi_j = |s: &[Point]| cfg.jamming_point(d50, s).unwrap_or(f64::NAN);
         let end = jam
             .series
             .last()
@@ -255,18 +249,16 @@ fn run_ensemble(
             return Err(format!("seed {seed}: jam did not reach the target pressure").into());
         }
         if let Some(p) = pending.take() {
-            finish(p, &mut runs, d50)?;
+            finish(p, &cfg, &mut runs, d50)?;
         }
-        let job = spawn_lammps(
-            args,
-            &args.work.join(format!("seed-{seed}")),
-            &s,
-            jam.compress.steps,
-        )?;
+        let dir = args.work.join(format!("seed-{seed}"));
+        std::fs::create_dir_all(&dir)?;
+        write_lammps_data(&s.packing, &dir.join("packing.data"))?;
+        let job = spawn_lammps(args, &dir, &s, jam.compress.steps)?;
         pending = Some((seed, s.packing.solid_fraction(), jam.compress, job));
     }
     if let Some(p) = pending.take() {
-        finish(p, &mut runs, d50)?;
+        finish(p, &cfg, &mut runs, d50)?;
     }
     print_ensemble_checks(&cfg, d50, &runs)
 }
@@ -296,12 +288,14 @@ fn print_ensemble_checks(
     d50: f64,
     runs: &[(Vec<Point>, Vec<Point>)],
 ) -> Result<bool, Box<dyn std::error::Error>> {
-    let p_of = |reduced: f64| reduced * cfg.kn_n_per_m / d50;
-    let first = jamming_branch(&runs[0].0, p_of(cfg.unjammed_reduced_pressure));
-    let j0 = fraction_at_pressure(first, p_of(cfg.jamming_reduced_pressure)).unwrap_or(f64::NAN);
+    let first = jamming_branch(
+        &runs[0].0,
+        cfg.pressure_pa(cfg.unjammed_reduced_pressure, d50),
+    );
+    let j0 = cfg.jamming_point(d50, &runs[0].0).unwrap_or(f64::NAN);
     let j1 = fraction_at_pressure(
         first,
-        p_of(cfg.target_reduced_pressure) * UPPER_LEVEL_OF_TARGET,
+        cfg.pressure_pa(cfg.target_reduced_pressure, d50) * UPPER_LEVEL_OF_TARGET,
     )
     .unwrap_or(f64::NAN);
     let dphi: Vec<f64> = [0.3, 0.6, 0.9].iter().map(|k| k * (j1 - j0)).collect();

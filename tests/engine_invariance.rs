@@ -356,18 +356,25 @@ fn deferred_half_kick_gives_the_steps_numbers_bit_for_bit() {
     }
 }
 
+/// The stages of the bit-for-bit comparisons below, at a strain of 1e-4 per step: a gas
+/// compressed isotropically into contact for 1,700 steps, then `shear_steps` of simple shear
+/// and as many of constant-volume triaxial shear.
+fn gas_compressed_then_sheared(e: &Engine, shear_steps: u64) -> [(CellControl, u64); 3] {
+    let rate = 1e-4 / e.dt_s();
+    [
+        (CellControl::isotropic_strain_rate(rate), 1700),
+        (CellControl::simple_shear(rate), shear_steps),
+        (CellControl::constant_volume_triaxial(rate), shear_steps),
+    ]
+}
+
 /// The stages of [`deferred_half_kick_gives_the_steps_numbers_bit_for_bit`] under `params`;
 /// returns the (touching, listed) pairs after each.
 fn deferred_half_kick_matches_step(params: EngineParams) -> Vec<(usize, usize)> {
     let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 11).unwrap();
     let mut a = Engine::new(&gas, frictional(), params).unwrap();
     let mut b = a.clone();
-    let rate = 1e-4 / a.dt_s();
-    let stages = [
-        (CellControl::isotropic_strain_rate(rate), 1700u64),
-        (CellControl::simple_shear(rate), 300),
-        (CellControl::constant_volume_triaxial(rate), 300),
-    ];
+    let stages = gas_compressed_then_sheared(&a, 300);
     let mut n_contacts = Vec::new();
     for (k, (control, steps)) in stages.into_iter().enumerate() {
         a.set_control(control).unwrap();
@@ -418,12 +425,7 @@ fn reach_ladder_reads_fewer_pairs_and_gives_the_same_bits() {
     let mut a = Engine::new(&gas, frictional(), params(0.1)).unwrap();
     let mut b = a.clone();
     b.set_reach_ladder(false);
-    let rate = 1e-4 / a.dt_s();
-    let stages = [
-        (CellControl::isotropic_strain_rate(rate), 1700u64),
-        (CellControl::simple_shear(rate), 400),
-        (CellControl::constant_volume_triaxial(rate), 400),
-    ];
+    let stages = gas_compressed_then_sheared(&a, 400);
     let builds0 = a.neighbor_builds();
     let mut least_read = 1.0f64;
     for (k, (control, steps)) in stages.into_iter().enumerate() {

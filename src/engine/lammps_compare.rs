@@ -113,6 +113,24 @@ impl CompareConfig {
         }
     }
 
+    /// The pressure (Pa) of a reduced pressure `p̃ = p d50 / k_n`.
+    pub fn pressure_pa(&self, reduced: f64, d50_m: f64) -> f64 {
+        reduced * self.kn_n_per_m / d50_m
+    }
+
+    /// φ_J of a compression series: φ where its jamming branch ([`jamming_branch`]) first
+    /// reaches the jamming level `jamming_reduced_pressure`.
+    pub fn jamming_point(&self, d50_m: f64, series: &[Point]) -> Option<f64> {
+        let branch = jamming_branch(
+            series,
+            self.pressure_pa(self.unjammed_reduced_pressure, d50_m),
+        );
+        fraction_at_pressure(
+            branch,
+            self.pressure_pa(self.jamming_reduced_pressure, d50_m),
+        )
+    }
+
     /// A CI smoke: 1,000 spheres (a cell wide enough for 4 largest diameters when jammed), a
     /// compression 5 times faster (a dense flow more than a jamming), a fast compression (a few thousand steps) and 500 shear steps.
     pub fn smoke() -> CompareConfig {
@@ -320,8 +338,8 @@ fn run_jam_here(
     e.set_control(CellControl::isotropic_strain_rate(
         c.compress_strain_per_step / setup.dt_s,
     ))?;
-    let p_target = c.target_reduced_pressure * c.kn_n_per_m / setup.d50_m;
-    let p_unjammed = c.unjammed_reduced_pressure * c.kn_n_per_m / setup.d50_m;
+    let p_target = c.pressure_pa(c.target_reduced_pressure, setup.d50_m);
+    let p_unjammed = c.pressure_pa(c.unjammed_reduced_pressure, setup.d50_m);
     let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);
     let mut was_unjammed = false;
     let mut series = vec![point(&e, &e.record(), gamma, affine)];
@@ -687,7 +705,7 @@ pub const PRESSURE_TOLERANCE: f64 = 0.05;
 pub fn compare_compression(setup: &Setup, jam: &[Point], lammps: &[Point]) -> Vec<Agreement> {
     let c = &setup.config;
     let mut out = Vec::new();
-    let p_of = |reduced: f64| reduced * c.kn_n_per_m / setup.d50_m;
+    let p_of = |reduced: f64| c.pressure_pa(reduced, setup.d50_m);
     let jam = jamming_branch(jam, p_of(c.unjammed_reduced_pressure));
     let lammps = jamming_branch(lammps, p_of(c.unjammed_reduced_pressure));
     // The upper level is below the target: LAMMPS runs jam's step count, and its pressure at
@@ -801,7 +819,7 @@ pub fn compare_ensemble(
     runs: &[(Vec<Point>, Vec<Point>)],
     dphi: &[f64],
 ) -> Vec<EnsembleCheck> {
-    let p_of = |reduced: f64| reduced * config.kn_n_per_m / d50_m;
+    let p_of = |reduced: f64| config.pressure_pa(reduced, d50_m);
     let p_j = p_of(config.jamming_reduced_pressure);
     let p_t = p_of(config.target_reduced_pressure) * UPPER_LEVEL_OF_TARGET;
     let u = p_of(config.unjammed_reduced_pressure);

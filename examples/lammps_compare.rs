@@ -466,14 +466,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
 
     println!();
     println!(
-        "| phase | code | N | threads | steps | wall s | particle-steps/s | ratio jam/LAMMPS | neighbour builds |"
+        "| phase | code | N | threads | steps | wall s | particle-steps/s | ratio jam/LAMMPS | neighbour builds | listed pairs read |"
     );
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (name, pick) in [("compression", 0usize), ("triaxial shear", 1usize)] {
         let lp = lammps.as_ref().map(|l| &l[pick]);
         if let Some(l) = lp {
             println!(
-                "| {name} | LAMMPS gran/hooke/history | {n} | 1 | {} | {:.2} | {:.3e} | 1.00 | {} |",
+                "| {name} | LAMMPS gran/hooke/history | {n} | 1 | {} | {:.2} | {:.3e} | 1.00 | {} | all |",
                 l.steps,
                 l.wall_s,
                 l.rate(n),
@@ -486,12 +486,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 format!("{:.2}", ph.rate(n) / l.rate(n))
             });
             println!(
-                "| {name} | jam | {n} | {} | {} | {:.2} | {:.3e} | {ratio} | {} |",
+                "| {name} | jam | {n} | {} | {} | {:.2} | {:.3e} | {ratio} | {} | {} |",
                 j.threads,
                 ph.steps,
                 ph.wall_s,
                 ph.rate(n),
-                ph.neighbor_builds
+                ph.neighbor_builds,
+                ph.pairs_read_fraction
+                    .map_or("-".to_string(), |f| format!("{:.0} %", 100.0 * f))
             );
         }
     }

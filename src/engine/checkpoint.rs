@@ -356,7 +356,6 @@ impl Engine {
         let mut neighbors = Neighbors::new(r.f()?, r.f()?);
         neighbors.s_ref = r.vs(Some(n))?;
         neighbors.h_ref = r.m()?;
-        neighbors.refresh_x_ref();
         neighbors.builds = r.u()?;
         let nc = r.len(None)?;
         let mut store = ContactStore::default();

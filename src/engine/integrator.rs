@@ -46,15 +46,32 @@ impl NotFinite {
 /// What the drift reports for the neighbour list and the stability check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drift {
-    /// Largest `|H' s − H_b s_b|` over the particles (m): the displacement since the last
-    /// neighbour build, with `H'` the cell after this step's deformation. Infinite when the
-    /// reference state does not match the particles.
+    /// Largest `|H' (s − s_b)|` over the particles (m): each particle's own motion since the
+    /// last neighbour build, measured in `H'`, the cell after this step's deformation (the
+    /// cell's deformation is the other term of the approach bound,
+    /// [`super::neighbors::Neighbors`]). Infinite when the reference state does not match the
+    /// particles.
     pub max_displacement_m: f64,
     /// Every new s is finite.
     pub finite: bool,
+    /// Some sphere's `|H' (s − s_b)|` exceeds its reach-ladder allowance (or there were no
+    /// allowances to check): the contact store must make its list of active pairs again
+    /// ([`super::contact::store::Reach::beyond_allowance`]).
+    pub beyond_allowance: bool,
     /// The pass wrote the force pass's records `[H' s, r]` of the new s into the buffer it
     /// was given (it does when it measures displacements, which takes `H' s` already).
     pub positions_written: bool,
+}
+
+/// What the drift measures each displacement against: the coordinates s_b of the last
+/// neighbour build (empty before the first), and the reach ladder's allowances squared
+/// (`contact::store::ContactStore::ladder_allowances_squared`; empty when there are none).
+#[derive(Clone, Copy, Debug)]
+pub struct BuildRef<'a> {
+    /// s_b.
+    pub s_ref: &'a [Vector],
+    /// `T_k²` (m²).
+    pub allowance2: &'a [f64],
 }
 
 /// Where the drift pass takes the force of its first half kick from.
@@ -77,11 +94,12 @@ pub enum Kick<'a> {
 
 /// The first half kick and the drift of a step: `v' += F Δt/2m`, `ω += T Δt/2I`,
 /// `s += H⁻¹ v' Δt`, `u_na += v' Δt`. Also measures, in the same pass, each particle's
-/// displacement since the last neighbour build (`h_next` the cell after this step's
-/// deformation, `x_ref` the positions `H_ref s_ref` of the build), reduced by a maximum (exact
+/// displacement since the last neighbour build, `|H' (s − s_b)|` (`h_next` the cell H' after
+/// this step's deformation, `s_ref` the coordinates s_b of the build), reduced by a maximum (exact
 /// in any order). With [`Kick::Deferred`] the last step's second half kick comes first, in the
 /// same pass: the velocities, spins and masses are read and written once instead of twice, and
-/// the forces are not stored (the per-particle passes stream their arrays from beyond the L2
+/// the forces are not stored. Each displacement is also compared with the reach ladder's
+/// allowance (`allowance2`, squared; empty when there are none) (the per-particle passes stream their arrays from beyond the L2
 /// cache at 10,000 spheres, so this is about a third of their memory traffic).
 pub fn kick_drift(
     p: &mut Particles,
@@ -89,7 +107,7 @@ pub fn kick_drift(
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
-    x_ref: &[Vector],
+    build: BuildRef<'_>,
     positions: &mut Vec<PositionRadius>,
 ) -> Drift {
     // A rectangular cell (every stage but simple shear) has exact zeros off the diagonal of H
@@ -97,11 +115,11 @@ pub fn kick_drift(
     let diagonal = is_diagonal(h_inv) && is_diagonal(h_next);
     match (matches!(kick, Kick::Deferred { .. }), diagonal) {
         (false, false) => {
-            drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, x_ref, positions)
+            drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, build, positions)
         }
-        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
-        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
-        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, x_ref, positions),
+        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, build, positions),
+        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, build, positions),
+        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, build, positions),
     }
 }
 
@@ -113,11 +131,12 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
-    x_ref: &[Vector],
+    build: BuildRef<'_>,
     positions: &mut Vec<PositionRadius>,
 ) -> Drift {
     let half = 0.5 * dt_s;
-    let with_ref = x_ref.len() == p.len();
+    let BuildRef { s_ref, allowance2 } = build;
+    let with_ref = s_ref.len() == p.len();
     let Particles {
         s,
         v,
@@ -152,7 +171,9 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         } => (Some(&store.particle_sums), damping, kn_n_per_m, &m[..n]),
         Kick::Stored => (None, &no_damping, 0.0, &[][..]),
     };
-    let x_ref = if with_ref { &x_ref[..n] } else { &[][..] };
+    let s_ref = if with_ref { &s_ref[..n] } else { &[][..] };
+    let check = with_ref && allowance2.len() == n;
+    let allowance2 = if check { &allowance2[..n] } else { &[][..] };
     let step = DriftStep {
         h_inv,
         h_next,
@@ -162,7 +183,7 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         kn_n_per_m,
         next_diagonal: is_diagonal(h_next),
     };
-    let (max_displacement2, finite) = s
+    let (max_displacement2, finite, beyond) = s
         .par_chunks_mut(CHUNK)
         .zip(v.par_chunks_mut(CHUNK))
         .zip(w.par_chunks_mut(CHUNK))
@@ -196,8 +217,13 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 f,
                 t,
                 sums: (sums, m),
-                x_ref: if with_ref {
-                    &x_ref[range.clone()]
+                s_ref: if with_ref {
+                    &s_ref[range.clone()]
+                } else {
+                    &[][..]
+                },
+                allowance2: if check {
+                    &allowance2[range.clone()]
                 } else {
                     &[][..]
                 },
@@ -206,7 +232,10 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
             };
             drift_chunk::<DEFERRED, DIAGONAL>(chunk, &step)
         })
-        .reduce(|| (0.0, true), |a, b| (a.0.max(b.0), a.1 && b.1));
+        .reduce(
+            || (0.0, true, false),
+            |a, b| (a.0.max(b.0), a.1 && b.1, a.2 || b.2),
+        );
     Drift {
         max_displacement_m: if with_ref {
             max_displacement2.sqrt()
@@ -214,12 +243,13 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
             f64::INFINITY
         },
         finite,
+        beyond_allowance: beyond || !check,
         positions_written: with_ref,
     }
 }
 
 /// One chunk's slices for [`drift_chunk`] (all of the chunk's length; `f`, `t` empty with a
-/// deferred kick, the sums and masses empty without one, `x_ref` empty without a reference).
+/// deferred kick, the sums and masses empty without one, `s_ref` empty without a reference).
 struct DriftChunk<'a> {
     s: &'a mut [Vector],
     v: &'a mut [Vector],
@@ -231,7 +261,9 @@ struct DriftChunk<'a> {
     t: &'a [Vector],
     /// The contact sums and the masses of the deferred kick.
     sums: (&'a [ParticleSum], &'a [f64]),
-    x_ref: &'a [Vector],
+    s_ref: &'a [Vector],
+    /// The reach ladder's allowances squared (empty: none to check).
+    allowance2: &'a [f64],
     /// The force pass's records `[H' s, r]`, written with a reference, and the radii.
     x: &'a mut [PositionRadius],
     r: &'a [f64],
@@ -252,11 +284,12 @@ struct DriftStep<'a> {
 /// The drift pass over one chunk, compiled for AVX2 where the processor has it (the same
 /// expressions, and so the same bits: AVX2 brings no fused multiply-add, and Rust fuses none;
 /// its three-operand instructions save the register copies of the baseline build).
-/// Returns the chunk's largest squared displacement and whether every new s is finite.
+/// Returns the chunk's largest squared displacement, whether every new s is finite and
+/// whether a displacement exceeds its allowance.
 fn drift_chunk<const DEFERRED: bool, const DIAGONAL: bool>(
     c: DriftChunk<'_>,
     step: &DriftStep<'_>,
-) -> (f64, bool) {
+) -> (f64, bool, bool) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -274,7 +307,7 @@ fn drift_chunk<const DEFERRED: bool, const DIAGONAL: bool>(
 unsafe fn drift_chunk_avx2<const DEFERRED: bool, const DIAGONAL: bool>(
     c: DriftChunk<'_>,
     step: &DriftStep<'_>,
-) -> (f64, bool) {
+) -> (f64, bool, bool) {
     drift_chunk_any::<DEFERRED, DIAGONAL>(c, step)
 }
 
@@ -283,7 +316,7 @@ unsafe fn drift_chunk_avx2<const DEFERRED: bool, const DIAGONAL: bool>(
 fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     c: DriftChunk<'_>,
     step: &DriftStep<'_>,
-) -> (f64, bool) {
+) -> (f64, bool, bool) {
     let DriftChunk {
         s,
         v,
@@ -294,7 +327,8 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         f,
         t,
         sums: (sums, m),
-        x_ref,
+        s_ref,
+        allowance2,
         x,
         r,
     } = c;
@@ -317,13 +351,13 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         &mut x[..len],
         &r[..len],
     );
-    let with_ref = x_ref.len() == len;
+    let with_ref = s_ref.len() == len;
     if DEFERRED && DIAGONAL && next_diagonal && with_ref && damping.background_drag == 0.0 {
         // The common case (every stage but simple shear, no drag), with each vector in one
         // four-lane register.
         return drift_lanes(
             (s, v, w, u),
-            (inv_m, inv_i, sums, x_ref, r),
+            (inv_m, inv_i, sums, s_ref, allowance2, r),
             x,
             (h_inv, h_next),
             dt_s,
@@ -333,6 +367,8 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     }
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
+    let check = allowance2.len() == len;
+    let mut beyond = false;
     for k in 0..len {
         // (in registers through both kicks and the drift)
         let (mut vk, mut wk) = (v[k], w[k]);
@@ -361,17 +397,20 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
             // x = H' s, as the force pass forms it, into its record.
             let xk = position(h_next, DIAGONAL || next_diagonal, s[k]);
             x[k] = [xk.x, xk.y, xk.z, r[k]];
-            let d2 = (xk - x_ref[k]).norm_squared();
+            let d2 = position(h_next, DIAGONAL || next_diagonal, s[k] - s_ref[k]).norm_squared();
             // A compare, not `f64::max`, whose NaN rule is a chain of four dependent
             // instructions per particle; a NaN here comes from a non-finite s, which
             // `not_finite` reports.
             if d2 > max_d2 {
                 max_d2 = d2;
             }
+            if check {
+                beyond |= d2 > allowance2[k];
+            }
         }
         not_finite.add(&s[k]);
     }
-    (max_d2, not_finite.none())
+    (max_d2, not_finite.none(), beyond)
 }
 
 /// The drift's helpers on [`F4`]: a 3-vector in four lanes (the fourth 0, never read), so
@@ -423,12 +462,14 @@ type LaneState<'a> = (
     &'a mut [Vector],
 );
 
-/// What it reads: `1/m`, `1/I`, the contact sums, the build's positions and the radii.
+/// What it reads: `1/m`, `1/I`, the contact sums, the build's coordinates s_b, the ladder's
+/// allowances squared (empty: none) and the radii.
 type LaneInputs<'a> = (
     &'a [f64],
     &'a [f64],
     &'a [ParticleSum],
     &'a [Vector],
+    &'a [f64],
     &'a [f64],
 );
 
@@ -439,22 +480,22 @@ type LaneInputs<'a> = (
 #[inline(always)]
 fn drift_lanes(
     (s, v, w, u): LaneState<'_>,
-    (inv_m, inv_i, sums, x_ref, r): LaneInputs<'_>,
+    (inv_m, inv_i, sums, s_ref, allowance2, r): LaneInputs<'_>,
     x: &mut [PositionRadius],
     (h_inv, h_next): (&Matrix, &Matrix),
     dt_s: f64,
     half: f64,
     alpha: f64,
-) -> (f64, bool) {
+) -> (f64, bool, bool) {
     let len = s.len();
-    let (v, w, u, inv_m, inv_i, sums, x_ref, x, r) = (
+    let (v, w, u, inv_m, inv_i, sums, s_ref, x, r) = (
         &mut v[..len],
         &mut w[..len],
         &mut u[..len],
         &inv_m[..len],
         &inv_i[..len],
         &sums[..len],
-        &x_ref[..len],
+        &s_ref[..len],
         &mut x[..len],
         &r[..len],
     );
@@ -462,6 +503,8 @@ fn drift_lanes(
     let dt = F4::splat3(dt_s);
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
+    let check = allowance2.len() == len;
+    let mut beyond = false;
     for k in 0..len {
         let sum = &sums[k];
         let (mut vk, mut wk) = (F4::of3(&v[k]), F4::of3(&w[k]));
@@ -488,13 +531,16 @@ fn drift_lanes(
         let xk = h_next * sk;
         let [x0, x1, x2, _] = xk.0;
         x[k] = [x0, x1, x2, r[k]];
-        let d2 = (xk - F4::of3(&x_ref[k])).norm3_squared();
+        let d2 = (h_next * (sk - F4::of3(&s_ref[k]))).norm3_squared();
         if d2 > max_d2 {
             max_d2 = d2;
         }
+        if check {
+            beyond |= d2 > allowance2[k];
+        }
         not_finite.add(&s[k]);
     }
-    (max_d2, not_finite.none())
+    (max_d2, not_finite.none(), beyond)
 }
 
 /// The second half kick of one particle from its contact sums (elastic and

@@ -237,6 +237,10 @@ pub struct Phase {
     pub wall_s: f64,
     /// Neighbour-list builds during the phase.
     pub neighbor_builds: u64,
+    /// jam: the listed pairs its force passes read (the reach ladder's, `contact::store`),
+    /// summed over the phase's steps, over the listed pairs summed likewise; `None` for
+    /// LAMMPS, which reads every listed pair.
+    pub pairs_read_fraction: Option<f64>,
     /// The records, the phase's first state included.
     pub series: Vec<Point>,
 }
@@ -245,6 +249,25 @@ impl Phase {
     /// Particle-steps per second.
     pub fn rate(&self, n: usize) -> f64 {
         n as f64 * self.steps as f64 / self.wall_s
+    }
+}
+
+/// The pairs a phase's force passes read and the pairs listed, summed over its steps.
+#[derive(Default)]
+struct PairsRead {
+    read: u64,
+    listed: u64,
+}
+
+impl PairsRead {
+    fn add(&mut self, e: &Engine) {
+        let listed = e.n_candidate_pairs();
+        self.read += e.n_pairs_read().unwrap_or(listed) as u64;
+        self.listed += listed as u64;
+    }
+
+    fn fraction(&self) -> Option<f64> {
+        (self.listed > 0).then(|| self.read as f64 / self.listed as f64)
     }
 }
 
@@ -348,6 +371,7 @@ fn run_jam_here(
     let max = compress_steps.unwrap_or(c.max_compress_steps);
     let t = Instant::now();
     let mut steps = 0;
+    let mut read = PairsRead::default();
     while steps < max {
         // The second half kick waits for the next step's pass unless a record follows.
         if let Err(x) = e.advance() {
@@ -364,6 +388,7 @@ fn run_jam_here(
             return Err(x);
         }
         steps += 1;
+        read.add(&e);
         if steps % c.record_every == 0 || steps == max {
             e.settle()?;
             // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
@@ -383,6 +408,7 @@ fn run_jam_here(
         steps,
         wall_s: t.elapsed().as_secs_f64(),
         neighbor_builds: e.neighbor_builds() - builds0,
+        pairs_read_fraction: read.fraction(),
         series,
     };
     e.set_control(CellControl::constant_volume_triaxial(
@@ -391,8 +417,10 @@ fn run_jam_here(
     let builds0 = e.neighbor_builds();
     let mut series = vec![point(&e, &e.record(), gamma, affine)];
     let t = Instant::now();
+    let mut read = PairsRead::default();
     for k in 1..=c.shear_steps {
         e.advance()?;
+        read.add(&e);
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
             let record = e.record();
@@ -403,6 +431,7 @@ fn run_jam_here(
         steps: c.shear_steps,
         wall_s: t.elapsed().as_secs_f64(),
         neighbor_builds: e.neighbor_builds() - builds0,
+        pairs_read_fraction: read.fraction(),
         series,
     };
     let r = e.record();
@@ -555,6 +584,7 @@ pub fn parse_lammps_log(text: &str) -> Result<Vec<Phase>, String> {
                 steps,
                 wall_s,
                 neighbor_builds: 0,
+                pairs_read_fraction: None,
                 series: series.take().unwrap_or_default(),
             });
             continue;

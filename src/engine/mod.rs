@@ -36,7 +36,7 @@ use crate::math::{Image, Matrix, Vector};
 use cell::Cell;
 pub use contact::linear_spring::Conventions;
 use contact::linear_spring::LinearSpring;
-use contact::store::{Contact, ContactStore, ContactSums, ForceInputs};
+use contact::store::{Contact, ContactStore, ContactSums, ForceInputs, Reach};
 pub use control::{AxisControl, CellControl};
 pub use damping::Damping;
 pub use error::EngineError;
@@ -109,6 +109,15 @@ pub struct Engine {
     /// The force pass of a step reads only the pairs that may touch (the store's reach
     /// ladder). Not state: it changes no number ([`Engine::set_reach_ladder`]).
     reach_ladder: bool,
+}
+
+/// What a step hands its force pass for the reach ladder besides the build's coordinates
+/// ([`Reach`]).
+#[derive(Clone, Copy, Debug)]
+struct Ladder {
+    approach_max_m: f64,
+    strain_term_m: f64,
+    beyond_allowance: bool,
 }
 
 impl Engine {
@@ -305,7 +314,10 @@ impl Engine {
             &self.cell.inverse(),
             dt,
             &next.h,
-            self.neighbors.x_ref(),
+            integrator::BuildRef {
+                s_ref: &self.neighbors.s_ref,
+                allowance2: self.store.ladder_allowances_squared(),
+            },
             &mut positions,
         );
         self.store.put_positions(positions);
@@ -326,11 +338,16 @@ impl Engine {
         }
         // Contact forces, in parallel into the store, reductions in fixed order (from the
         // drift's records, unless a rebuild wrapped or reordered the particles since).
-        let approach = self
+        let ladder = self
             .neighbors
             .approach_max_m()
-            .filter(|_| self.reach_ladder);
-        self.compute_contact_forces_with(drift.positions_written && !rebuilt, approach);
+            .filter(|_| self.reach_ladder)
+            .map(|approach_max_m| Ladder {
+                approach_max_m,
+                strain_term_m: self.neighbors.strain_term_m(&self.cell),
+                beyond_allowance: drift.beyond_allowance || rebuilt,
+            });
+        self.compute_contact_forces_with(drift.positions_written && !rebuilt, ladder);
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
@@ -421,15 +438,11 @@ impl Engine {
 
     /// The contact forces; `positions_current`: the store's records `[H s, r]` are those of
     /// the current s and H (the drift of this step wrote them, and nothing moved a particle
-    /// since), so the pass need not form them again. `approach_max_m`: the neighbour list's
-    /// bound on how much closer than at its build any listed pair may have come (a step's
-    /// pass, [`Neighbors::approach_max_m`]), which lets the pass skip the pairs that were
-    /// farther apart than that; `None` screens every pair.
-    fn compute_contact_forces_with(
-        &mut self,
-        positions_current: bool,
-        approach_max_m: Option<f64>,
-    ) {
+    /// since), so the pass need not form them again. `ladder`: how far the spheres and the
+    /// cell have moved since the neighbour build (a step's pass), which lets the pass skip
+    /// the pairs that were farther apart than that (the reach ladder, [`Reach`]); `None`
+    /// screens every pair.
+    fn compute_contact_forces_with(&mut self, positions_current: bool, ladder: Option<Ladder>) {
         let inp = ForceInputs {
             particles: &self.particles,
             h: &self.cell.h,
@@ -450,7 +463,12 @@ impl Engine {
                 0.0
             },
             affine_contact_velocity: self.conventions == Conventions::Jam,
-            approach_max_m,
+            reach: ladder.map(|l| Reach {
+                approach_max_m: l.approach_max_m,
+                s_ref: &self.neighbors.s_ref,
+                strain_term_m: l.strain_term_m,
+                beyond_allowance: l.beyond_allowance,
+            }),
             skin_m: self.neighbors.skin_m,
         };
         self.sums = self.store.compute_forces(&inp, positions_current);

@@ -1,11 +1,19 @@
 //! Neighbour search: a cell list binned in fractional coordinates, feeding a Verlet list with a
 //! skin, rebuilt only when some pair could have come within reach.
 //!
-//! Rule. A pair (i, j) is listed when `|l| < r_i + r_j + skin` at the build. Between builds the
-//! change of a branch vector is `Δl = Δx_j − Δx_i + ΔH·image` with `Δx = H s − H_b s_b` (affine
-//! part included) and image components in {−1, 0, 1}; so the list is rebuilt as soon as
-//! `2 max_k |Δx_k| + Σ_c |ΔH e_c| > skin`, i.e. when the largest displacement since the build
-//! exceeds half the skin (plus the deformation of the image shifts).
+//! Rule. A pair (i, j) is listed when `|l| < r_i + r_j + skin` at the build (subscript b). Since
+//! the build, with `l = H (s_j + image − s_i)`, a branch vector has changed by
+//! `Δl = H (Δs_j − Δs_i) + (H − H_b) H_b⁻¹ l_b`: each particle's own motion measured in the
+//! present cell, plus the cell's deformation since the build applied to the branch vector at
+//! the build. So `|l| ≥ (1 − ε) |l_b| − 2 max_k |H Δs_k|` with `ε = ‖H H_b⁻¹ − I‖` (an upper
+//! bound of the spectral norm, [`strain_norm`]), which grows with `|l_b|` while ε < 1: no pair
+//! that was not listed (`|l_b| ≥ r_i + r_j + skin`; another image of a listed pair, or a
+//! sphere's own image, lies further still) can touch while the approach bound
+//! `A = 2 max_k |H Δs_k| + ε (d_max + skin)` stays below the skin, and a listed pair is never
+//! closer than `|l_b| − A`. The list is rebuilt when A exceeds the skin. (Until 18 Dec the
+//! bound was `2 max_k |H s_k − H_b s_b,k| + Σ_c |ΔH e_c|`, which counts the affine motion of
+//! the whole cell, up to the strain times its size, where this one counts it over one pair's
+//! reach: under compression or shear the list was rebuilt several times as often.)
 //!
 //! Binning in fractional coordinates is correct for tilted cells: a real distance d changes
 //! fractional coordinate a by at most `d / w_a` (w_a the perpendicular width), so with
@@ -35,12 +43,9 @@ pub struct Neighbors {
     pub s_ref: Vec<Vector>,
     /// Cell matrix at the last build.
     pub h_ref: Matrix,
-    /// `H_ref s_ref`, the positions at the last build (m): derived from the two above
-    /// ([`Neighbors::refresh_x_ref`]), read by the drift's displacement check every step.
-    x_ref: Vec<Vector>,
     /// Number of builds so far.
     pub builds: u64,
-    /// The largest approach bound (`2 max_k |Δx_k| + Σ_c |ΔH e_c|`, m) of the steps since the
+    /// The largest approach bound (`2 max_k |H Δs_k| + ε (d_max + skin)`, m) of the steps since the
     /// last build, when every step since was measured: no listed pair has come closer than
     /// its distance at the build minus this. `None` when unknown (before a build after a
     /// restore); the force pass then screens every listed pair.
@@ -65,29 +70,40 @@ impl Neighbors {
 
     /// Whether a pair could have come within reach since the last build.
     pub fn needs_rebuild(&self, p: &Particles, cell: &Cell) -> bool {
-        if self.s_ref.len() != p.len() || self.x_ref.len() != p.len() {
+        if self.s_ref.len() != p.len() {
             return true;
         }
         let h = cell.h;
         let max_disp =
             p.s.par_iter()
-                .zip(self.x_ref.par_iter())
+                .zip(self.s_ref.par_iter())
                 .with_min_len(4096)
-                .map(|(s, xb)| (h * s - xb).norm())
+                .map(|(s, sb)| (h * (s - sb)).norm())
                 .reduce(|| 0.0, f64::max);
         self.approach_bound_m(max_disp, cell) > self.skin_m
     }
 
     /// How much a listed pair's distance may have shrunk since the build (m),
-    /// `2 max_displacement_m + Σ_c |ΔH e_c|`: the list is rebuilt when it exceeds the skin.
+    /// `A = 2 max_k |H Δs_k| + ε (d_max + skin)` with `ε = ‖H H_b⁻¹ − I‖` (module doc): the
+    /// list is rebuilt when it exceeds the skin. Infinite when the build's cell cannot be
+    /// inverted (never for a cell that passed [`Cell::check_size`]).
     fn approach_bound_m(&self, max_displacement_m: f64, cell: &Cell) -> f64 {
-        let dh = cell.h - self.h_ref;
-        let image_term: f64 = (0..3).map(|c| dh.column(c).norm()).sum();
-        2.0 * max_displacement_m + image_term
+        2.0 * max_displacement_m + self.strain_term_m(cell)
     }
 
-    /// Rebuilds the list if `2 max_displacement_m + Σ_c |ΔH e_c|` exceeds the skin (the
-    /// largest displacement since the build measured by the drift,
+    /// `ε (d_max + skin)` with `ε = ‖H H_b⁻¹ − I‖` (m): how much the cell's deformation since
+    /// the build has brought a listed pair's spheres closer at most (module doc). Infinite
+    /// when the build's cell cannot be inverted (never for a cell that passed
+    /// [`Cell::check_size`]).
+    pub fn strain_term_m(&self, cell: &Cell) -> f64 {
+        let Some(h_ref_inv) = self.h_ref.try_inverse() else {
+            return f64::INFINITY;
+        };
+        strain_norm(&(cell.h * h_ref_inv - Matrix::identity())) * (self.d_max_m + self.skin_m)
+    }
+
+    /// Rebuilds the list if the approach bound `2 max_displacement_m + ε (d_max + skin)`
+    /// exceeds the skin (the largest `|H Δs|` since the build measured by the drift,
     /// [`super::integrator::Drift`]); returns whether it did.
     pub fn update_after_drift(
         &mut self,
@@ -225,7 +241,6 @@ impl Neighbors {
         self.s_ref.clear();
         self.s_ref.extend_from_slice(&p.s);
         self.h_ref = h;
-        self.refresh_x_ref();
         self.builds += 1;
         self.approach_max_m = Some(0.0);
         Ok(())
@@ -236,20 +251,20 @@ impl Neighbors {
     pub fn approach_max_m(&self) -> Option<f64> {
         self.approach_max_m
     }
+}
 
-    /// Recomputes `x_ref = H_ref s_ref` after `s_ref` or `h_ref` changed (a build, a
-    /// reordering, a restored checkpoint): the same products the displacement check would
-    /// otherwise form at every step, so the check's numbers are the same bit for bit.
-    pub fn refresh_x_ref(&mut self) {
-        let h = self.h_ref;
-        self.x_ref.clear();
-        self.x_ref.extend(self.s_ref.iter().map(|s| h * s));
-    }
-
-    /// The positions at the last build, `H_ref s_ref` (m); empty before the first build.
-    pub fn x_ref(&self) -> &[Vector] {
-        &self.x_ref
-    }
+/// An upper bound of the spectral norm of `a` (the largest factor by which it stretches a
+/// vector): the smaller of the Frobenius norm and `√(‖a‖₁ ‖a‖_∞)` (largest column and row sums
+/// of magnitudes). Exact for a diagonal matrix (the rectangular cells of every control but
+/// simple shear): the largest `|a_cc|`.
+pub fn strain_norm(a: &Matrix) -> f64 {
+    let col = (0..3)
+        .map(|c| a.column(c).iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let row = (0..3)
+        .map(|r| a.row(r).iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    a.norm().min((col * row).sqrt())
 }
 
 /// `x.round() as i16` (halves away from zero), without a call of libm's `round` for the
@@ -322,6 +337,176 @@ mod tests {
         let h = Matrix::from_diagonal(&Vector::new(30.0, 25.0, 28.0));
         // 30·25·28 / 2.1³ gives 2002 bins > 8 · 200: the cap halves them.
         assert!(compare_with_brute_force(h, 200) > 0);
+    }
+
+    /// The strain norm is never below the spectral norm (the largest singular value, from
+    /// nalgebra's SVD) and never above the Frobenius norm, and it is the largest |a_cc| of a
+    /// diagonal matrix.
+    #[test]
+    fn strain_norm_bounds_the_spectral_norm_and_is_exact_when_diagonal() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..10_000 {
+            let a = Matrix::from_fn(|_, _| rng.gen_range(-1.0..1.0));
+            let sigma_max = a.svd(false, false).singular_values.max();
+            let e = strain_norm(&a);
+            assert!(e >= sigma_max * (1.0 - 1e-14), "{e} < {sigma_max} for {a}");
+            assert!(e <= a.norm());
+        }
+        let d = Matrix::from_diagonal(&Vector::new(-0.03, 0.01, 0.02));
+        assert_eq!(strain_norm(&d), 0.03);
+    }
+
+    /// Isotropic compression by a factor 1 − e and no motion of the particles: the worst pair
+    /// (diameters summing to d_max, at the reach d_max + skin at the build) closes to
+    /// (1 − e)(d_max + skin), which touches at e = skin / (d_max + skin) exactly; the list is
+    /// kept just below that strain and rebuilt just above it. (The earlier bound,
+    /// 2 max |Δx| + Σ_c |ΔH e_c|, counted the whole cell and rebuilt this 10-wide cell at
+    /// e = 0.1 / 42, twenty times as early.)
+    #[test]
+    fn compression_rebuilds_the_list_at_the_strain_where_the_worst_pair_could_touch() {
+        let (skin, d_max) = (0.1, 2.0);
+        let h = Matrix::from_diagonal(&Vector::new(10.0, 10.0, 10.0));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut p = Particles::default();
+        for _ in 0..50 {
+            p.s.push(Vector::new(rng.gen(), rng.gen(), rng.gen()));
+            p.wraps.push([0; 3]);
+            p.r.push(1.0);
+        }
+        let mut nb = Neighbors::new(skin, d_max);
+        nb.rebuild(&mut p, &Cell::new(h).unwrap(), &mut ContactStore::default())
+            .unwrap();
+        let e_touch = skin / (d_max + skin);
+        let kept = Cell::new(h * (1.0 - e_touch * (1.0 - 1e-9))).unwrap();
+        let rebuilt = Cell::new(h * (1.0 - e_touch * (1.0 + 1e-9))).unwrap();
+        assert!(!nb.needs_rebuild(&p, &kept));
+        assert!(nb.needs_rebuild(&p, &rebuilt));
+        // The bound is the pair's own approach: a pair at the reach along x closes by e·reach.
+        let reach = d_max + skin;
+        let closed = (1.0 - e_touch) * reach;
+        assert!((closed - d_max).abs() < 1e-12);
+    }
+
+    /// The rule of the module doc, checked by brute force: in a tilted polydisperse cell,
+    /// random deformations of the cell and random motions of the particles, scaled so that
+    /// the approach bound is just below the skin (so the list is kept), leave no pair touching
+    /// (over all 27 images) that is not listed with that image, and bring no listed pair
+    /// closer than its distance at the build minus the bound.
+    #[test]
+    fn while_the_list_is_kept_every_touching_pair_is_listed() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let mut h0 = Matrix::from_diagonal(&Vector::new(9.0, 8.5, 10.0));
+        h0[(0, 2)] = 2.1;
+        let n = 300;
+        let (skin, d_max) = (0.3, 2.0);
+        let mut p = Particles::default();
+        for k in 0..n {
+            p.s.push(Vector::new(rng.gen(), rng.gen(), rng.gen()));
+            p.wraps.push([0; 3]);
+            p.r.push(if k % 10 == 0 {
+                1.0
+            } else {
+                0.25 + 0.5 * rng.gen::<f64>()
+            });
+        }
+        // Spheres 0 and 1, both of the largest size, just beyond reach of each other along
+        // `axis`: not listed, and the pair the adversarial trials below drive together.
+        let axis = Vector::new(0.3, -0.5, 0.8).normalize();
+        let reach = d_max + skin;
+        p.r[1] = 1.0;
+        p.s[1] = p.s[0] + h0.try_inverse().unwrap() * (axis * (reach + 1e-9));
+        let mut nb = Neighbors::new(skin, d_max);
+        let mut store = ContactStore::default();
+        nb.rebuild(&mut p, &Cell::new(h0).unwrap(), &mut store)
+            .unwrap();
+        let listed: std::collections::HashMap<(u32, u32), (PairImage, f64)> = store
+            .contacts
+            .iter()
+            .map(|c| {
+                let (i, j) = (c.i as usize, c.j as usize);
+                let img = Vector::new(c.image[0] as f64, c.image[1] as f64, c.image[2] as f64);
+                ((c.i, c.j), (c.image, (h0 * (p.s[j] + img - p.s[i])).norm()))
+            })
+            .collect();
+        assert!(!listed.contains_key(&(0, 1)));
+        let s0 = p.s.clone();
+        let mut closest_gap_of_unlisted = f64::INFINITY;
+        for trial in 0..42 {
+            // Half of the approach bound from the cell, half from the particles (or all of it
+            // from one of them).
+            let share = [0.5, 1.0, 0.0][trial % 3];
+            let strain = share * 0.999 * skin / reach;
+            let move_m = (1.0 - share) * 0.999 * skin / 2.0;
+            // The last three trials are adversarial: a uniaxial compression along spheres 0
+            // and 1's axis (strain norm = strain), and the two moved towards each other.
+            let adversarial = trial >= 39;
+            let dh = if adversarial {
+                -(axis * axis.transpose()) * strain
+            } else {
+                let dh = Matrix::from_fn(|_, _| rng.gen_range(-1.0..1.0));
+                dh * (strain / strain_norm(&dh).max(1e-300))
+            };
+            let h = (Matrix::identity() + dh) * h0;
+            let cell = Cell::new(h).unwrap();
+            let h_inv = h.try_inverse().unwrap();
+            for (s, s0) in p.s.iter_mut().zip(&s0) {
+                let dir = Vector::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 1.0);
+                *s = s0 + h_inv * (dir.normalize() * move_m * rng.gen::<f64>().sqrt());
+            }
+            if adversarial {
+                p.s[0] = s0[0] + h_inv * (axis * move_m);
+                p.s[1] = s0[1] - h_inv * (axis * move_m);
+            }
+            assert!(!nb.needs_rebuild(&p, &cell), "trial {trial}");
+            let bound = 2.0 * move_m + share * 0.999 * skin;
+            for i in 0..n {
+                for j in i + 1..n {
+                    for img in (0..27).map(|c| [c % 3 - 1, c / 3 % 3 - 1, c / 9 - 1]) {
+                        let imf = Vector::new(img[0] as f64, img[1] as f64, img[2] as f64);
+                        let d = (h * (p.s[j] + imf - p.s[i])).norm();
+                        let gap = d - (p.r[i] + p.r[j]);
+                        match listed.get(&(i as u32, j as u32)) {
+                            Some(&(image, d_b))
+                                if image == [img[0] as i16, img[1] as i16, img[2] as i16] =>
+                            {
+                                assert!(d >= d_b - bound - 1e-12, "pair {i} {j} trial {trial}");
+                            }
+                            _ => {
+                                assert!(gap > 0.0, "unlisted pair {i} {j} {img:?} touches");
+                                closest_gap_of_unlisted = closest_gap_of_unlisted.min(gap);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // The adversarial trials bring spheres 0 and 1 to (1 − strain) reach − 2 move, a gap
+        // of a thousandth of the skin: the bound leaves nothing to spare.
+        assert!(
+            closest_gap_of_unlisted < 1.01e-3 * skin,
+            "{closest_gap_of_unlisted}"
+        );
+        assert!(
+            closest_gap_of_unlisted > 0.99e-3 * skin,
+            "{closest_gap_of_unlisted}"
+        );
+        // A little further (bound 1.001 skin), the adversarial pair touches unlisted: the
+        // list must be, and is, rebuilt there.
+        for share in [0.5, 1.0, 0.0] {
+            let strain = share * 1.001 * skin / reach;
+            let move_m = (1.0 - share) * 1.001 * skin / 2.0;
+            let h = (Matrix::identity() - (axis * axis.transpose()) * strain) * h0;
+            let h_inv = h.try_inverse().unwrap();
+            p.s.copy_from_slice(&s0);
+            p.s[0] = s0[0] + h_inv * (axis * move_m);
+            p.s[1] = s0[1] - h_inv * (axis * move_m);
+            let gap = (h * (p.s[1] - p.s[0])).norm() - d_max;
+            assert!(gap < 0.0, "share {share}: gap {gap}");
+            assert!(
+                nb.needs_rebuild(&p, &Cell::new(h).unwrap()),
+                "share {share}"
+            );
+        }
     }
 
     fn compare_with_brute_force(h: Matrix, n: usize) -> usize {

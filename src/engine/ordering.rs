@@ -69,7 +69,6 @@ impl Engine {
                 .iter()
                 .map(|&o| self.neighbors.s_ref[o as usize])
                 .collect();
-            self.neighbors.refresh_x_ref();
         }
         self.ids = new_to_old.iter().map(|&o| self.ids[o as usize]).collect();
         let contacts = &mut self.store.contacts;

@@ -690,7 +690,7 @@ mod tests {
             half_inv_kn: 0.5 / law.kn_n_per_m,
             half_inv_ks: 0.5 / law.ks_n_per_m,
             affine_contact_velocity: law.conventions == Conventions::Jam,
-            approach_max_m: None,
+            reach: None,
             skin_m: 0.0,
         }
     }

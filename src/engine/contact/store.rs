@@ -17,12 +17,15 @@
 //! the very expressions of the force pass).
 //!
 //! The reach ladder. A step's pass does not even read the key of a pair that cannot touch: a
-//! pair whose gap at the neighbour build exceeds the list's approach bound (how much closer
-//! any listed pair may have come since, [`ForceInputs::approach_max_m`]) is apart. The pass
-//! keeps, per block, the pairs whose gap lies within a rung of the bound, and makes the list
-//! again one rung up when the bound passes it ([`ContactStore::climb_ladder`]): a two-level
-//! skin inside the Verlet list. The pairs it skips are those the screen would have found apart
-//! and left alone, so the numbers are the same bit for bit.
+//! pair whose gap at the neighbour build exceeds how much closer it may have come since is
+//! apart, and that is at most `d_i + d_j + ε (d_max + skin)`, with `d_k = |H Δs_k|` each
+//! sphere's own motion since the build and ε the cell's strain ([`Reach`],
+//! `engine::neighbors`). The pass keeps, per block, the pairs whose gap lies within the
+//! allowances `T_i + T_j + E` (each a rung above the motions when the list was made), and makes
+//! the list again when a sphere or the strain passes its allowance
+//! ([`ContactStore::climb_ladder`]): a two-level skin inside the Verlet list. The pairs it
+//! skips are those the screen would have found apart and left alone, so the numbers are the
+//! same bit for bit.
 //!
 //! Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
 //! (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
@@ -349,13 +352,31 @@ pub struct ForceInputs<'a> {
     /// Whether the contact velocity includes the affine part `L l` (jam); LAMMPS's
     /// `fix deform remap x` leaves it out (side-by-side runs only).
     pub affine_contact_velocity: bool,
-    /// How much closer than at the neighbour build any listed pair may have come (m), when
-    /// known (a step's pass: [`crate::engine::neighbors::Neighbors::approach_max_m`]). The
-    /// pass then screens only the pairs whose gap could have closed ([`ContactStore`]'s
-    /// reach ladder); `None` screens every pair. The same numbers either way.
-    pub approach_max_m: Option<f64>,
+    /// How far each sphere and the cell have moved since the neighbour build, when known (a
+    /// step's pass). The pass then screens only the pairs whose gap could have closed
+    /// ([`ContactStore`]'s reach ladder); `None` screens every pair. The same numbers either
+    /// way.
+    pub reach: Option<Reach<'a>>,
     /// The Verlet skin (m): the ladder's rungs are a fraction of it.
     pub skin_m: f64,
+}
+
+/// What the reach ladder knows of the motion since the neighbour build (subscript b):
+/// enough to bound how much closer any listed pair has come (`engine::neighbors`).
+#[derive(Clone, Copy, Debug)]
+pub struct Reach<'a> {
+    /// The largest approach bound `2 max_k |H Δs_k| + ε (d_max + skin)` of the steps since
+    /// the build ([`crate::engine::neighbors::Neighbors::approach_max_m`]), m: bounds the
+    /// gaps at the build from the gaps now.
+    pub approach_max_m: f64,
+    /// The fractional coordinates s_b of the build, for `d_k = |H (s_k − s_b,k)|`.
+    pub s_ref: &'a [Vector],
+    /// `ε (d_max + skin)` now (m): how much the cell's strain since the build has moved a
+    /// listed pair's spheres towards each other at most.
+    pub strain_term_m: f64,
+    /// This step's drift found some sphere beyond its allowance
+    /// ([`ContactStore::ladder_allowances_squared`]): the list must be made again.
+    pub beyond_allowance: bool,
 }
 
 /// One particle's share of the contact forces of the last force pass, summed in ascending
@@ -427,20 +448,24 @@ pub struct ContactStore {
     /// read, not the numbers): for each contact a lower bound of its gap `|l| − r_i − r_j` at
     /// the neighbour build (m); empty until the first step's pass after a build.
     gaps: Vec<f64>,
-    /// The contacts that may touch while the approach bound stays at or below
-    /// `active_until_m`: block-local indices, ascending, block b's at
-    /// `active[active_start[b]..active_start[b + 1]]`.
+    /// The contacts that may touch while every sphere's motion `d_k` stays within its
+    /// allowance `allowance_m[k]` and the strain term within `strain_allowance_m`:
+    /// block-local indices, ascending, block b's at `active[active_start[b]..active_start[b + 1]]`.
     active: Vec<u32>,
     active_start: Vec<usize>,
-    active_until_m: f64,
+    /// Each sphere's allowance `T_k` (m) and its square (which the drift compares `d_k²` with).
+    allowance_m: Vec<f64>,
+    allowance2_m2: Vec<f64>,
+    strain_allowance_m: f64,
     /// The last pass read only the ladder's active pairs.
     ladder_used: bool,
 }
 
-/// The reach ladder's rung: the active pairs are those whose gap at the build is within the
-/// approach bound plus this fraction of the skin, so the list is made again about this many
-/// times per life of the neighbour list.
-const LADDER_RUNGS: f64 = 16.0;
+/// The reach ladder's rung: each allowance is the motion when the list was made plus this
+/// fraction of the skin, so the list is made again about this many times per life of the
+/// neighbour list (whose fastest sphere moves half the skin in it), a pass over the pairs' gaps
+/// each time.
+const LADDER_RUNGS: f64 = 64.0;
 
 impl ContactStore {
     /// Replaces the pairs by `new_pairs` (sorted by `(i, j)`), carrying the tangential history
@@ -487,6 +512,8 @@ impl ContactStore {
         self.gaps.clear();
         self.active.clear();
         self.active_start.clear();
+        self.allowance_m.clear();
+        self.allowance2_m2.clear();
         self.keys.clear();
         self.keys.extend(self.contacts.iter().map(PairKey::of));
         let n_blocks = n.div_ceil(BLOCK).max(1);
@@ -579,9 +606,9 @@ impl ContactStore {
             positions_into(inp.h, &p.s, &p.r, &mut self.positions);
         }
         let shifts = image_shifts(inp.h);
-        let ladder = match inp.approach_max_m {
-            Some(approach_m) if approach_m.is_finite() => {
-                self.climb_ladder(approach_m, inp.skin_m, &shifts);
+        let ladder = match inp.reach {
+            Some(reach) if reach.approach_max_m.is_finite() && reach.s_ref.len() == n => {
+                self.climb_ladder(&reach, inp, &shifts);
                 true
             }
             _ => false,
@@ -673,22 +700,33 @@ impl ContactStore {
         self.ladder_used.then_some(self.active.len())
     }
 
-    /// The reach ladder. A listed pair whose gap `g_b = |l_b| − r_i − r_j` at the neighbour
-    /// build exceeds the approach bound `A` (the largest `2 max_k |Δx_k| + Σ_c |ΔH e_c|` since
-    /// the build, [`ForceInputs::approach_max_m`]) is apart: `|l| ≥ |l_b| − A`. So the pass
-    /// need read only the pairs with `g_b` within a rung of `A` (and those flagged touching);
-    /// the list of them holds until `A` passes the rung, and is then made again one rung up.
-    /// The skipped pairs are exactly those the screen would have found apart and left alone,
-    /// so the numbers are the same.
+    /// Each sphere's allowance squared, `T_k²` (m²), for the drift's check of `d_k² > T_k²`
+    /// ([`Reach::beyond_allowance`]); empty while the ladder has no list.
+    pub fn ladder_allowances_squared(&self) -> &[f64] {
+        &self.allowance2_m2
+    }
+
+    /// The reach ladder. Since the neighbour build a listed pair has come at most
+    /// `d_i + d_j + ε (d_max + skin)` closer (`engine::neighbors`; `d_k = |H Δs_k|`), so one
+    /// whose gap `g_b = |l_b| − r_i − r_j` at the build exceeds that is apart. When the list
+    /// is made, each sphere gets the allowance `T_k = d_k + skin/rungs` and the strain term
+    /// `E = ε (d_max + skin) + skin/rungs`, and the active pairs are those with
+    /// `g_b ≤ T_i + T_j + E` (and those flagged touching); the list holds while every
+    /// `d_k ≤ T_k` (the drift checks it, [`Reach::beyond_allowance`]) and the strain term
+    /// `≤ E`, and is then made again. The skipped pairs are exactly those the screen would
+    /// have found apart and left alone, so the numbers are the same.
     ///
     /// `g_b` is bounded from below at the first pass with a bound after the pairs changed (a
-    /// build or a reordering) as `g(t) − A(t) − ε`: `|l_b| ≥ |l(t)| − A(t)`, and ε = 1e-9 of
-    /// the reach and skin covers the round-off of the screen's own test. A NaN gap stays
-    /// active (it goes on to the law, as the screen sends it).
-    fn climb_ladder(&mut self, approach_m: f64, skin_m: f64, shifts: &[Vector; 32]) {
+    /// build or a reordering) as `g(t) − A(t) − ε'`: `|l_b| ≥ |l(t)| − A(t)` with A the
+    /// approach bound, and ε' = 1e-9 of the reach and skin covers the round-off of the screen's
+    /// own test. A NaN gap or motion stays active (it goes on to the law, as the screen sends
+    /// it).
+    fn climb_ladder(&mut self, reach: &Reach<'_>, inp: &ForceInputs<'_>, shifts: &[Vector; 32]) {
         let nc = self.contacts.len();
+        let skin_m = inp.skin_m;
         if self.gaps.len() != nc {
             let x = &self.positions;
+            let approach_m = reach.approach_max_m;
             self.gaps.clear();
             self.gaps.extend(self.keys.iter().map(|k| {
                 let (xi, xj) = (&x[k.i()], &x[k.j()]);
@@ -698,24 +736,43 @@ impl ContactStore {
             }));
             self.active_start.clear();
         }
-        if self.active_start.len() == self.block_start.len() && approach_m <= self.active_until_m {
+        let n = inp.particles.len();
+        if self.active_start.len() == self.block_start.len()
+            && self.allowance_m.len() == n
+            && !reach.beyond_allowance
+            && reach.strain_term_m <= self.strain_allowance_m
+        {
             return;
         }
-        let until = approach_m + skin_m / LADDER_RUNGS;
+        let rung = skin_m / LADDER_RUNGS;
+        let (h, s) = (inp.h, &inp.particles.s[..n]);
+        let s_ref = &reach.s_ref[..n];
+        self.allowance_m.clear();
+        self.allowance_m.extend(
+            s.iter()
+                .zip(s_ref)
+                .map(|(s, sb)| (h * (s - sb)).norm() + rung),
+        );
+        self.allowance2_m2.clear();
+        self.allowance2_m2
+            .extend(self.allowance_m.iter().map(|t| t * t));
+        self.strain_allowance_m = reach.strain_term_m + rung;
+        let (allow, e) = (&self.allowance_m, self.strain_allowance_m);
         self.active.clear();
         self.active_start.clear();
         for b in 0..self.block_start.len() - 1 {
             self.active_start.push(self.active.len());
             let first = self.block_start[b];
             for k in first..self.block_start[b + 1] {
+                let key = &self.keys[k];
+                let until = (allow[key.i()] + allow[key.j()]) + e;
                 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-                if !(self.gaps[k] > until) || self.keys[k].touching() {
+                if !(self.gaps[k] > until) || key.touching() {
                     self.active.push((k - first) as u32);
                 }
             }
         }
         self.active_start.push(self.active.len());
-        self.active_until_m = until;
     }
 
     /// Takes the buffer of the records `[H s, r]` out of the store (for the drift to fill).

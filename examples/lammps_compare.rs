@@ -139,10 +139,21 @@ fn print_checks(checks: &[Agreement], twin: &[Agreement]) -> bool {
 }
 
 /// LAMMPS started on one packing in its own folder, so that jam can run the next seed on the
-/// other core meanwhile.
+/// other core meanwhile. A job dropped before [`finish_lammps`] took its process (an error
+/// elsewhere ended the ensemble) kills it, so that no LAMMPS is left running.
 struct LammpsJob {
-    child: std::process::Child,
+    child: Option<std::process::Child>,
     dir: PathBuf,
+}
+
+impl Drop for LammpsJob {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            // Best effort: it may have ended already.
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 /// Starts the protocol in LAMMPS (serial) for `compress_steps` of compression, in `dir` (the
@@ -165,14 +176,18 @@ fn spawn_lammps(
         .stderr(std::process::Stdio::piped())
         .spawn()?;
     Ok(LammpsJob {
-        child,
+        child: Some(child),
         dir: dir.to_path_buf(),
     })
 }
 
 /// Waits for a LAMMPS run and reads its compression and shear phases from its log.
-fn finish_lammps(job: LammpsJob) -> Result<Vec<Phase>, Box<dyn std::error::Error>> {
-    let out = job.child.wait_with_output()?;
+fn finish_lammps(mut job: LammpsJob) -> Result<Vec<Phase>, Box<dyn std::error::Error>> {
+    let child = job
+        .child
+        .take()
+        .ok_or("the LAMMPS run was already waited for")?;
+    let out = child.wait_with_output()?;
     if !out.status.success() {
         return Err(format!(
             "LAMMPS failed ({}): {}; see {}",

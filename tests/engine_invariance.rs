@@ -413,12 +413,13 @@ fn an_unsettled_engine_refuses_to_be_recorded() {
 }
 
 /// The reach ladder (`contact::store`): a step's force pass reads only the listed pairs whose
-/// gap at the neighbour build is within the approach bound plus a rung, and must give the
+/// gap at the neighbour build is within their spheres' allowances (each sphere's motion since
+/// the build plus a rung, and the strain term plus a rung), and must give the
 /// numbers of the pass that screens every pair, bit for bit: through a gas compressed into
 /// contact (the dense screen), simple shear and constant-volume triaxial shear (the sparse
 /// one, relaxed), across neighbour rebuilds and reorderings, three particle blocks. The
 /// ladder must also have skipped pairs: in the relaxed shear most listed pairs are apart and
-/// farther than the bound, so fewer than 80 % of them are read at some step.
+/// farther than their allowances, so fewer than 80 % of them are read at some step.
 #[test]
 fn reach_ladder_reads_fewer_pairs_and_gives_the_same_bits() {
     let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 13).unwrap();

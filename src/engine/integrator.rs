@@ -64,14 +64,14 @@ pub struct Drift {
 }
 
 /// What the drift measures each displacement against: the coordinates s_b of the last
-/// neighbour build (empty before the first), and the reach ladder's allowances squared
-/// (`contact::store::ContactStore::ladder_allowances_squared`; empty when there are none).
+/// neighbour build (empty before the first), and the reach ladder's allowances
+/// (`contact::store::ContactStore::ladder_allowances_m`; empty when there are none).
 #[derive(Clone, Copy, Debug)]
 pub struct BuildRef<'a> {
     /// s_b.
     pub s_ref: &'a [Vector],
-    /// `T_k²` (m²).
-    pub allowance2: &'a [f64],
+    /// `T_k` (m).
+    pub allowance_m: &'a [f64],
 }
 
 /// Where the drift pass takes the force of its first half kick from.
@@ -98,9 +98,10 @@ pub enum Kick<'a> {
 /// this step's deformation, `s_ref` the coordinates s_b of the build), reduced by a maximum (exact
 /// in any order). With [`Kick::Deferred`] the last step's second half kick comes first, in the
 /// same pass: the velocities, spins and masses are read and written once instead of twice, and
-/// the forces are not stored. Each displacement is also compared with the reach ladder's
-/// allowance (`allowance2`, squared; empty when there are none) (the per-particle passes stream their arrays from beyond the L2
-/// cache at 10,000 spheres, so this is about a third of their memory traffic).
+/// the forces are not stored (the per-particle passes stream their arrays from beyond the L2
+/// cache at 10,000 spheres, so this is about a third of their memory traffic). Each
+/// displacement is also compared with its sphere's reach-ladder allowance
+/// ([`BuildRef::allowance_m`]; none when it is empty).
 pub fn kick_drift(
     p: &mut Particles,
     kick: Kick<'_>,
@@ -135,7 +136,7 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     positions: &mut Vec<PositionRadius>,
 ) -> Drift {
     let half = 0.5 * dt_s;
-    let BuildRef { s_ref, allowance2 } = build;
+    let BuildRef { s_ref, allowance_m } = build;
     let with_ref = s_ref.len() == p.len();
     let Particles {
         s,
@@ -172,8 +173,8 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         Kick::Stored => (None, &no_damping, 0.0, &[][..]),
     };
     let s_ref = if with_ref { &s_ref[..n] } else { &[][..] };
-    let check = with_ref && allowance2.len() == n;
-    let allowance2 = if check { &allowance2[..n] } else { &[][..] };
+    let check = with_ref && allowance_m.len() == n;
+    let allowance_m = if check { &allowance_m[..n] } else { &[][..] };
     let step = DriftStep {
         h_inv,
         h_next,
@@ -222,8 +223,8 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 } else {
                     &[][..]
                 },
-                allowance2: if check {
-                    &allowance2[range.clone()]
+                allowance_m: if check {
+                    &allowance_m[range.clone()]
                 } else {
                     &[][..]
                 },
@@ -262,8 +263,8 @@ struct DriftChunk<'a> {
     /// The contact sums and the masses of the deferred kick.
     sums: (&'a [ParticleSum], &'a [f64]),
     s_ref: &'a [Vector],
-    /// The reach ladder's allowances squared (empty: none to check).
-    allowance2: &'a [f64],
+    /// The reach ladder's allowances (empty: none to check).
+    allowance_m: &'a [f64],
     /// The force pass's records `[H' s, r]`, written with a reference, and the radii.
     x: &'a mut [PositionRadius],
     r: &'a [f64],
@@ -328,7 +329,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         t,
         sums: (sums, m),
         s_ref,
-        allowance2,
+        allowance_m,
         x,
         r,
     } = c;
@@ -357,7 +358,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
         // four-lane register.
         return drift_lanes(
             (s, v, w, u),
-            (inv_m, inv_i, sums, s_ref, allowance2, r),
+            (inv_m, inv_i, sums, s_ref, allowance_m, r),
             x,
             (h_inv, h_next),
             dt_s,
@@ -367,7 +368,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
     }
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
-    let check = allowance2.len() == len;
+    let check = allowance_m.len() == len;
     let mut beyond = false;
     for k in 0..len {
         // (in registers through both kicks and the drift)
@@ -405,7 +406,7 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
                 max_d2 = d2;
             }
             if check {
-                beyond |= d2 > allowance2[k];
+                beyond |= d2 > allowance_m[k] * allowance_m[k];
             }
         }
         not_finite.add(&s[k]);
@@ -463,7 +464,7 @@ type LaneState<'a> = (
 );
 
 /// What it reads: `1/m`, `1/I`, the contact sums, the build's coordinates s_b, the ladder's
-/// allowances squared (empty: none) and the radii.
+/// allowances (empty: none) and the radii.
 type LaneInputs<'a> = (
     &'a [f64],
     &'a [f64],
@@ -480,7 +481,7 @@ type LaneInputs<'a> = (
 #[inline(always)]
 fn drift_lanes(
     (s, v, w, u): LaneState<'_>,
-    (inv_m, inv_i, sums, s_ref, allowance2, r): LaneInputs<'_>,
+    (inv_m, inv_i, sums, s_ref, allowance_m, r): LaneInputs<'_>,
     x: &mut [PositionRadius],
     (h_inv, h_next): (&Matrix, &Matrix),
     dt_s: f64,
@@ -503,7 +504,7 @@ fn drift_lanes(
     let dt = F4::splat3(dt_s);
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
-    let check = allowance2.len() == len;
+    let check = allowance_m.len() == len;
     let mut beyond = false;
     for k in 0..len {
         let sum = &sums[k];
@@ -536,7 +537,7 @@ fn drift_lanes(
             max_d2 = d2;
         }
         if check {
-            beyond |= d2 > allowance2[k];
+            beyond |= d2 > allowance_m[k] * allowance_m[k];
         }
         not_finite.add(&s[k]);
     }

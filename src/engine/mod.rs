@@ -316,7 +316,7 @@ impl Engine {
             &next.h,
             integrator::BuildRef {
                 s_ref: &self.neighbors.s_ref,
-                allowance2: self.store.ladder_allowances_squared(),
+                allowance_m: self.store.ladder_allowances_m(),
             },
             &mut positions,
         );

@@ -375,7 +375,7 @@ pub struct Reach<'a> {
     /// listed pair's spheres towards each other at most.
     pub strain_term_m: f64,
     /// This step's drift found some sphere beyond its allowance
-    /// ([`ContactStore::ladder_allowances_squared`]): the list must be made again.
+    /// ([`ContactStore::ladder_allowances_m`]): the list must be made again.
     pub beyond_allowance: bool,
 }
 
@@ -453,9 +453,8 @@ pub struct ContactStore {
     /// block-local indices, ascending, block b's at `active[active_start[b]..active_start[b + 1]]`.
     active: Vec<u32>,
     active_start: Vec<usize>,
-    /// Each sphere's allowance `T_k` (m) and its square (which the drift compares `d_k²` with).
+    /// Each sphere's allowance `T_k` (m).
     allowance_m: Vec<f64>,
-    allowance2_m2: Vec<f64>,
     strain_allowance_m: f64,
     /// The last pass read only the ladder's active pairs.
     ladder_used: bool,
@@ -513,7 +512,6 @@ impl ContactStore {
         self.active.clear();
         self.active_start.clear();
         self.allowance_m.clear();
-        self.allowance2_m2.clear();
         self.keys.clear();
         self.keys.extend(self.contacts.iter().map(PairKey::of));
         let n_blocks = n.div_ceil(BLOCK).max(1);
@@ -700,10 +698,10 @@ impl ContactStore {
         self.ladder_used.then_some(self.active.len())
     }
 
-    /// Each sphere's allowance squared, `T_k²` (m²), for the drift's check of `d_k² > T_k²`
+    /// Each sphere's allowance `T_k` (m), for the drift's check of `d_k > T_k`
     /// ([`Reach::beyond_allowance`]); empty while the ladder has no list.
-    pub fn ladder_allowances_squared(&self) -> &[f64] {
-        &self.allowance2_m2
+    pub fn ladder_allowances_m(&self) -> &[f64] {
+        &self.allowance_m
     }
 
     /// The reach ladder. Since the neighbour build a listed pair has come at most
@@ -753,9 +751,6 @@ impl ContactStore {
                 .zip(s_ref)
                 .map(|(s, sb)| (h * (s - sb)).norm() + rung),
         );
-        self.allowance2_m2.clear();
-        self.allowance2_m2
-            .extend(self.allowance_m.iter().map(|t| t * t));
         self.strain_allowance_m = reach.strain_term_m + rung;
         let (allow, e) = (&self.allowance_m, self.strain_allowance_m);
         self.active.clear();

@@ -126,10 +126,14 @@ struct Buffers {
     fvx: [f64; CHUNK],
     fvy: [f64; CHUNK],
     fvz: [f64; CHUNK],
-    /// `n̂ × f_t`.
-    cx: [f64; CHUNK],
-    cy: [f64; CHUNK],
-    cz: [f64; CHUNK],
+    /// `r_i (n̂ × f_t)` and `r_j (n̂ × f_t)`: the torques of the tangential force on i and
+    /// on j are minus these.
+    tix: [f64; CHUNK],
+    tiy: [f64; CHUNK],
+    tiz: [f64; CHUNK],
+    tjx: [f64; CHUNK],
+    tjy: [f64; CHUNK],
+    tjz: [f64; CHUNK],
     /// `f_n² / 2k_n`, `|f_t|² / 2k_s`, `k_n |l|²`, `δ`.
     e_n: [f64; CHUNK],
     e_t: [f64; CHUNK],
@@ -168,9 +172,12 @@ impl Buffers {
             fvx: z,
             fvy: z,
             fvz: z,
-            cx: z,
-            cy: z,
-            cz: z,
+            tix: z,
+            tiy: z,
+            tiz: z,
+            tjx: z,
+            tjy: z,
+            tjz: z,
             e_n: z,
             e_t: z,
             kn_l2: z,
@@ -246,7 +253,7 @@ fn block_pass_any(
             b,
         );
         law(b, m, inp);
-        scatter(st, b, m, first, view.r, sums);
+        scatter(st, b, m, first, sums);
     }
     match st.active {
         Some(active) => {
@@ -445,7 +452,8 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
             F4::load(&b.lz, at),
         );
         let dist = F4::load(&b.d2, at).sqrt();
-        let overlap = F4::load(&b.ri, at) + F4::load(&b.rj, at) - dist;
+        let (ri, rj) = (F4::load(&b.ri, at), F4::load(&b.rj, at));
+        let overlap = ri + rj - dist;
         let touching = overlap
             .test(zero, |a, z| a > z)
             .and(dist.test(zero, |d, z| d != z));
@@ -522,9 +530,17 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
         (nx * fn_elastic + ftx).store(&mut b.fex, at);
         (ny * fn_elastic + fty).store(&mut b.fey, at);
         (nz * fn_elastic + ftz).store(&mut b.fez, at);
-        (ny * ftz - nz * fty).store(&mut b.cx, at);
-        (nz * ftx - nx * ftz).store(&mut b.cy, at);
-        (nx * fty - ny * ftx).store(&mut b.cz, at);
+        let (cx, cy, cz) = (
+            ny * ftz - nz * fty,
+            nz * ftx - nx * ftz,
+            nx * fty - ny * ftx,
+        );
+        (cx * ri).store(&mut b.tix, at);
+        (cy * ri).store(&mut b.tiy, at);
+        (cz * ri).store(&mut b.tiz, at);
+        (cx * rj).store(&mut b.tjx, at);
+        (cy * rj).store(&mut b.tjy, at);
+        (cz * rj).store(&mut b.tjz, at);
         (fn_elastic * fn_elastic * half_inv_kn).store(&mut b.e_n, at);
         (dot3(ftx, fty, ftz, ftx, fty, ftz) * half_inv_ks).store(&mut b.e_t, at);
         (kn * dist * dist).store(&mut b.kn_l2, at);
@@ -535,16 +551,15 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
 /// Phase 3: the results of the first `m` buffered contacts into the contacts, the block's
 /// particles (or the cross-block buffer) and the reductions, in ascending contact order: the
 /// expressions and the order of `store::evaluate` and of the block loop before it.
+///
+/// `Σ f ⊗ l` is summed a column at a time in lanes: column b gains `f_e l_b` (the first three
+/// lanes; the fourth is padding), so each element still adds its contacts' products one after
+/// the other, in contact order, as nine scalar sums would.
 #[inline(always)]
-fn scatter(
-    st: &mut BlockState<'_>,
-    b: &Buffers,
-    m: usize,
-    first: usize,
-    r: &[f64],
-    sums: &mut ContactSums,
-) {
+fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &mut ContactSums) {
     let end = first + st.sums.len();
+    let column = |c: usize| F4([sums.fl[(0, c)], sums.fl[(1, c)], sums.fl[(2, c)], 0.0]);
+    let mut fl = [column(0), column(1), column(2)];
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
         let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
@@ -564,9 +579,11 @@ fn scatter(
         c.sliding = b.sliding[k] != 0;
         let fe = Vector::new(b.fex[k], b.fey[k], b.fez[k]);
         let fv = Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]);
-        let n_cross_ft = Vector::new(b.cx[k], b.cy[k], b.cz[k]);
-        let l = Vector::new(b.lx[k], b.ly[k], b.lz[k]);
-        sums.fl += fe * l.transpose();
+        let ti = Vector::new(b.tix[k], b.tiy[k], b.tiz[k]);
+        let fe4 = F4([fe.x, fe.y, fe.z, 0.0]);
+        fl[0] = fl[0] + fe4 * F4::splat(b.lx[k]);
+        fl[1] = fl[1] + fe4 * F4::splat(b.ly[k]);
+        fl[2] = fl[2] + fe4 * F4::splat(b.lz[k]);
         sums.e_pot_j += b.e_n[k];
         sums.e_pot_j += b.e_t[k];
         sums.n_touching += 1;
@@ -580,7 +597,8 @@ fn scatter(
         let si = &mut st.sums[li];
         si.elastic -= fe;
         si.viscous -= fv;
-        si.torque -= n_cross_ft * r[i];
+        si.torque -= ti;
+        let tj = Vector::new(b.tjx[k], b.tjy[k], b.tjz[k]);
         // j's share goes to j when j is in the block, else to the cross-block buffer (a
         // branch: the predictor sees runs of pairs inside the block, and either side is cheaper
         // than writing both, one into a sink).
@@ -589,14 +607,19 @@ fn scatter(
             let sj = &mut st.sums[lj];
             sj.elastic += fe;
             sj.viscous += fv;
-            sj.torque -= n_cross_ft * r[j];
+            sj.torque -= tj;
         } else {
             st.out[at] = ContactOut {
                 f_elastic: fe,
                 f_viscous: fv,
-                n_cross_ft,
+                rj_n_cross_ft: tj,
             };
             st.live[at] = 1;
+        }
+    }
+    for (c, col) in fl.iter().enumerate() {
+        for a in 0..3 {
+            sums.fl[(a, c)] = col.0[a];
         }
     }
 }
@@ -713,7 +736,7 @@ mod tests {
         let stale = ContactOut {
             f_elastic: Vector::new(1.0, 2.0, 3.0),
             f_viscous: Vector::new(4.0, 5.0, 6.0),
-            n_cross_ft: Vector::new(7.0, 8.0, 9.0),
+            rj_n_cross_ft: Vector::new(7.0, 8.0, 9.0),
         };
         let out: Vec<ContactOut> = contacts
             .iter()
@@ -821,7 +844,7 @@ mod tests {
                     st.out[k] = ContactOut {
                         f_elastic: fe,
                         f_viscous: f.f_viscous,
-                        n_cross_ft: nxft,
+                        rj_n_cross_ft: nxft * rj,
                     };
                     st.live[k] = 1;
                 }

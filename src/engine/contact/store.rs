@@ -399,8 +399,8 @@ pub(super) struct ContactOut {
     pub f_elastic: Vector,
     /// Normal dashpot force (N).
     pub f_viscous: Vector,
-    /// `n̂ × f_t` (N): the torque of the tangential force is `−r (n̂ × f_t)` on both.
-    pub n_cross_ft: Vector,
+    /// `r_j (n̂ × f_t)` (N m): the torque of the tangential force on j is minus it.
+    pub rj_n_cross_ft: Vector,
 }
 
 /// What the dashpot coefficients were computed with (bits of ζ, k_n, γ_n).
@@ -672,7 +672,7 @@ impl ContactStore {
                         let o = &out[idx as usize];
                         ce += o.f_elastic;
                         cv += o.f_viscous;
-                        ct -= o.n_cross_ft * view.r[k];
+                        ct -= o.rj_n_cross_ft;
                     }
                     if !added {
                         // Nothing crossed into k: `+0 + x` would leave its sums as they are.

@@ -418,11 +418,6 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
 /// that each of its operations is one vector instruction; every lane's arithmetic is the
 /// scalar one, so the numbers are the same bit for bit.
 impl F4 {
-    #[inline(always)]
-    fn of3(v: &Vector) -> F4 {
-        F4([v.x, v.y, v.z, 0.0])
-    }
-
     /// `x` in the three lanes of a 3-vector.
     #[inline(always)]
     fn splat3(x: f64) -> F4 {
@@ -433,11 +428,6 @@ impl F4 {
     #[inline(always)]
     fn diagonal3(h: &Matrix) -> F4 {
         F4([h[(0, 0)], h[(1, 1)], h[(2, 2)], 0.0])
-    }
-
-    #[inline(always)]
-    fn vector3(self) -> Vector {
-        Vector::new(self.0[0], self.0[1], self.0[2])
     }
 
     /// `|self|²` of the 3-vector as nalgebra's `norm_squared` forms it: `(x² + y²) + z²`.
@@ -509,8 +499,8 @@ fn drift_lanes(
     for k in 0..len {
         let sum = &sums[k];
         let (mut vk, mut wk) = (F4::of3(&v[k]), F4::of3(&w[k]));
-        let f = F4::of3(&sum.elastic) + F4::of3(&sum.viscous);
-        let tq = F4::of3(&sum.torque);
+        let f = F4::of3(&sum.elastic()) + F4::of3(&sum.viscous());
+        let tq = F4::of3(&sum.torque());
         // `damping::local` returns the force itself for α = 0 (not `f − 0·|f|·sign`, which
         // differs for f = −0).
         let (ft, tt) = if alpha == 0.0 {
@@ -561,7 +551,7 @@ fn half_kick_from_sums(
     kn_n_per_m: f64,
     half: f64,
 ) -> (Vector, Vector) {
-    let (fe, fv, tq) = (sums.elastic, sums.viscous, sums.torque);
+    let (fe, fv, tq) = (sums.elastic(), sums.viscous(), sums.torque());
     let (m, inv_m, inv_i) = mass;
     let mut ft = damping::local(fe + fv, *v, damping.local_alpha);
     let mut tt = damping::local(tq, *w, damping.local_alpha);
@@ -617,7 +607,7 @@ pub fn assemble_and_kick(
             let (m, inv_m, inv_i) = (&m[range.clone()], &inv_m[range.clone()], &inv_i[range]);
             let mut not_finite = NotFinite::default();
             for k in 0..len {
-                fc[k] = sums[k].elastic;
+                fc[k] = sums[k].elastic();
                 let (mut vk, mut wk) = (v[k], w[k]);
                 let (ft, tt) = half_kick_from_sums(
                     &sums[k],

@@ -126,14 +126,14 @@ struct Buffers {
     fvx: [f64; CHUNK],
     fvy: [f64; CHUNK],
     fvz: [f64; CHUNK],
-    /// `r_i (n̂ × f_t)` and `r_j (n̂ × f_t)`: the torques of the tangential force on i and
-    /// on j are minus these.
+    /// `r_i (n̂ × f_t)` (the torque of the tangential force on i is minus it) and
+    /// `−r_j (n̂ × f_t)` (the torque on j).
     tix: [f64; CHUNK],
     tiy: [f64; CHUNK],
     tiz: [f64; CHUNK],
-    tjx: [f64; CHUNK],
-    tjy: [f64; CHUNK],
-    tjz: [f64; CHUNK],
+    qjx: [f64; CHUNK],
+    qjy: [f64; CHUNK],
+    qjz: [f64; CHUNK],
     /// `f_n² / 2k_n`, `|f_t|² / 2k_s`, `k_n |l|²`, `δ`.
     e_n: [f64; CHUNK],
     e_t: [f64; CHUNK],
@@ -175,9 +175,9 @@ impl Buffers {
             tix: z,
             tiy: z,
             tiz: z,
-            tjx: z,
-            tjy: z,
-            tjz: z,
+            qjx: z,
+            qjy: z,
+            qjz: z,
             e_n: z,
             e_t: z,
             kn_l2: z,
@@ -538,9 +538,10 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
         (cx * ri).store(&mut b.tix, at);
         (cy * ri).store(&mut b.tiy, at);
         (cz * ri).store(&mut b.tiz, at);
-        (cx * rj).store(&mut b.tjx, at);
-        (cy * rj).store(&mut b.tjy, at);
-        (cz * rj).store(&mut b.tjz, at);
+        let neg = |t: f64| -t;
+        (cx * rj).map(neg).store(&mut b.qjx, at);
+        (cy * rj).map(neg).store(&mut b.qjy, at);
+        (cz * rj).map(neg).store(&mut b.qjz, at);
         (fn_elastic * fn_elastic * half_inv_kn).store(&mut b.e_n, at);
         (dot3(ftx, fty, ftz, ftx, fty, ftz) * half_inv_ks).store(&mut b.e_t, at);
         (kn * dist * dist).store(&mut b.kn_l2, at);
@@ -577,13 +578,13 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
         c.ft = Vector::new(b.ftx[k], b.fty[k], b.ftz[k]);
         c.touching = true;
         c.sliding = b.sliding[k] != 0;
-        let fe = Vector::new(b.fex[k], b.fey[k], b.fez[k]);
-        let fv = Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]);
-        let ti = Vector::new(b.tix[k], b.tiy[k], b.tiz[k]);
-        let fe4 = F4([fe.x, fe.y, fe.z, 0.0]);
-        fl[0] = fl[0] + fe4 * F4::splat(b.lx[k]);
-        fl[1] = fl[1] + fe4 * F4::splat(b.ly[k]);
-        fl[2] = fl[2] + fe4 * F4::splat(b.lz[k]);
+        // The share's rows (`ParticleSum::rows`): `[f_e, f_v,x]` (also the column factor of
+        // Σ f ⊗ l, whose fourth lane is dropped), then `[f_v,y, f_v,z, t_x, t_y]` and `t_z`
+        // with i's and with j's torque term.
+        let a = F4([b.fex[k], b.fey[k], b.fez[k], b.fvx[k]]);
+        fl[0] = fl[0] + a * F4::splat(b.lx[k]);
+        fl[1] = fl[1] + a * F4::splat(b.ly[k]);
+        fl[2] = fl[2] + a * F4::splat(b.lz[k]);
         sums.e_pot_j += b.e_n[k];
         sums.e_pot_j += b.e_t[k];
         sums.n_touching += 1;
@@ -594,25 +595,22 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
             sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / r_min);
         }
         let li = i - first;
-        let si = &mut st.sums[li];
-        si.elastic -= fe;
-        si.viscous -= fv;
-        si.torque -= ti;
-        let tj = Vector::new(b.tjx[k], b.tjy[k], b.tjz[k]);
-        // j's share goes to j when j is in the block, else to the cross-block buffer (a
-        // branch: the predictor sees runs of pairs inside the block, and either side is cheaper
-        // than writing both, one into a sink).
+        // i: `− (f_e, f_v, r_i (n̂ × f_t))`.
+        let bi = F4([b.fvy[k], b.fvz[k], b.tix[k], b.tiy[k]]);
+        st.sums[li].sub((a, bi, b.tiz[k]));
+        // j: `+ (f_e, f_v, −r_j (n̂ × f_t))`, the same numbers as `− r_j (n̂ × f_t)` for the
+        // torque (IEEE subtraction is the addition of the negated operand). j's share goes to j
+        // when j is in the block, else to the cross-block buffer (a branch: the predictor sees
+        // runs of pairs inside the block, and either side is cheaper than writing both, one into
+        // a sink).
         if j < end {
-            let lj = j - first;
-            let sj = &mut st.sums[lj];
-            sj.elastic += fe;
-            sj.viscous += fv;
-            sj.torque -= tj;
+            let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
+            st.sums[j - first].add((a, bj, b.qjz[k]));
         } else {
             st.out[at] = ContactOut {
-                f_elastic: fe,
-                f_viscous: fv,
-                rj_n_cross_ft: tj,
+                f_elastic: Vector::new(b.fex[k], b.fey[k], b.fez[k]),
+                f_viscous: Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]),
+                torque_j: Vector::new(b.qjx[k], b.qjy[k], b.qjz[k]),
             };
             st.live[at] = 1;
         }
@@ -736,7 +734,7 @@ mod tests {
         let stale = ContactOut {
             f_elastic: Vector::new(1.0, 2.0, 3.0),
             f_viscous: Vector::new(4.0, 5.0, 6.0),
-            rj_n_cross_ft: Vector::new(7.0, 8.0, 9.0),
+            torque_j: Vector::new(7.0, 8.0, 9.0),
         };
         let out: Vec<ContactOut> = contacts
             .iter()
@@ -779,9 +777,9 @@ mod tests {
             &view,
         );
         let (e, v, t) = (
-            ps.iter().map(|s| s.elastic).collect(),
-            ps.iter().map(|s| s.viscous).collect(),
-            ps.iter().map(|s| s.torque).collect(),
+            ps.iter().map(ParticleSum::elastic).collect(),
+            ps.iter().map(ParticleSum::viscous).collect(),
+            ps.iter().map(ParticleSum::torque).collect(),
         );
         // The keys' touching flags still mirror the contacts'.
         assert!(keys == c.iter().map(PairKey::of).collect::<Vec<_>>());
@@ -833,18 +831,29 @@ mod tests {
                 sums.kn_l2 += inp.law.kn_n_per_m * dist * dist;
                 sums.max_overlap_ratio = sums.max_overlap_ratio.max(overlap / ri.min(rj));
                 let nxft = n.cross(&f.ft);
-                st.sums[i].elastic -= fe;
-                st.sums[i].viscous -= f.f_viscous;
-                st.sums[i].torque -= nxft * ri;
+                // Each sum's nine numbers as scalars, as the pass before the lanes added them.
+                let add = |sum: &mut ParticleSum, at: usize, x: Vector| {
+                    for a in 0..3 {
+                        sum.0[at + a] += x[a];
+                    }
+                };
+                let sub = |sum: &mut ParticleSum, at: usize, x: Vector| {
+                    for a in 0..3 {
+                        sum.0[at + a] -= x[a];
+                    }
+                };
+                sub(&mut st.sums[i], 0, fe);
+                sub(&mut st.sums[i], 3, f.f_viscous);
+                sub(&mut st.sums[i], 6, nxft * ri);
                 if j < BLOCK_END {
-                    st.sums[j].elastic += fe;
-                    st.sums[j].viscous += f.f_viscous;
-                    st.sums[j].torque -= nxft * rj;
+                    add(&mut st.sums[j], 0, fe);
+                    add(&mut st.sums[j], 3, f.f_viscous);
+                    sub(&mut st.sums[j], 6, nxft * rj);
                 } else {
                     st.out[k] = ContactOut {
                         f_elastic: fe,
                         f_viscous: f.f_viscous,
-                        rj_n_cross_ft: nxft * rj,
+                        torque_j: -(nxft * rj),
                     };
                     st.live[k] = 1;
                 }

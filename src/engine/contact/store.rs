@@ -46,6 +46,7 @@ use super::lanes::{self, BlockState, View};
 use super::linear_spring::LinearSpring;
 use crate::engine::damping::Damping;
 use crate::engine::particles::Particles;
+use crate::math::lanes::F4;
 use crate::math::{is_diagonal, mat_vec, Matrix, PairImage, Vector};
 use rayon::prelude::*;
 
@@ -382,14 +383,59 @@ pub struct Reach<'a> {
 /// One particle's share of the contact forces of the last force pass, summed in ascending
 /// contact order: one 72-byte record, so that the scatter of a contact adds into one place
 /// per particle (one bounds check, one base address, one or two cache lines).
+///
+/// The nine numbers are `[F_e, F_v, T]`: the resultant of the elastic contact forces
+/// `Σ ±(f_n n̂ + f_t)` (N), that of the normal dashpot forces (N) and the torque of the
+/// tangential forces `Σ −r (n̂ × f_t)` (N m). A contact's share is added as two four-lane rows
+/// (numbers 0–3 and 4–7) and one scalar (number 8) ([`ParticleSum::add`]): each lane is still
+/// the sum of its component, added in the same order as nine scalar sums would be.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ParticleSum {
-    /// Resultant of the elastic contact forces `Σ ±(f_n n̂ + f_t)` (N).
-    pub elastic: Vector,
+pub struct ParticleSum(pub [f64; 9]);
+
+impl ParticleSum {
+    /// Resultant of the elastic contact forces (N).
+    #[inline(always)]
+    pub fn elastic(&self) -> Vector {
+        Vector::new(self.0[0], self.0[1], self.0[2])
+    }
+
     /// Resultant of the normal dashpot forces (N).
-    pub viscous: Vector,
-    /// Torque of the tangential forces `Σ −r (n̂ × f_t)` (N m).
-    pub torque: Vector,
+    #[inline(always)]
+    pub fn viscous(&self) -> Vector {
+        Vector::new(self.0[3], self.0[4], self.0[5])
+    }
+
+    /// Torque of the tangential forces (N m).
+    #[inline(always)]
+    pub fn torque(&self) -> Vector {
+        Vector::new(self.0[6], self.0[7], self.0[8])
+    }
+
+    /// The rows of a share `(F_e, F_v, T)`: `[F_e, F_v,x]`, `[F_v,y, F_v,z, T_x, T_y]`, `T_z`.
+    #[inline(always)]
+    pub(super) fn rows(fe: &Vector, fv: &Vector, t: &Vector) -> (F4, F4, f64) {
+        (
+            F4([fe.x, fe.y, fe.z, fv.x]),
+            F4([fv.y, fv.z, t.x, t.y]),
+            t.z,
+        )
+    }
+
+    /// `self + share`, number by number, the share given as its rows ([`ParticleSum::rows`]).
+    #[inline(always)]
+    pub(super) fn add(&mut self, (a, b, c): (F4, F4, f64)) {
+        (F4::load(&self.0, 0) + a).store(&mut self.0, 0);
+        (F4::load(&self.0, 4) + b).store(&mut self.0, 4);
+        self.0[8] += c;
+    }
+
+    /// `self − share`, number by number.
+    #[inline(always)]
+    pub(super) fn sub(&mut self, (a, b, c): (F4, F4, f64)) {
+        (F4::load(&self.0, 0) - a).store(&mut self.0, 0);
+        (F4::load(&self.0, 4) - b).store(&mut self.0, 4);
+        self.0[8] -= c;
+    }
 }
 
 /// The forces one touching contact exerts on j (the opposite on i).
@@ -399,8 +445,8 @@ pub(super) struct ContactOut {
     pub f_elastic: Vector,
     /// Normal dashpot force (N).
     pub f_viscous: Vector,
-    /// `r_j (n̂ × f_t)` (N m): the torque of the tangential force on j is minus it.
-    pub rj_n_cross_ft: Vector,
+    /// `−r_j (n̂ × f_t)`: the torque of the tangential force on j (N m).
+    pub torque_j: Vector,
 }
 
 /// What the dashpot coefficients were computed with (bits of ζ, k_n, γ_n).
@@ -672,16 +718,17 @@ impl ContactStore {
                         let o = &out[idx as usize];
                         ce += o.f_elastic;
                         cv += o.f_viscous;
-                        ct -= o.rj_n_cross_ft;
+                        // `+ (−r_j (n̂ × f_t))`: the same number as `− r_j (n̂ × f_t)` (IEEE
+                        // subtraction is the addition of the negated operand).
+                        ct += o.torque_j;
                     }
                     if !added {
                         // Nothing crossed into k: `+0 + x` would leave its sums as they are.
                         continue;
                     }
                     let sum = &mut ps[k - first];
-                    sum.elastic = ce + sum.elastic;
-                    sum.viscous = cv + sum.viscous;
-                    sum.torque = ct + sum.torque;
+                    // `ce + sum` number by number (the addition commutes exactly).
+                    sum.add(ParticleSum::rows(&ce, &cv, &ct));
                 }
             });
         let mut total = ContactSums::default();

@@ -296,11 +296,16 @@ fn screen(
     } else {
         select::<false>(keys, contacts, out, live, pairs, end, view, b)
     };
-    // The kept pairs' velocities, spins and histories (fetched only for them).
+    // The kept pairs' velocities, spins and histories (fetched only for them). One check of
+    // the three indices, which the six reads below then need not repeat.
+    let dashpots = &dashpots[..contacts.len()];
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
-        let c = &contacts[at];
         let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
+        if !(i < n && j < n && at < contacts.len()) {
+            beyond(i, j, n);
+        }
+        let c = &contacts[at];
         let (ri, rj) = (b.ri[k], b.rj[k]);
         let dv = v[j] - v[i];
         let wr = w[i] * ri + w[j] * rj;

@@ -36,6 +36,14 @@ impl NotFinite {
         self.0 += (0.0 * x.x + 0.0 * x.y) + 0.0 * x.z;
     }
 
+    /// Adds a particle's `|H' (s − s_b)|²`, which is finite exactly when its new s is (s_b and
+    /// H' are finite, H' invertible), short of an overflow of the square itself (|s| ≳ 1e150, a
+    /// runaway that this then reports as one): one product and one sum instead of three each.
+    #[inline(always)]
+    fn add_square(&mut self, d2: f64) {
+        self.0 += 0.0 * d2;
+    }
+
     /// Every number added was finite.
     #[inline(always)]
     fn none(self) -> bool {
@@ -529,7 +537,7 @@ fn drift_lanes(
         if check {
             beyond |= d2 > allowance_m[k] * allowance_m[k];
         }
-        not_finite.add(&s[k]);
+        not_finite.add_square(d2);
     }
     (max_d2, not_finite.none(), beyond)
 }
@@ -655,6 +663,56 @@ mod tests {
                     assert_eq!(d[a].to_bits(), f[a].to_bits(), "{v:?} axis {a}");
                 }
             }
+        }
+    }
+
+    /// The lane drift reports a particle whose new s is not finite (a NaN or an infinite force
+    /// in its sums, an infinite velocity), and only then: it reads that from `|H'(s − s_b)|²`.
+    #[test]
+    fn lane_drift_flags_a_particle_that_is_not_finite() {
+        let n = 5;
+        let h = Matrix::new(2e-3, 0.0, 0.0, 0.0, 3e-3, 0.0, 0.0, 0.0, 2.5e-3);
+        let h_inv = h.try_inverse().unwrap();
+        let drift = |sums: &[ParticleSum], v0: Vector| {
+            let mut s: Vec<Vector> = (0..n)
+                .map(|k| Vector::new(0.1, 0.2, 0.3) * (k as f64 + 1.0) / 8.0)
+                .collect();
+            let s_ref = s.clone();
+            let mut v = vec![v0; n];
+            let (mut w, mut u) = (vec![Vector::zeros(); n], vec![Vector::zeros(); n]);
+            let mut x = vec![[0.0; 4]; n];
+            let (ones, r) = (vec![1.0; n], vec![1e-4; n]);
+            let (_, finite, _) = drift_lanes(
+                (&mut s, &mut v, &mut w, &mut u),
+                (&ones, &ones, sums, &s_ref, &[], &r),
+                &mut x,
+                (&h_inv, &h),
+                1e-6,
+                5e-7,
+                0.0,
+            );
+            finite
+        };
+        let calm = vec![ParticleSum([1e-3; 9]); n];
+        assert!(drift(&calm, Vector::new(1e-3, -2e-3, 0.5e-3)));
+        // A huge but finite force moves s far (about 1e88), but finitely; one that moves it so
+        // far that the square of the displacement overflows (about 1e190) is a runaway too.
+        let mut strong = calm.clone();
+        strong[2].0[1] = 1e100;
+        assert!(drift(&strong, Vector::zeros()));
+        strong[2].0[1] = 1e200;
+        assert!(!drift(&strong, Vector::zeros()));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for component in 0..6 {
+                let mut sums = calm.clone();
+                sums[3].0[component] = bad;
+                assert!(
+                    !drift(&sums, Vector::zeros()),
+                    "{bad} in component {component}"
+                );
+            }
+            let v0 = Vector::new(0.0, bad, 0.0);
+            assert!(!drift(&calm, v0), "velocity {bad}");
         }
     }
 

@@ -478,6 +478,29 @@ type LaneInputs<'a> = (
 /// each 3-vector in one [`F4`].
 #[inline(always)]
 fn drift_lanes(
+    state: LaneState<'_>,
+    inputs: LaneInputs<'_>,
+    x: &mut [PositionRadius],
+    h: (&Matrix, &Matrix),
+    dt_s: f64,
+    half: f64,
+    alpha: f64,
+) -> (f64, bool, bool) {
+    // The loop for each case of the two choices that hold for the whole pass (local damping or
+    // none, the ladder's allowances or none), so that it tests neither per particle.
+    let check = inputs.4.len() == state.0.len();
+    match (alpha != 0.0, check) {
+        (false, false) => drift_lanes_for::<false, false>(state, inputs, x, h, dt_s, half, alpha),
+        (false, true) => drift_lanes_for::<false, true>(state, inputs, x, h, dt_s, half, alpha),
+        (true, false) => drift_lanes_for::<true, false>(state, inputs, x, h, dt_s, half, alpha),
+        (true, true) => drift_lanes_for::<true, true>(state, inputs, x, h, dt_s, half, alpha),
+    }
+}
+
+/// [`drift_lanes`] with local damping (`DAMPED`, α ≠ 0) or without, and with the ladder's
+/// allowances to check (`CHECK`) or without.
+#[inline(always)]
+fn drift_lanes_for<const DAMPED: bool, const CHECK: bool>(
     (s, v, w, u): LaneState<'_>,
     (inv_m, inv_i, sums, s_ref, allowance_m, r): LaneInputs<'_>,
     x: &mut [PositionRadius],
@@ -502,7 +525,7 @@ fn drift_lanes(
     let dt = F4::splat3(dt_s);
     let mut max_d2 = 0.0f64;
     let mut not_finite = NotFinite::default();
-    let check = allowance_m.len() == len;
+    let allowance_m = if CHECK { &allowance_m[..len] } else { &[][..] };
     let mut beyond = false;
     for k in 0..len {
         let sum = &sums[k];
@@ -511,10 +534,10 @@ fn drift_lanes(
         let tq = F4::of3(&sum.torque());
         // `damping::local` returns the force itself for α = 0 (not `f − 0·|f|·sign`, which
         // differs for f = −0).
-        let (ft, tt) = if alpha == 0.0 {
-            (f, tq)
-        } else {
+        let (ft, tt) = if DAMPED {
             (f.damped(vk, alpha), tq.damped(wk, alpha))
+        } else {
+            (f, tq)
         };
         let (cm, ci) = (F4::splat3(inv_m[k] * half), F4::splat3(inv_i[k] * half));
         // The last step's second half kick, then this step's first.
@@ -534,7 +557,7 @@ fn drift_lanes(
         if d2 > max_d2 {
             max_d2 = d2;
         }
-        if check {
+        if CHECK {
             beyond |= d2 > allowance_m[k] * allowance_m[k];
         }
         not_finite.add_square(d2);

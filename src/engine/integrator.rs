@@ -426,6 +426,11 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
 /// that each of its operations is one vector instruction; every lane's arithmetic is the
 /// scalar one, so the numbers are the same bit for bit.
 impl F4 {
+    #[inline(always)]
+    fn of3(v: &Vector) -> F4 {
+        F4([v.x, v.y, v.z, 0.0])
+    }
+
     /// `x` in the three lanes of a 3-vector.
     #[inline(always)]
     fn splat3(x: f64) -> F4 {
@@ -436,6 +441,11 @@ impl F4 {
     #[inline(always)]
     fn diagonal3(h: &Matrix) -> F4 {
         F4([h[(0, 0)], h[(1, 1)], h[(2, 2)], 0.0])
+    }
+
+    #[inline(always)]
+    fn vector3(self) -> Vector {
+        Vector::new(self.0[0], self.0[1], self.0[2])
     }
 
     /// `|self|²` of the 3-vector as nalgebra's `norm_squared` forms it: `(x² + y²) + z²`.
@@ -488,7 +498,8 @@ fn drift_lanes(
 ) -> (f64, bool, bool) {
     // The loop for each case of the two choices that hold for the whole pass (local damping or
     // none, the ladder's allowances or none), so that it tests neither per particle.
-    let check = inputs.4.len() == state.0.len();
+    let (allowance_m, s) = (inputs.4, &state.0);
+    let check = allowance_m.len() == s.len();
     match (alpha != 0.0, check) {
         (false, false) => drift_lanes_for::<false, false>(state, inputs, x, h, dt_s, half, alpha),
         (false, true) => drift_lanes_for::<false, true>(state, inputs, x, h, dt_s, half, alpha),

@@ -17,7 +17,7 @@
 pub const W: usize = 4;
 
 /// W numbers handled together.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct F4(pub [f64; W]);
 
 /// W conditions.
@@ -75,19 +75,6 @@ impl F4 {
     #[inline(always)]
     pub fn min(self, o: F4) -> F4 {
         self.zip(o, f64::min)
-    }
-
-    /// A 3-vector in the first three lanes, the fourth 0 (the drift's and the particle sums'
-    /// form: each operation on the vector is then one instruction).
-    #[inline(always)]
-    pub fn of3(v: &crate::math::Vector) -> F4 {
-        F4([v.x, v.y, v.z, 0.0])
-    }
-
-    /// The 3-vector of the first three lanes.
-    #[inline(always)]
-    pub fn vector3(self) -> crate::math::Vector {
-        crate::math::Vector::new(self.0[0], self.0[1], self.0[2])
     }
 }
 

@@ -297,12 +297,13 @@ fn screen(
         select::<false>(keys, contacts, out, live, pairs, end, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them). One check of
-    // the three indices, which the six reads below then need not repeat.
+    // the particles' indices, which the four reads of v and w then need not repeat, and the
+    // contact's (its dashpot coefficient, in a slice of the same length, needs none).
     let dashpots = &dashpots[..contacts.len()];
     for k in 0..m.min(CHUNK) {
         let at = b.idx[k] as usize;
         let (i, j) = (b.pi[k] as usize, b.pj[k] as usize);
-        if !(i < n && j < n && at < contacts.len()) {
+        if !(i < n && j < n) {
             beyond(i, j, n);
         }
         let c = &contacts[at];

@@ -300,6 +300,69 @@ fn records_and_packings_come_back_in_the_input_order() {
     }
 }
 
+/// The overlapping pairs of a record's own positions, by brute force over all pairs and the
+/// nearest image, in (i, j) order.
+fn overlapping_pairs(r: &jam::engine::record::Record) -> Vec<(u32, u32)> {
+    let h_inv = r.cell.try_inverse().unwrap();
+    let mut pairs = Vec::new();
+    for i in 0..r.radii.len() {
+        for j in i + 1..r.radii.len() {
+            let ds = h_inv * (r.positions[j] - r.positions[i]);
+            let l = r.cell * ds.map(|x| x - x.round());
+            if l.norm() < r.radii[i] + r.radii[j] {
+                pairs.push((i as u32, j as u32));
+            }
+        }
+    }
+    pairs
+}
+
+/// The record's order of the listed pairs is made once per build of the store's index and
+/// kept between builds. Through a compression that rebuilds the neighbour list many times
+/// and re-sorts the particles (every 8th build), each record still holds exactly the
+/// overlapping pairs of its own positions, in (i, j) order of the input numbering, and their
+/// forces still sum to each particle's resultant.
+#[test]
+fn records_keep_the_input_order_across_builds_and_re_sorts() {
+    let gas = random_gas(400, 0.3, D, 0.3, 2650.0, 21).unwrap();
+    let mut e = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+    e.set_control(CellControl::isotropic_strain_rate(1e-4 / e.dt_s()))
+        .unwrap();
+    let builds0 = e.neighbor_builds();
+    let (mut checked, mut most, mut sheared) = (0, 0, false);
+    while e.neighbor_builds() < builds0 + 20 {
+        e.run(150).unwrap();
+        // Compressed into contact, then sheared at constant volume (the list keeps changing).
+        if !sheared && e.n_contacts() > 400 {
+            e.set_control(CellControl::simple_shear(1e-4 / e.dt_s()))
+                .unwrap();
+            sheared = true;
+        }
+        // Twice between the same two builds (the kept order), and after each new one.
+        for _ in 0..2 {
+            let r = e.record();
+            let listed: Vec<_> = r.contacts.iter().map(|c| (c.i, c.j)).collect();
+            assert_eq!(listed, overlapping_pairs(&r), "at step {}", r.step);
+            let mut fsum = vec![Vector::zeros(); r.positions.len()];
+            for c in &r.contacts {
+                fsum[c.j as usize] += c.force;
+                fsum[c.i as usize] -= c.force;
+            }
+            let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+            for (a, b) in fsum.iter().zip(&r.contact_force) {
+                assert!((a - b).norm() <= 1e-12 * scale);
+            }
+            most = most.max(listed.len());
+            checked += 1;
+            e.run(1).unwrap();
+        }
+    }
+    assert!(
+        sheared && checked >= 20 && most > 300,
+        "{checked} records, at most {most} contacts"
+    );
+}
+
 /// With several particle blocks (3,000 particles, blocks of 1,024), many contacts join two
 /// blocks and reach their second particle through the force pass's cross-block buffer: every
 /// particle's resultant must still be the sum of its contact forces (j receives +f, i −f).

@@ -696,10 +696,21 @@ impl Engine {
         let wraps: Vec<Image> = (0..n)
             .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a]))
             .collect();
-        // Built once each, in the record's order (`record_order`).
+        // Built once each, in the record's order (`record_order`, made once per build of
+        // the store's index): the listed pairs that touch.
+        // The flags are read in the store's order, so that the filter reads a byte a pair
+        // rather than a contact out of order (where few pairs touch, that read was most of it).
         let store = &self.store.contacts;
+        let touching: Vec<bool> = store.iter().map(|c| c.touching).collect();
+        let order: Vec<u32> = self
+            .store
+            .record_order(|listed| record_order(listed, ids))
+            .iter()
+            .copied()
+            .filter(|&at| touching[at as usize])
+            .collect();
         let mut contacts: Vec<ContactRecord> = Vec::new();
-        record_order(store, ids)
+        order
             .par_iter()
             .map(|&at| &store[at as usize])
             .map(|c| {
@@ -786,12 +797,13 @@ impl Engine {
     }
 }
 
-/// The touching contacts of the store, as indices, in the record's order: by `(i, j)` in the
+/// The listed pairs of the store, as indices, in the record's order: by `(i, j)` in the
 /// packing's numbering (`ids`), by a counting sort on the smaller end and then each particle's
-/// few contacts by the larger. The pairs are unique (one image per pair, the store's
-/// invariant), so the order is the one of any sort, on any number of threads. (A comparison
-/// sort of the 120-byte records, and the image shifts formed for every contact, had made a
-/// record of a dense 10,000-sphere packing cost as much as four steps.)
+/// few pairs by the larger. The pairs are unique (one image per pair, the store's invariant),
+/// so the order is the one of any sort, on any number of threads. A record keeps those that
+/// touch. (A comparison sort of the 120-byte records, and the image shifts formed for every
+/// contact, had made a record of a dense 10,000-sphere packing cost as much as four steps;
+/// this sort at every record, two.)
 fn record_order(contacts: &[Contact], ids: &[u32]) -> Vec<u32> {
     let n = ids.len();
     let ends = |c: &Contact| {
@@ -799,7 +811,7 @@ fn record_order(contacts: &[Contact], ids: &[u32]) -> Vec<u32> {
         (a.min(b) as usize, a.max(b))
     };
     let mut start = vec![0u32; n + 1];
-    for c in contacts.iter().filter(|c| c.touching) {
+    for c in contacts {
         start[ends(c).0 + 1] += 1;
     }
     for k in 0..n {
@@ -807,7 +819,7 @@ fn record_order(contacts: &[Contact], ids: &[u32]) -> Vec<u32> {
     }
     let mut next = start.clone();
     let mut order = vec![0u32; start[n] as usize];
-    for (at, c) in contacts.iter().enumerate().filter(|(_, c)| c.touching) {
+    for (at, c) in contacts.iter().enumerate() {
         let slot = &mut next[ends(c).0];
         order[*slot as usize] = at as u32;
         *slot += 1;

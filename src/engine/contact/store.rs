@@ -504,6 +504,23 @@ pub struct ContactStore {
     strain_allowance_m: f64,
     /// The last pass read only the ladder's active pairs.
     ladder_used: bool,
+    /// Every listed pair in the order of the records ([`ContactStore::record_order`]); made
+    /// at the first record after a build, cleared by [`ContactStore::build_index`].
+    record_order: RecordOrder,
+}
+
+/// The listed pairs, as contact indices, in the order of the records: a function of the
+/// pairs and of the particles' numbering, both fixed between two builds of the index, so it
+/// is made once per build rather than once per record (a sort of every listed pair had made a
+/// record of a dense 10,000-sphere packing cost as much as two steps). Not state: two stores
+/// compare equal whether or not either has made it.
+#[derive(Clone, Debug, Default)]
+struct RecordOrder(std::sync::OnceLock<Vec<u32>>);
+
+impl PartialEq for RecordOrder {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The reach ladder's rung: each allowance is the motion when the list was made plus this
@@ -546,9 +563,19 @@ impl ContactStore {
         self.build_index(n);
     }
 
+    /// Every listed pair, as a contact index, in the records' order, made by `order` from the
+    /// contacts at the first call after a build of the index and kept until the next. `order`
+    /// must depend only on the contacts and on what changes no more often than the index is
+    /// built (the engine's numbering of the particles changes only in a re-sort, which builds
+    /// it).
+    pub fn record_order(&self, order: impl FnOnce(&[Contact]) -> Vec<u32>) -> &[u32] {
+        self.record_order.0.get_or_init(|| order(&self.contacts))
+    }
+
     /// Rebuilds the block index (block ranges, incoming cross-block lists) from the sorted
     /// contacts, for `n` particles.
     pub fn build_index(&mut self, n: usize) {
+        self.record_order = RecordOrder::default();
         // The cross-block shares of the new pairs start at zero (the force pass keeps the
         // share of a pair that is not touching at zero).
         self.out.clear();

@@ -115,15 +115,7 @@ fn record_contacts_reproduce_the_stress_and_the_geometry() {
     println!("Love-Weber from record contacts vs engine stress: {err:.2e}");
     assert!(err < 1e-12, "{err:e}");
     // Particle resultants are the sums of the contact forces (j receives +f, i receives −f).
-    let mut fsum = vec![Vector::zeros(); r.positions.len()];
-    for c in &r.contacts {
-        fsum[c.j as usize] += c.force;
-        fsum[c.i as usize] -= c.force;
-    }
-    let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
-    for (a, b) in fsum.iter().zip(&r.contact_force) {
-        assert!((a - b).norm() < 1e-12 * scale);
-    }
+    assert!(assert_resultants_sum_contacts(&r) > 0.0);
 }
 
 #[test]
@@ -256,6 +248,39 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(Engine::new(&p, frictional(), params(0.0)).is_err());
 }
 
+/// The overlapping pairs of spheres in a periodic cell, by brute force over all pairs and the
+/// nearest image, in (i, j) order.
+fn overlapping_pairs(cell: &Matrix, positions: &[Vector], radii: &[f64]) -> Vec<(u32, u32)> {
+    let h_inv = cell.try_inverse().unwrap();
+    let mut pairs = Vec::new();
+    for i in 0..radii.len() {
+        for j in i + 1..radii.len() {
+            let ds = h_inv * (positions[j] - positions[i]);
+            let l = cell * ds.map(|x| x - x.round());
+            if l.norm() < radii[i] + radii[j] {
+                pairs.push((i as u32, j as u32));
+            }
+        }
+    }
+    pairs
+}
+
+/// Each particle's resultant in a record is the sum of its contact forces (j receives +f, i
+/// −f), to 1e-12 of the largest resultant. Returns that largest resultant.
+fn assert_resultants_sum_contacts(r: &jam::engine::record::Record) -> f64 {
+    let mut fsum = vec![Vector::zeros(); r.positions.len()];
+    for c in &r.contacts {
+        fsum[c.j as usize] += c.force;
+        fsum[c.i as usize] -= c.force;
+    }
+    let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+    for (k, (a, b)) in fsum.iter().zip(&r.contact_force).enumerate() {
+        let d = (a - b).norm();
+        assert!(d < 1e-12 * scale || d == 0.0, "particle {k}: {a} vs {b}");
+    }
+    scale
+}
+
 /// The engine keeps its particles in a spatial (Morton) order inside; what it hands out — the
 /// record and a packing — is in the order of the packing it was built from, and the record's
 /// contacts are exactly the overlapping pairs of that packing (brute force over all pairs and
@@ -273,16 +298,7 @@ fn records_and_packings_come_back_in_the_input_order() {
         let off = ds.map(|x| x - x.round());
         assert!((p.cell * off).norm() < 1e-12 * D, "particle {k} moved");
     }
-    let mut brute = Vec::new();
-    for i in 0..p.radii.len() {
-        for j in i + 1..p.radii.len() {
-            let ds = h_inv * (p.positions[j] - p.positions[i]);
-            let l = p.cell * ds.map(|x| x - x.round());
-            if l.norm() < p.radii[i] + p.radii[j] {
-                brute.push((i as u32, j as u32));
-            }
-        }
-    }
+    let brute = overlapping_pairs(&p.cell, &p.positions, &p.radii);
     let listed: Vec<_> = r.contacts.iter().map(|c| (c.i, c.j)).collect();
     assert!(brute.len() > 300, "{} contacts", brute.len());
     assert_eq!(listed, brute);
@@ -298,23 +314,6 @@ fn records_and_packings_come_back_in_the_input_order() {
         let rel = (back.density_kg_per_m3[k] - p.density_kg_per_m3[k]).abs();
         assert!(rel < 1e-12 * p.density_kg_per_m3[k]);
     }
-}
-
-/// The overlapping pairs of a record's own positions, by brute force over all pairs and the
-/// nearest image, in (i, j) order.
-fn overlapping_pairs(r: &jam::engine::record::Record) -> Vec<(u32, u32)> {
-    let h_inv = r.cell.try_inverse().unwrap();
-    let mut pairs = Vec::new();
-    for i in 0..r.radii.len() {
-        for j in i + 1..r.radii.len() {
-            let ds = h_inv * (r.positions[j] - r.positions[i]);
-            let l = r.cell * ds.map(|x| x - x.round());
-            if l.norm() < r.radii[i] + r.radii[j] {
-                pairs.push((i as u32, j as u32));
-            }
-        }
-    }
-    pairs
 }
 
 /// The record's order of the listed pairs is made once per build of the store's index and
@@ -342,16 +341,9 @@ fn records_keep_the_input_order_across_builds_and_re_sorts() {
         for _ in 0..2 {
             let r = e.record();
             let listed: Vec<_> = r.contacts.iter().map(|c| (c.i, c.j)).collect();
-            assert_eq!(listed, overlapping_pairs(&r), "at step {}", r.step);
-            let mut fsum = vec![Vector::zeros(); r.positions.len()];
-            for c in &r.contacts {
-                fsum[c.j as usize] += c.force;
-                fsum[c.i as usize] -= c.force;
-            }
-            let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
-            for (a, b) in fsum.iter().zip(&r.contact_force) {
-                assert!((a - b).norm() <= 1e-12 * scale);
-            }
+            let brute = overlapping_pairs(&r.cell, &r.positions, &r.radii);
+            assert_eq!(listed, brute, "at step {}", r.step);
+            assert_resultants_sum_contacts(&r);
             most = most.max(listed.len());
             checked += 1;
             e.run(1).unwrap();
@@ -380,16 +372,7 @@ fn particle_resultants_sum_their_contacts_across_blocks() {
         fractions.push(e.n_contacts() as f64 / e.n_candidate_pairs() as f64);
         let r = e.record();
         assert!(r.contacts.len() > 300, "{} contacts", r.contacts.len());
-        let mut fsum = vec![Vector::zeros(); r.positions.len()];
-        for c in &r.contacts {
-            fsum[c.j as usize] += c.force;
-            fsum[c.i as usize] -= c.force;
-        }
-        let scale = r.contact_force.iter().map(|f| f.norm()).fold(0.0, f64::max);
-        assert!(scale > 0.0);
-        for (k, (a, b)) in fsum.iter().zip(&r.contact_force).enumerate() {
-            assert!((a - b).norm() < 1e-12 * scale, "particle {k}: {a} vs {b}");
-        }
+        assert!(assert_resultants_sum_contacts(&r) > 0.0);
     }
     assert!(
         fractions[0] < 0.2 && fractions[1] > 0.2,

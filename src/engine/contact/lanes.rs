@@ -73,20 +73,49 @@ pub(super) struct BlockState<'a> {
     pub contacts: &'a mut [Contact],
     /// Their normal dashpot coefficients (N s/m).
     pub dashpots: &'a [f64],
-    /// Cross-block shares, one per contact. Invariant (set up by
-    /// `ContactStore::build_index`, kept by the pass): the share of a pair that is not
-    /// touching is zero, so that the sparse screen need not write pairs that stay apart.
-    pub out: &'a mut [ContactOut],
-    /// 1 where the pair crosses and touches (its share in `out` is then the one to gather),
-    /// else 0: a byte per pair, so that the gather of a sparse pass reads the shares of the
-    /// touching pairs alone. Kept with `out`.
-    pub live: &'a mut [u8],
+    /// The block's cross-block shares (its region of the store's buffer).
+    pub shares: Shares<'a>,
     /// The sums of the block's particles (elastic and dashpot resultants, torques).
     pub sums: &'a mut [ParticleSum],
     /// The block's contacts that may touch (indices into `contacts`, ascending), when the
     /// store's reach ladder knows them; every other listed pair is apart, not flagged
     /// touching, and its share zero, so the pass need not read it. `None`: every contact.
     pub active: Option<&'a [u32]>,
+}
+
+/// One block's region of the cross-block buffer: the shares for later blocks of its pairs that
+/// cross, each at its slot. The store orders a region by target particle (then contact), so
+/// that the gather, which adds each particle's incoming shares in contact order, reads every
+/// region front to back instead of one share here and one there.
+pub(super) struct Shares<'a> {
+    /// Each block contact's slot in `out` and `live` (meaningful for the pairs that cross).
+    pub slot: &'a [u32],
+    /// Cross-block shares, one per crossing pair. Invariant (set up by
+    /// `ContactStore::build_index`, kept by the pass): the share of a pair that is not
+    /// touching is zero, so that the sparse screen need not write pairs that stay apart.
+    pub out: &'a mut [ContactOut],
+    /// 1 where the pair touches (its share in `out` is then the one to gather), else 0: a
+    /// byte per pair, so that the gather of a sparse pass reads the shares of the touching
+    /// pairs alone. Kept with `out`.
+    pub live: &'a mut [u8],
+}
+
+impl Shares<'_> {
+    /// Contact k's share is zero (it does not touch).
+    #[inline(always)]
+    fn clear(&mut self, k: usize) {
+        let at = self.slot[k] as usize;
+        self.out[at] = ContactOut::default();
+        self.live[at] = 0;
+    }
+
+    /// Contact k's share is `o` (it touches).
+    #[inline(always)]
+    fn set(&mut self, k: usize, o: ContactOut) {
+        let at = self.slot[k] as usize;
+        self.out[at] = o;
+        self.live[at] = 1;
+    }
 }
 
 /// Structure-of-arrays buffers of one chunk's hot contacts: inputs, then the law's outputs.
@@ -245,8 +274,7 @@ fn block_pass_any(
             st.keys,
             st.contacts,
             st.dashpots,
-            st.out,
-            st.live,
+            &mut st.shares,
             pairs,
             end,
             view,
@@ -282,8 +310,7 @@ fn screen(
     keys: &mut [PairKey],
     contacts: &mut [Contact],
     dashpots: &[f64],
-    out: &mut [ContactOut],
-    live: &mut [u8],
+    shares: &mut Shares<'_>,
     pairs: impl Iterator<Item = usize>,
     end: usize,
     view: &View<'_>,
@@ -292,9 +319,9 @@ fn screen(
     let n = view.r.len();
     let (v, w) = (&view.v[..n], &view.w[..n]);
     let m = if view.sparse {
-        select::<true>(keys, contacts, out, live, pairs, end, view, b)
+        select::<true>(keys, contacts, shares, pairs, end, view, b)
     } else {
-        select::<false>(keys, contacts, out, live, pairs, end, view, b)
+        select::<false>(keys, contacts, shares, pairs, end, view, b)
     };
     // The kept pairs' velocities, spins and histories (fetched only for them). One check of
     // the particles' indices, which the four reads of v and w then need not repeat, and the
@@ -358,13 +385,11 @@ fn beyond(i: usize, j: usize, n: usize) -> ! {
 /// records. Otherwise (a dense packing, where touching or apart is a coin toss for the
 /// predictor) the selection has no branch on it: every pair is written to the buffers at
 /// position m and m moves on only for the hot ones; a separation (rare in both) is a branch.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn select<const SPARSE: bool>(
     keys: &mut [PairKey],
     contacts: &mut [Contact],
-    out: &mut [ContactOut],
-    live: &mut [u8],
+    shares: &mut Shares<'_>,
     pairs: impl Iterator<Item = usize>,
     end: usize,
     view: &View<'_>,
@@ -375,7 +400,7 @@ fn select<const SPARSE: bool>(
         let pair = keys[k];
         let (l, d2, ri, rj, hot) = classify(pair, view);
         if !hot && pair.touching() {
-            separate_now(k, keys, contacts, out, live, end);
+            separate_now(k, keys, contacts, shares, end);
         }
         if SPARSE && !hot {
             continue;
@@ -397,15 +422,13 @@ fn separate(
     j: usize,
     keys: &mut [PairKey],
     contacts: &mut [Contact],
-    out: &mut [ContactOut],
-    live: &mut [u8],
+    shares: &mut Shares<'_>,
     end: usize,
 ) {
     contacts[k].separate();
     keys[k].set_touching(false);
     if j >= end {
-        out[k] = ContactOut::default();
-        live[k] = 0;
+        shares.clear(k);
     }
 }
 
@@ -417,11 +440,10 @@ fn separate_now(
     k: usize,
     keys: &mut [PairKey],
     contacts: &mut [Contact],
-    out: &mut [ContactOut],
-    live: &mut [u8],
+    shares: &mut Shares<'_>,
     end: usize,
 ) {
-    separate(k, keys[k].j(), keys, contacts, out, live, end);
+    separate(k, keys[k].j(), keys, contacts, shares, end);
 }
 
 /// `((a0 b0 + a1 b1) + a2 b2)`: nalgebra's order for a 3-vector dot product and for a row of
@@ -574,7 +596,7 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
         if b.touching[k] == 0 {
             if c.touching {
                 // Its cross-block share, if any, was the last pass's: cleared with the rest.
-                separate(at, j, st.keys, st.contacts, st.out, st.live, end);
+                separate(at, j, st.keys, st.contacts, &mut st.shares, end);
             }
             continue;
         }
@@ -613,12 +635,14 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
             let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
             st.sums[j - first].add((a, bj, b.qjz[k]));
         } else {
-            st.out[at] = ContactOut {
-                f_elastic: Vector::new(b.fex[k], b.fey[k], b.fez[k]),
-                f_viscous: Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]),
-                torque_j: Vector::new(b.qjx[k], b.qjy[k], b.qjz[k]),
-            };
-            st.live[at] = 1;
+            st.shares.set(
+                at,
+                ContactOut {
+                    f_elastic: Vector::new(b.fex[k], b.fey[k], b.fez[k]),
+                    f_viscous: Vector::new(b.fvx[k], b.fvy[k], b.fvz[k]),
+                    torque_j: Vector::new(b.qjx[k], b.qjy[k], b.qjz[k]),
+                },
+            );
         }
     }
     for (c, col) in fl.iter().enumerate() {
@@ -770,13 +794,19 @@ mod tests {
             r: &p.r,
         };
         let mut keys: Vec<PairKey> = c.iter().map(PairKey::of).collect();
+        // One slot per contact, in contact order (the store gives slots to crossing pairs
+        // alone, ordered by target; the pass only follows the map).
+        let slot: Vec<u32> = (0..c.len() as u32).collect();
         let sums = pass(
             BlockState {
                 keys: &mut keys,
                 contacts: &mut c,
                 dashpots,
-                out: &mut out,
-                live: &mut live,
+                shares: Shares {
+                    slot: &slot,
+                    out: &mut out,
+                    live: &mut live,
+                },
                 sums: &mut ps,
                 active,
             },
@@ -805,8 +835,8 @@ mod tests {
             for (k, c) in st.contacts.iter_mut().enumerate() {
                 let (i, j) = (c.i as usize, c.j as usize);
                 // This pass's share of a crossing pair: zero unless it touches.
-                st.out[k] = ContactOut::default();
-                st.live[k] = 0;
+                st.shares.out[k] = ContactOut::default();
+                st.shares.live[k] = 0;
                 let l = c.geometry(inp.h, &p.s, &p.r).branch;
                 let d2 = l.norm_squared();
                 let (ri, rj) = (view.r[i], view.r[j]);
@@ -856,12 +886,12 @@ mod tests {
                     add(&mut st.sums[j], 3, f.f_viscous);
                     sub(&mut st.sums[j], 6, nxft * rj);
                 } else {
-                    st.out[k] = ContactOut {
+                    st.shares.out[k] = ContactOut {
                         f_elastic: fe,
                         f_viscous: f.f_viscous,
                         torque_j: -(nxft * rj),
                     };
-                    st.live[k] = 1;
+                    st.shares.live[k] = 1;
                 }
             }
             sums

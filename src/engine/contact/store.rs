@@ -468,7 +468,7 @@ pub struct ContactStore {
     /// CSR offsets of each particle's incoming cross-block contacts (it is `j`, and `i` lies
     /// in an earlier block): `cross[cross_start[k]..cross_start[k + 1]]`, ascending.
     pub cross_start: Vec<u32>,
-    /// Contact indices of the incoming cross-block contacts.
+    /// Slots in the cross-block buffer (`out`, `live`) of the incoming cross-block contacts.
     pub cross: Vec<u32>,
     /// The particles that have incoming cross-block contacts, ascending; block b's are
     /// `cross_targets[block_targets[b]..block_targets[b + 1]]`.
@@ -479,9 +479,16 @@ pub struct ContactStore {
     /// zero block by block, just before the block's scatter (the block's share is then in
     /// cache).
     pub particle_sums: Vec<ParticleSum>,
+    /// The cross-block buffer: a share per pair that crosses, block b's pairs in the region
+    /// `out[out_start[b]..out_start[b + 1]]`, ordered by target then contact (`lanes::Shares`).
     out: Vec<ContactOut>,
-    /// Beside `out`: 1 where the pair crosses and touched at the last pass (`BlockState::live`).
+    /// Beside `out`: 1 where the pair touched at the last pass (`lanes::Shares::live`).
     live: Vec<u8>,
+    /// Each contact's slot in its block's region of `out` (`u32::MAX` for a pair inside a
+    /// block).
+    out_slot: Vec<u32>,
+    /// Offsets of the blocks' regions in `out`.
+    out_start: Vec<usize>,
     partials: Vec<ContactSums>,
     /// Normal dashpot coefficient c (N s/m) of each pair under the current damping, beside
     /// `contacts` (set by the force pass from the masses; not state).
@@ -603,14 +610,40 @@ impl ContactStore {
         for k in 0..n {
             self.cross_start[k + 1] += self.cross_start[k];
         }
+        // Each block's crossing pairs get the slots of its region of `out` in the order of
+        // their targets j (then of the contacts): the gather, target after target, then reads
+        // each region front to back.
+        self.out_slot.clear();
+        self.out_slot.resize(self.contacts.len(), u32::MAX);
+        self.out_start.clear();
+        self.out_start.push(0);
+        let mut region: Vec<(u32, u32)> = Vec::new();
+        for b in 0..n_blocks {
+            let range = self.block_start[b]..self.block_start[b + 1];
+            region.clear();
+            region.extend(
+                range
+                    .clone()
+                    .filter(|&idx| crosses(&self.contacts[idx]))
+                    .map(|idx| (self.contacts[idx].j, idx as u32)),
+            );
+            region.sort_unstable();
+            for (slot, &(_, idx)) in region.iter().enumerate() {
+                self.out_slot[idx as usize] = slot as u32;
+            }
+            self.out_start.push(self.out_start[b] + region.len());
+        }
         self.cross.clear();
         self.cross.resize(self.cross_start[n] as usize, u32::MAX);
         let mut fill: Vec<u32> = self.cross_start[..n].to_vec();
-        // Contacts ascend, so each particle's list ascends too.
+        // Contacts ascend, so each particle's list ascends in contact order too (and in slot
+        // order: the regions follow the blocks, and a region's slots of one target follow its
+        // contacts).
         for (idx, c) in self.contacts.iter().enumerate() {
             if crosses(c) {
                 let at = &mut fill[c.j as usize];
-                self.cross[*at as usize] = idx as u32;
+                let region = self.out_start[c.i as usize / BLOCK];
+                self.cross[*at as usize] = (region + self.out_slot[idx] as usize) as u32;
                 *at += 1;
             }
         }
@@ -694,27 +727,33 @@ impl ContactStore {
         };
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.resize(n, ParticleSum::default());
-        self.out.resize(self.contacts.len(), ContactOut::default());
-        self.live.resize(self.contacts.len(), 0);
+        let n_shares = self.out_start[n_blocks];
+        self.out.resize(n_shares, ContactOut::default());
+        self.live.resize(n_shares, 0);
         self.partials.clear();
         self.partials.resize(n_blocks, ContactSums::default());
         // Pass 1: every block in parallel, zeroing its particles' sums, then scattering within the block.
         let ps = &mut self.particle_sums;
+        let index = BlockIndex {
+            block_start: &self.block_start,
+            active_start: &self.active_start,
+            out_start: &self.out_start,
+        };
         blocks(
-            &self.block_start,
+            &index,
             0,
             n_blocks,
             Blocks {
                 keys: &mut self.keys[..],
                 contacts: &mut self.contacts[..],
                 dashpots: &self.dashpots[..],
+                out_slot: &self.out_slot[..],
                 out: &mut self.out[..],
                 live: &mut self.live[..],
                 sums: &mut ps[..n],
                 partials: &mut self.partials[..],
                 active: ladder.then_some(&self.active[..]),
             },
-            &self.active_start,
             inp,
             &view,
         );
@@ -737,12 +776,14 @@ impl ContactStore {
                     let (mut ce, mut cv, mut ct) =
                         (Vector::zeros(), Vector::zeros(), Vector::zeros());
                     let mut added = !sparse;
-                    for &idx in &cross[start[k] as usize..start[k + 1] as usize] {
-                        if sparse && live[idx as usize] == 0 {
+                    // k's incoming shares in contact order: runs of consecutive slots, one
+                    // run per earlier block, each run just after k − 1's in that block's region.
+                    for &slot in &cross[start[k] as usize..start[k + 1] as usize] {
+                        if sparse && live[slot as usize] == 0 {
                             continue;
                         }
                         added = true;
-                        let o = &out[idx as usize];
+                        let o = &out[slot as usize];
                         ce += o.f_elastic;
                         cv += o.f_viscous;
                         // `+ (−r_j (n̂ × f_t))`: the same number as `− r_j (n̂ × f_t)` (IEEE
@@ -866,6 +907,7 @@ struct Blocks<'a> {
     keys: &'a mut [PairKey],
     contacts: &'a mut [Contact],
     dashpots: &'a [f64],
+    out_slot: &'a [u32],
     out: &'a mut [ContactOut],
     live: &'a mut [u8],
     sums: &'a mut [ParticleSum],
@@ -874,28 +916,34 @@ struct Blocks<'a> {
     active: Option<&'a [u32]>,
 }
 
+/// The store's offsets of each block's part of its arrays.
+struct BlockIndex<'a> {
+    /// Of its contacts (`ContactStore::block_start`).
+    block_start: &'a [usize],
+    /// Of the ladder's active contacts (`ContactStore::active_start`; read only when it is
+    /// used).
+    active_start: &'a [usize],
+    /// Of its region of the cross-block buffer (`ContactStore::out_start`).
+    out_start: &'a [usize],
+}
+
 impl<'a> Blocks<'a> {
-    /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`
-    /// (`active_start`: the ladder's block offsets, read only when it is used).
-    fn split(
-        self,
-        block_start: &[usize],
-        active_start: &[usize],
-        b0: usize,
-        mid: usize,
-    ) -> (Blocks<'a>, Blocks<'a>) {
-        let nc = block_start[mid] - block_start[b0];
+    /// Splits the state of blocks `b0..` into that of `b0..mid` and that of `mid..`.
+    fn split(self, index: &BlockIndex<'_>, b0: usize, mid: usize) -> (Blocks<'a>, Blocks<'a>) {
+        let nc = index.block_start[mid] - index.block_start[b0];
+        let ns = index.out_start[mid] - index.out_start[b0];
         let np = ((mid - b0) * BLOCK).min(self.sums.len());
         let (k0, k1) = self.keys.split_at_mut(nc);
         let (c0, c1) = self.contacts.split_at_mut(nc);
         let (d0, d1) = self.dashpots.split_at(nc);
-        let (o0, o1) = self.out.split_at_mut(nc);
-        let (l0, l1) = self.live.split_at_mut(nc);
+        let (q0, q1) = self.out_slot.split_at(nc);
+        let (o0, o1) = self.out.split_at_mut(ns);
+        let (l0, l1) = self.live.split_at_mut(ns);
         let (p0, p1) = self.sums.split_at_mut(np);
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
         let (a0, a1) = match self.active {
             Some(a) => {
-                let (a0, a1) = a.split_at(active_start[mid] - active_start[b0]);
+                let (a0, a1) = a.split_at(index.active_start[mid] - index.active_start[b0]);
                 (Some(a0), Some(a1))
             }
             None => (None, None),
@@ -904,6 +952,7 @@ impl<'a> Blocks<'a> {
             keys: k0,
             contacts: c0,
             dashpots: d0,
+            out_slot: q0,
             out: o0,
             live: l0,
             sums: p0,
@@ -914,6 +963,7 @@ impl<'a> Blocks<'a> {
             keys: k1,
             contacts: c1,
             dashpots: d1,
+            out_slot: q1,
             out: o1,
             live: l1,
             sums: p1,
@@ -928,30 +978,30 @@ impl<'a> Blocks<'a> {
 /// `rayon::join` down to single blocks: disjoint slices, no allocation, and the same work per
 /// block on any number of threads.
 fn blocks(
-    block_start: &[usize],
+    index: &BlockIndex<'_>,
     b0: usize,
     b1: usize,
     st: Blocks<'_>,
-    active_start: &[usize],
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) {
+    let block_start = index.block_start;
     if b1 - b0 > 1 && block_start[b1] - block_start[b0] < MIN_CONTACTS_PER_TASK {
         // Too little work to share: the blocks one after the other (the same work per block).
         let mut rest = st;
         for b in b0..b1 {
-            let (one, others) = rest.split(block_start, active_start, b, b + 1);
-            blocks(block_start, b, b + 1, one, active_start, inp, view);
+            let (one, others) = rest.split(index, b, b + 1);
+            blocks(index, b, b + 1, one, inp, view);
             rest = others;
         }
         return;
     }
     if b1 - b0 > 1 {
         let mid = (b0 + b1) / 2;
-        let (left, right) = st.split(block_start, active_start, b0, mid);
+        let (left, right) = st.split(index, b0, mid);
         rayon::join(
-            || blocks(block_start, b0, mid, left, active_start, inp, view),
-            || blocks(block_start, mid, b1, right, active_start, inp, view),
+            || blocks(index, b0, mid, left, inp, view),
+            || blocks(index, mid, b1, right, inp, view),
         );
         return;
     }
@@ -961,8 +1011,11 @@ fn blocks(
             keys: st.keys,
             contacts: st.contacts,
             dashpots: st.dashpots,
-            out: st.out,
-            live: st.live,
+            shares: lanes::Shares {
+                slot: st.out_slot,
+                out: st.out,
+                live: st.live,
+            },
             sums: st.sums,
             active: st.active,
         },
@@ -1056,5 +1109,87 @@ mod tests {
         // All four particles in block 0: one block holding the three contacts, none crossing.
         assert_eq!(store.block_start, vec![0, 3]);
         assert!(store.cross.is_empty());
+    }
+
+    /// The cross-block buffer's layout over three blocks: one slot per pair that crosses,
+    /// block b's in its region, a region ordered by target then contact; and each particle's
+    /// incoming list names, in ascending contact order, exactly the crossing pairs that end on
+    /// it, as consecutive slots within each region.
+    #[test]
+    fn cross_block_slots_follow_the_targets() {
+        let n = 3 * BLOCK;
+        let mut pairs = Vec::new();
+        // Pairs inside block 0, from block 0 to 1 and 2 (targets out of contact order), and
+        // from block 1 to 2.
+        for i in [3u32, 7, 700] {
+            for j in [
+                5u32,
+                2 * BLOCK as u32 + 9,
+                BLOCK as u32 + 40,
+                BLOCK as u32 + 2,
+            ] {
+                if i < j {
+                    pairs.push((i, j, [0i16; 3]));
+                }
+            }
+        }
+        for i in [BLOCK as u32 + 1, BLOCK as u32 + 500] {
+            for j in [
+                BLOCK as u32 + 600,
+                2 * BLOCK as u32 + 9,
+                2 * BLOCK as u32 + 3,
+            ] {
+                pairs.push((i, j, [0i16; 3]));
+            }
+        }
+        pairs.sort();
+        let mut store = ContactStore::default();
+        store.merge(&pairs, &mut Vec::new(), n);
+        let block = |k: u32| k as usize / BLOCK;
+        let crossing: Vec<usize> = (0..store.contacts.len())
+            .filter(|&a| block(store.contacts[a].i) != block(store.contacts[a].j))
+            .collect();
+        // 3 particles × 3 targets beyond block 0, and 2 × 2 from block 1 to block 2.
+        assert_eq!(crossing.len(), 9 + 4);
+        assert_eq!(store.out_start, vec![0, 9, 13, 13]);
+        let slot_of =
+            |a: usize| store.out_start[block(store.contacts[a].i)] + store.out_slot[a] as usize;
+        let mut owner = vec![usize::MAX; crossing.len()];
+        for &a in &crossing {
+            owner[slot_of(a)] = a;
+        }
+        assert!(
+            owner.iter().all(|&a| a != usize::MAX),
+            "one slot per crossing pair"
+        );
+        for b in 0..3 {
+            let region = &owner[store.out_start[b]..store.out_start[b + 1]];
+            let keys: Vec<(u32, usize)> =
+                region.iter().map(|&a| (store.contacts[a].j, a)).collect();
+            assert!(
+                keys.windows(2).all(|w| w[0] < w[1]),
+                "region {b} by target: {keys:?}"
+            );
+        }
+        for k in 0..n {
+            let incoming: Vec<usize> = store.cross
+                [store.cross_start[k] as usize..store.cross_start[k + 1] as usize]
+                .iter()
+                .map(|&slot| owner[slot as usize])
+                .collect();
+            let expected: Vec<usize> = crossing
+                .iter()
+                .copied()
+                .filter(|&a| store.contacts[a].j as usize == k)
+                .collect();
+            assert_eq!(incoming, expected, "particle {k}");
+        }
+        // Particle 2 BLOCK + 9 gets three shares from block 0 and two from block 1: runs of
+        // consecutive slots.
+        let k = 2 * BLOCK + 9;
+        let slots = &store.cross[store.cross_start[k] as usize..store.cross_start[k + 1] as usize];
+        assert_eq!(slots.len(), 5);
+        assert!(slots[..3].windows(2).all(|w| w[1] == w[0] + 1));
+        assert_eq!(slots[4], slots[3] + 1);
     }
 }

@@ -4,7 +4,12 @@
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
 //!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
-//!  [--reanalyse]`
+//!  [--reanalyse] [--rounds K]`
+//!
+//! `--rounds K` (K ≥ 2): after the first round, K − 1 more rounds of LAMMPS then jam (one
+//! thread each, one right after the other, the same steps) and a table of each round's ratio
+//! with their median: on a shared, noisy machine the speed of the host drifts by tens of
+//! percent within minutes, and a ratio of two runs made minutes apart drifts with it.
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
 //! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV
@@ -16,7 +21,7 @@
 
 use jam::engine::lammps_compare::{
     compare_compression, compare_ensemble, fraction_at_pressure, jamming_branch, lammps_input,
-    parse_lammps_log, run_jam, setup, Agreement, CompareConfig, Phase, Point, Setup,
+    parse_lammps_log, run_jam, setup, Agreement, CompareConfig, JamRun, Phase, Point, Setup,
     UPPER_LEVEL_OF_TARGET,
 };
 use jam::engine::sample::{generate, write_lammps_data, Psd};
@@ -40,6 +45,7 @@ struct Args {
     every: Option<u64>,
     ensemble: usize,
     reanalyse: bool,
+    rounds: usize,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -57,6 +63,7 @@ fn parse_args() -> Result<Args, String> {
         every: None,
         ensemble: 0,
         reanalyse: false,
+        rounds: 1,
     };
     let mut it = std::env::args().skip(1);
     while let Some(x) = it.next() {
@@ -99,6 +106,14 @@ fn parse_args() -> Result<Args, String> {
                     .parse()
                     .map_err(|e| format!("--scaling-steps: {e}"))?
             }
+            "--rounds" => {
+                a.rounds = val("--rounds")?
+                    .parse()
+                    .map_err(|e| format!("--rounds: {e}"))?;
+                if a.rounds == 0 {
+                    return Err("--rounds: at least 1".into());
+                }
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
@@ -116,6 +131,70 @@ fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// `--rounds K`: rounds 2..=K of LAMMPS then jam (one thread each, adjacent in time), and the
+/// table of every round's ratio (round 1: the main table's runs) with their median. Returns
+/// whether every repeated jam run gave round 1's numbers bit for bit.
+fn print_rounds(
+    args: &Args,
+    s: &Setup,
+    (jam1, lammps1): (&JamRun, &[Phase]),
+    steps_a: u64,
+) -> Result<bool, Box<dyn std::error::Error>> {
+    // Per round: (LAMMPS, jam) wall seconds of the compression and of the shear.
+    let mut rounds = vec![(
+        (lammps1[0].wall_s, jam1.compress.wall_s),
+        (lammps1[1].wall_s, jam1.shear.wall_s),
+    )];
+    let mut same = true;
+    for _ in 2..=args.rounds {
+        let l = run_lammps(args, s, steps_a)?;
+        let j = run_jam(s, 1, Some(steps_a))?;
+        same &= j.fingerprint == jam1.fingerprint && j.compress.series == jam1.compress.series;
+        rounds.push((
+            (l[0].wall_s, j.compress.wall_s),
+            (l[1].wall_s, j.shear.wall_s),
+        ));
+    }
+    // Particle-steps/s of jam over LAMMPS's: the same N and steps, so LAMMPS's wall over jam's.
+    let ratio = |(l, j): (f64, f64)| l / j;
+    println!();
+    println!(
+        "rounds: LAMMPS then jam, one thread each, one right after the other ({} rounds; round 1 is the table above)",
+        rounds.len()
+    );
+    println!("| round | compression LAMMPS s | compression jam s | ratio | shear LAMMPS s | shear jam s | ratio |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    for (r, &(c, sh)) in rounds.iter().enumerate() {
+        println!(
+            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            r + 1,
+            c.0,
+            c.1,
+            ratio(c),
+            sh.0,
+            sh.1,
+            ratio(sh)
+        );
+    }
+    let median = |mut x: Vec<f64>| {
+        x.sort_by(f64::total_cmp);
+        let m = x.len() / 2;
+        if x.len() % 2 == 1 {
+            x[m]
+        } else {
+            0.5 * (x[m - 1] + x[m])
+        }
+    };
+    println!(
+        "median ratio jam/LAMMPS over {} rounds: compression {:.2}, shear {:.2}; repeated jam runs bit-identical to round 1: {}",
+        rounds.len(),
+        median(rounds.iter().map(|r| ratio(r.0)).collect()),
+        median(rounds.iter().map(|r| ratio(r.1)).collect()),
+        if same { "PASS" } else { "FAIL" }
+    );
+    Ok(same)
 }
 
 /// Prints the checks of one packing as a Markdown table: jam against LAMMPS, and beside it
@@ -547,6 +626,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         println!(
             "dp/dphi and p: one realisation each, reported; their 5 % is checked on the paired means of an ensemble: bench/lammps-compare.sh --ensemble 40"
         );
+        if args.rounds > 1 {
+            pass &= print_rounds(&args, &s, (&jam1, l), steps_a)?;
+        }
     }
 
     if args.scaling_n > 0 {

@@ -100,7 +100,27 @@ pub(super) struct Shares<'a> {
     pub live: &'a mut [u8],
 }
 
-impl Shares<'_> {
+impl<'a> Shares<'a> {
+    /// Splits at contact `nc` and share `ns`: the shares of the first blocks (their `nc`
+    /// contacts' slots and their regions' `ns` shares) and those of the rest.
+    pub(super) fn split_at(self, nc: usize, ns: usize) -> (Shares<'a>, Shares<'a>) {
+        let (q0, q1) = self.slot.split_at(nc);
+        let (o0, o1) = self.out.split_at_mut(ns);
+        let (l0, l1) = self.live.split_at_mut(ns);
+        (
+            Shares {
+                slot: q0,
+                out: o0,
+                live: l0,
+            },
+            Shares {
+                slot: q1,
+                out: o1,
+                live: l1,
+            },
+        )
+    }
+
     /// Contact k's share is zero (it does not touch).
     #[inline(always)]
     fn clear(&mut self, k: usize) {

@@ -612,11 +612,16 @@ impl ContactStore {
         }
         // Each block's crossing pairs get the slots of its region of `out` in the order of
         // their targets j (then of the contacts): the gather, target after target, then reads
-        // each region front to back.
+        // each region front to back. Each particle's incoming list is filled region after
+        // region, so it ascends in contact order (the regions follow the blocks, and a
+        // region's slots of one target follow its contacts) and in slot order.
         self.out_slot.clear();
         self.out_slot.resize(self.contacts.len(), u32::MAX);
         self.out_start.clear();
         self.out_start.push(0);
+        self.cross.clear();
+        self.cross.resize(self.cross_start[n] as usize, u32::MAX);
+        let mut fill: Vec<u32> = self.cross_start[..n].to_vec();
         let mut region: Vec<(u32, u32)> = Vec::new();
         for b in 0..n_blocks {
             let range = self.block_start[b]..self.block_start[b + 1];
@@ -628,24 +633,14 @@ impl ContactStore {
                     .map(|idx| (self.contacts[idx].j, idx as u32)),
             );
             region.sort_unstable();
-            for (slot, &(_, idx)) in region.iter().enumerate() {
+            let first = self.out_start[b];
+            for (slot, &(j, idx)) in region.iter().enumerate() {
                 self.out_slot[idx as usize] = slot as u32;
-            }
-            self.out_start.push(self.out_start[b] + region.len());
-        }
-        self.cross.clear();
-        self.cross.resize(self.cross_start[n] as usize, u32::MAX);
-        let mut fill: Vec<u32> = self.cross_start[..n].to_vec();
-        // Contacts ascend, so each particle's list ascends in contact order too (and in slot
-        // order: the regions follow the blocks, and a region's slots of one target follow its
-        // contacts).
-        for (idx, c) in self.contacts.iter().enumerate() {
-            if crosses(c) {
-                let at = &mut fill[c.j as usize];
-                let region = self.out_start[c.i as usize / BLOCK];
-                self.cross[*at as usize] = (region + self.out_slot[idx] as usize) as u32;
+                let at = &mut fill[j as usize];
+                self.cross[*at as usize] = (first + slot) as u32;
                 *at += 1;
             }
+            self.out_start.push(first + region.len());
         }
         self.cross_targets.clear();
         self.cross_targets.extend(
@@ -747,9 +742,11 @@ impl ContactStore {
                 keys: &mut self.keys[..],
                 contacts: &mut self.contacts[..],
                 dashpots: &self.dashpots[..],
-                out_slot: &self.out_slot[..],
-                out: &mut self.out[..],
-                live: &mut self.live[..],
+                shares: lanes::Shares {
+                    slot: &self.out_slot[..],
+                    out: &mut self.out[..],
+                    live: &mut self.live[..],
+                },
                 sums: &mut ps[..n],
                 partials: &mut self.partials[..],
                 active: ladder.then_some(&self.active[..]),
@@ -907,9 +904,7 @@ struct Blocks<'a> {
     keys: &'a mut [PairKey],
     contacts: &'a mut [Contact],
     dashpots: &'a [f64],
-    out_slot: &'a [u32],
-    out: &'a mut [ContactOut],
-    live: &'a mut [u8],
+    shares: lanes::Shares<'a>,
     sums: &'a mut [ParticleSum],
     partials: &'a mut [ContactSums],
     /// The reach ladder's active contacts of these blocks (`ContactStore::active`), if used.
@@ -936,9 +931,7 @@ impl<'a> Blocks<'a> {
         let (k0, k1) = self.keys.split_at_mut(nc);
         let (c0, c1) = self.contacts.split_at_mut(nc);
         let (d0, d1) = self.dashpots.split_at(nc);
-        let (q0, q1) = self.out_slot.split_at(nc);
-        let (o0, o1) = self.out.split_at_mut(ns);
-        let (l0, l1) = self.live.split_at_mut(ns);
+        let (h0, h1) = self.shares.split_at(nc, ns);
         let (p0, p1) = self.sums.split_at_mut(np);
         let (s0, s1) = self.partials.split_at_mut(mid - b0);
         let (a0, a1) = match self.active {
@@ -952,9 +945,7 @@ impl<'a> Blocks<'a> {
             keys: k0,
             contacts: c0,
             dashpots: d0,
-            out_slot: q0,
-            out: o0,
-            live: l0,
+            shares: h0,
             sums: p0,
             partials: s0,
             active: a0,
@@ -963,9 +954,7 @@ impl<'a> Blocks<'a> {
             keys: k1,
             contacts: c1,
             dashpots: d1,
-            out_slot: q1,
-            out: o1,
-            live: l1,
+            shares: h1,
             sums: p1,
             partials: s1,
             active: a1,
@@ -1011,11 +1000,7 @@ fn blocks(
             keys: st.keys,
             contacts: st.contacts,
             dashpots: st.dashpots,
-            shares: lanes::Shares {
-                slot: st.out_slot,
-                out: st.out,
-                live: st.live,
-            },
+            shares: st.shares,
             sums: st.sums,
             active: st.active,
         },

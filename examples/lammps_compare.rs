@@ -133,6 +133,17 @@ fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// The median of `x` (the mean of the middle two for an even count; `x` not empty).
+fn median(mut x: Vec<f64>) -> f64 {
+    x.sort_by(f64::total_cmp);
+    let m = x.len() / 2;
+    if x.len() % 2 == 1 {
+        x[m]
+    } else {
+        0.5 * (x[m - 1] + x[m])
+    }
+}
+
 /// `--rounds K`: rounds 2..=K of LAMMPS then jam (one thread each, adjacent in time), and the
 /// table of every round's ratio (round 1: the main table's runs) with their median. Returns
 /// whether every repeated jam run gave round 1's numbers bit for bit.
@@ -178,15 +189,6 @@ fn print_rounds(
             ratio(sh)
         );
     }
-    let median = |mut x: Vec<f64>| {
-        x.sort_by(f64::total_cmp);
-        let m = x.len() / 2;
-        if x.len() % 2 == 1 {
-            x[m]
-        } else {
-            0.5 * (x[m - 1] + x[m])
-        }
-    };
     println!(
         "median ratio jam/LAMMPS over {} rounds: compression {:.2}, shear {:.2}; repeated jam runs bit-identical to round 1: {}",
         rounds.len(),
@@ -688,17 +690,16 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             rates.push(rate);
             prints.push(fp);
         }
-        let mut ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
+        let ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
         let rounds = ratios
             .iter()
             .map(|r| format!("{r:.2}"))
             .collect::<Vec<_>>()
             .join(", ");
-        ratios.sort_by(f64::total_cmp);
         let identical = prints.iter().all(|p| *p == prints[0]);
         println!(
             "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
-            ratios[ratios.len() / 2],
+            median(ratios),
             if identical { "PASS" } else { "FAIL" }
         );
         pass &= identical;

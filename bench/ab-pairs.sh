@@ -9,6 +9,10 @@
 #   (change, rebuild) && cp target/release/examples/step_profile /tmp/b
 #   bench/ab-pairs.sh 16 "10000 300 0.59 shear" /tmp/a /tmp/b
 #
+# With AB_CONCURRENT=1 each pair runs A and B at the same moment, one on each of cores 0 and 1
+# (they swap cores from pair to pair): both then see the same host, at the price of sharing
+# its memory bandwidth, which weighs a memory-bound phase more than it does alone.
+#
 # Both binaries must print the same state hash (first line) for the comparison to be one of
 # speed alone; the script checks it (AB_DIFFERENT_STATES=1 lets a change that alters the
 # round-off, and so the trajectory, be timed: then check its physics some other way).
@@ -32,7 +36,24 @@ if [ "$ha" != "$hb" ]; then
     echo "note: different end states (A '$ha', B '$hb'): AB_DIFFERENT_STATES=1"
 fi
 echo "$ha (both); $runs pairs of: step_profile $args"
+both() { # $1 on core $3, $2 on core $4, at once; prints the two step-loop times
+    local fa fb
+    fa=$(mktemp) fb=$(mktemp)
+    taskset -c "$3" "$1" $args >"$fa" &
+    taskset -c "$4" "$2" $args >"$fb" &
+    wait
+    echo "$(sed -n 2p "$fa" | awk '{print $1}') $(sed -n 2p "$fb" | awk '{print $1}')"
+    rm -f "$fa" "$fb"
+}
 for r in $(seq "$runs"); do
+    if [ "${AB_CONCURRENT:-0}" = 1 ]; then
+        if [ $((r % 2)) = 0 ]; then
+            both "$a" "$b" 0 1
+        else
+            both "$a" "$b" 1 0
+        fi
+        continue
+    fi
     if [ $((r % 2)) = 0 ]; then
         ta=$(one "$a" | sed -n 2p | awk '{print $1}')
         tb=$(one "$b" | sed -n 2p | awk '{print $1}')

@@ -11,9 +11,12 @@
 # by 10-13 %); their 5 % is judged on an ensemble's paired means. The full comparison then runs
 # two more rounds of LAMMPS and jam (one thread each, one right after the other) and prints each
 # round's ratio with the median of the three: on a shared VM the host's speed drifts by tens of
-# percent within minutes, so one pair of runs minutes apart is not enough.
+# percent within minutes, so one pair of runs minutes apart is not enough. Last, three rounds in
+# which LAMMPS and jam start at the same moment, one on each core (--together 3), so that both
+# see the same host: jam then runs all of its time beside LAMMPS, LAMMPS the rest of its time
+# alone (a conservative ratio for jam).
 #
-#   bench/lammps-compare.sh            # the full comparison (6 to 14 min on 2 cores)
+#   bench/lammps-compare.sh            # the full comparison (10 to 17 min on 2 cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
 #   bench/lammps-compare.sh --ensemble 40  # the compression for seeds 1..40 in both codes (LAMMPS
 #                                          # on one core while jam runs the next seed on the
@@ -38,7 +41,7 @@ if ! command -v lmp >/dev/null 2>&1; then
 fi
 ensemble=0
 for a in "$@"; do [ "$a" = "--ensemble" ] && ensemble=1; done
-if [ "$smoke" = 0 ] && [ "$ensemble" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400 --rounds 3); fi
+if [ "$smoke" = 0 ] && [ "$ensemble" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400 --rounds 3 --together 3); fi
 cargo build --release --locked --quiet --example lammps_compare
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; lmp: $(command -v lmp || echo none)"
 export OMP_NUM_THREADS=1

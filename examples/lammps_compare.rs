@@ -4,12 +4,18 @@
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
 //!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
-//!  [--reanalyse] [--rounds K]`
+//!  [--reanalyse] [--rounds K] [--together K]`
 //!
 //! `--rounds K` (K ≥ 2): after the first round, K − 1 more rounds of LAMMPS then jam (one
 //! thread each, one right after the other, the same steps) and a table of each round's ratio
 //! with their median: on a shared, noisy machine the speed of the host drifts by tens of
 //! percent within minutes, and a ratio of two runs made minutes apart drifts with it.
+//!
+//! `--together K`: K rounds in which LAMMPS and jam (one thread each) start at the same moment,
+//! one on each core, so that both codes see the same host. jam runs every second of its two
+//! phases beside LAMMPS; LAMMPS, the slower, runs the rest of its compression and its whole
+//! shear alone, with the memory bandwidth to itself. The ratio of a round is so, if anything,
+//! an understatement of jam's.
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
 //! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV
@@ -46,6 +52,7 @@ struct Args {
     ensemble: usize,
     reanalyse: bool,
     rounds: usize,
+    together: usize,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -64,6 +71,7 @@ fn parse_args() -> Result<Args, String> {
         ensemble: 0,
         reanalyse: false,
         rounds: 1,
+        together: 0,
     };
     let mut it = std::env::args().skip(1);
     while let Some(x) = it.next() {
@@ -114,6 +122,11 @@ fn parse_args() -> Result<Args, String> {
                     return Err("--rounds: at least 1".into());
                 }
             }
+            "--together" => {
+                a.together = val("--together")?
+                    .parse()
+                    .map_err(|e| format!("--together: {e}"))?
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
@@ -144,24 +157,54 @@ fn median(mut x: Vec<f64>) -> f64 {
     }
 }
 
-/// `--rounds K`: rounds 2..=K of LAMMPS then jam (one thread each, adjacent in time), and the
-/// table of every round's ratio (round 1: the main table's runs) with their median. Returns
+/// How the timing rounds place the two codes in time.
+#[derive(Clone, Copy, PartialEq)]
+enum RoundKind {
+    /// `--rounds K`: LAMMPS, then jam, one right after the other (round 1: the main table).
+    OneAfterTheOther,
+    /// `--together K`: LAMMPS and jam started at the same moment, one on each core.
+    Together,
+}
+
+/// The timing rounds of `--rounds K` (rounds 2..=K, round 1 being the main table's runs) or of
+/// `--together K` (K rounds), and the table of every round's ratio with their median. Returns
 /// whether every repeated jam run gave round 1's numbers bit for bit.
 fn print_rounds(
     args: &Args,
+    kind: RoundKind,
     s: &Setup,
     (jam1, lammps1): (&JamRun, &[Phase]),
     steps_a: u64,
 ) -> Result<bool, Box<dyn std::error::Error>> {
     // Per round: (LAMMPS, jam) wall seconds of the compression and of the shear.
-    let mut rounds = vec![(
-        (lammps1[0].wall_s, jam1.compress.wall_s),
-        (lammps1[1].wall_s, jam1.shear.wall_s),
-    )];
+    let mut rounds = Vec::new();
+    let n_rounds = match kind {
+        RoundKind::OneAfterTheOther => {
+            rounds.push((
+                (lammps1[0].wall_s, jam1.compress.wall_s),
+                (lammps1[1].wall_s, jam1.shear.wall_s),
+            ));
+            args.rounds
+        }
+        RoundKind::Together => args.together,
+    };
     let mut same = true;
-    for _ in 2..=args.rounds {
-        let l = run_lammps(args, s, steps_a)?;
-        let j = run_jam(s, 1, Some(steps_a))?;
+    while rounds.len() < n_rounds {
+        let (l, j) = match kind {
+            RoundKind::OneAfterTheOther => {
+                let l = run_lammps(args, s, steps_a)?;
+                (l, run_jam(s, 1, Some(steps_a))?)
+            }
+            RoundKind::Together => {
+                // LAMMPS in a folder of its own (the main run's log stays as it was).
+                let dir = args.work.join("together");
+                std::fs::create_dir_all(&dir)?;
+                std::fs::copy(args.work.join("packing.data"), dir.join("packing.data"))?;
+                let job = spawn_lammps(args, &dir, s, steps_a)?;
+                let j = run_jam(s, 1, Some(steps_a))?;
+                (finish_lammps(job)?, j)
+            }
+        };
         same &= j.fingerprint == jam1.fingerprint && j.compress.series == jam1.compress.series;
         rounds.push((
             (l[0].wall_s, j.compress.wall_s),
@@ -171,10 +214,16 @@ fn print_rounds(
     // Particle-steps/s of jam over LAMMPS's: the same N and steps, so LAMMPS's wall over jam's.
     let ratio = |(l, j): (f64, f64)| l / j;
     println!();
-    println!(
-        "rounds: LAMMPS then jam, one thread each, one right after the other ({} rounds; round 1 is the table above)",
-        rounds.len()
-    );
+    match kind {
+        RoundKind::OneAfterTheOther => println!(
+            "rounds: LAMMPS then jam, one thread each, one right after the other ({} rounds; round 1 is the table above)",
+            rounds.len()
+        ),
+        RoundKind::Together => println!(
+            "rounds together: LAMMPS and jam started at the same moment, one thread each, one per core ({} rounds; jam ran all of its time beside LAMMPS, LAMMPS the rest of its compression and its shear alone)",
+            rounds.len()
+        ),
+    }
     println!("| round | compression LAMMPS s | compression jam s | ratio | shear LAMMPS s | shear jam s | ratio |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     for (r, &(c, sh)) in rounds.iter().enumerate() {
@@ -190,8 +239,13 @@ fn print_rounds(
         );
     }
     println!(
-        "median ratio jam/LAMMPS over {} rounds: compression {:.2}, shear {:.2}; repeated jam runs bit-identical to round 1: {}",
+        "median ratio jam/LAMMPS over {} rounds{}: compression {:.2}, shear {:.2}; repeated jam runs bit-identical to round 1: {}",
         rounds.len(),
+        if kind == RoundKind::Together {
+            " together"
+        } else {
+            ""
+        },
         median(rounds.iter().map(|r| ratio(r.0)).collect()),
         median(rounds.iter().map(|r| ratio(r.1)).collect()),
         if same { "PASS" } else { "FAIL" }
@@ -629,7 +683,12 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             "dp/dphi and p: one realisation each, reported; their 5 % is checked on the paired means of an ensemble: bench/lammps-compare.sh --ensemble 40"
         );
         if args.rounds > 1 {
-            pass &= print_rounds(&args, &s, (&jam1, l), steps_a)?;
+            let kind = RoundKind::OneAfterTheOther;
+            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
+        }
+        if args.together > 0 {
+            let kind = RoundKind::Together;
+            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
         }
     }
 

@@ -329,6 +329,9 @@ fn records_keep_the_input_order_across_builds_and_re_sorts() {
         .unwrap();
     let builds0 = e.neighbor_builds();
     let (mut checked, mut most, mut sheared) = (0, 0, false);
+    // A record refilled again and again (`record_into`), with another size each time, must be
+    // the fresh record to the bit.
+    let mut reused = e.record();
     while e.neighbor_builds() < builds0 + 20 {
         e.run(150).unwrap();
         // Compressed into contact, then sheared at constant volume (the list keeps changing).
@@ -340,6 +343,13 @@ fn records_keep_the_input_order_across_builds_and_re_sorts() {
         // Twice between the same two builds (the kept order), and after each new one.
         for _ in 0..2 {
             let r = e.record();
+            e.record_into(&mut reused);
+            assert_eq!(
+                serde_json::to_string(&reused).unwrap(),
+                serde_json::to_string(&r).unwrap(),
+                "record_into at step {}",
+                r.step
+            );
             let listed: Vec<_> = r.contacts.iter().map(|c| (c.i, c.j)).collect();
             let brute = overlapping_pairs(&r.cell, &r.positions, &r.radii);
             assert_eq!(listed, brute, "at step {}", r.step);

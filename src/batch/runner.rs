@@ -399,6 +399,8 @@ impl<'a> Runner<'a> {
         });
         let rule = RecordSpacing::new(self.run.record, stage.kind);
         let mut prev: Option<(Record, SeriesRow)> = None;
+        // The record before `prev`, whose memory the next record reuses.
+        let mut spare: Option<Record> = None;
         let mut last_coord = f64::NAN;
         let mut last_record_step = 0u64;
         let mut last_log = Instant::now();
@@ -424,12 +426,15 @@ impl<'a> Runner<'a> {
                 || (coord - last_coord).abs() >= rule.spacing * (1.0 - 1e-9)
                 || steps_stage - last_record_step >= rule.fallback_steps;
             if due {
-                let (rec, row) = self.record(stage, &clock, prev.as_ref().map(|(r, s)| (r, s)))?;
+                let last = prev.as_ref().map(|(r, s)| (r, s));
+                let (rec, row) = self.record(stage, &clock, last, spare.take())?;
                 last_coord = coord;
                 last_record_step = steps_stage;
                 watch.push(row.p);
                 let row_hits = self.row_atoms(&stop, &mut reach_sign, &row, &watch);
-                prev = Some((rec, row));
+                if let Some((old, _)) = prev.replace((rec, row)) {
+                    spare = Some(old);
+                }
                 if fired.is_none() {
                     fired = row_hits;
                 }
@@ -555,15 +560,17 @@ impl<'a> Runner<'a> {
         ));
     }
 
-    /// Takes a record, computes and writes its row.
+    /// Takes a record (into `spare`'s memory, if given), computes and writes its row.
     fn record(
         &mut self,
         stage: &Stage,
         clock: &StageClock,
         prev: Option<(&Record, &SeriesRow)>,
+        spare: Option<Record>,
     ) -> Result<(Record, SeriesRow), RunError> {
         self.engine.settle().map_err(engine_err)?;
-        let rec = self.engine.record();
+        let mut rec = spare.unwrap_or_else(Record::empty);
+        self.engine.record_into(&mut rec);
         let q_target = self.engine.observables().q_target_pa;
         let ctx = RowContext {
             stage: clock.index,

@@ -372,6 +372,8 @@ fn run_jam_here(
     let t = Instant::now();
     let mut steps = 0;
     let mut read = PairsRead::default();
+    // One record's memory, refilled at each record.
+    let mut record = Record::empty();
     while steps < max {
         // The second half kick waits for the next step's pass unless a record follows.
         if let Err(x) = e.advance() {
@@ -392,7 +394,7 @@ fn run_jam_here(
         if steps % c.record_every == 0 || steps == max {
             e.settle()?;
             // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
-            let record = e.record();
+            e.record_into(&mut record);
             let pt = point(&e, &record, gamma, affine);
             series.push(pt);
             was_unjammed |= pt.p_pa < p_unjammed;
@@ -423,7 +425,7 @@ fn run_jam_here(
         read.add(&e);
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
-            let record = e.record();
+            e.record_into(&mut record);
             series.push(point(&e, &record, gamma, affine));
         }
     }

@@ -32,7 +32,7 @@ pub mod stability;
 #[doc(hidden)]
 pub mod testing;
 
-use crate::math::{Image, Matrix, Vector};
+use crate::math::{Matrix, Vector};
 use cell::Cell;
 pub use contact::linear_spring::Conventions;
 use contact::linear_spring::LinearSpring;
@@ -635,11 +635,7 @@ impl Engine {
     pub fn kinetic_energy_j(&self) -> f64 {
         self.assert_settled("kinetic_energy_j");
         let p = &self.particles;
-        (0..p.len())
-            .map(|k| {
-                0.5 * p.m[k] * p.v[k].norm_squared() + 0.5 * p.inertia(k) * p.w[k].norm_squared()
-            })
-            .sum()
+        (0..p.len()).map(|k| kinetic_energy_of(p, k)).sum()
     }
 
     /// Number of touching contacts of the last force pass.
@@ -677,25 +673,58 @@ impl Engine {
     /// are in the order of the packing the engine was built from; contacts are sorted by
     /// `(i, j)`.
     pub fn record(&self) -> Record {
+        let mut r = Record::empty();
+        self.record_into(&mut r);
+        r
+    }
+
+    /// [`Engine::record`] into `out`, whose vectors are refilled in place: a run that takes a
+    /// record every few steps and passes the old one back allocates (and page-faults) no new
+    /// memory for it. The numbers are those of [`Engine::record`], bit for bit.
+    pub fn record_into(&self, out: &mut Record) {
         self.assert_settled("record");
         let p = &self.particles;
         let h = self.cell.h;
         let v = self.cell.volume_m3();
         let n = p.len();
         let ids = &self.ids;
+        // Each particle's whole cells since the last build (`⌊s⌋`, in the engine's order).
         let floors: Vec<[i32; 3]> =
             p.s.iter()
-                .map(|s| [0, 1, 2].map(|a| s[a].floor() as i32))
+                .map(|s| [0, 1, 2].map(|a| floor_i32(s[a])))
                 .collect();
-        let positions: Vec<Vector> = (0..n)
-            .map(|k| {
+        // The engine's index of each particle of the packing (the inverse of `ids`), so that
+        // the per-particle vectors are filled front to back in the packing's order.
+        let mut engine_index = vec![0u32; n];
+        for (k, &id) in ids.iter().enumerate() {
+            engine_index[id as usize] = k as u32;
+        }
+        let in_order = engine_index.iter().map(|&k| k as usize);
+        refill(
+            &mut out.positions,
+            in_order.clone().map(|k| {
                 let f = floors[k];
                 h * (p.s[k] - Vector::new(f[0] as f64, f[1] as f64, f[2] as f64))
-            })
-            .collect();
-        let wraps: Vec<Image> = (0..n)
-            .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a]))
-            .collect();
+            }),
+        );
+        refill(
+            &mut out.wraps,
+            in_order
+                .clone()
+                .map(|k| [0, 1, 2].map(|a| p.wraps[k][a] + floors[k][a])),
+        );
+        refill(&mut out.velocities, in_order.clone().map(|k| p.v[k]));
+        refill(&mut out.spins, in_order.clone().map(|k| p.w[k]));
+        refill(&mut out.radii, in_order.clone().map(|k| p.r[k]));
+        refill(&mut out.masses, in_order.clone().map(|k| p.m[k]));
+        refill(
+            &mut out.contact_force,
+            in_order.clone().map(|k| p.f_contact[k]),
+        );
+        refill(
+            &mut out.nonaffine_displacement,
+            in_order.map(|k| p.u_nonaffine[k]),
+        );
         // Built once each, in the record's order (`record_order`, made once per build of
         // the store's index): the listed pairs that touch.
         // The flags are read in the store's order, so that the filter reads a byte a pair
@@ -709,7 +738,6 @@ impl Engine {
             .copied()
             .filter(|&at| touching[at as usize])
             .collect();
-        let mut contacts: Vec<ContactRecord> = Vec::new();
         order
             .par_iter()
             .map(|&at| &store[at as usize])
@@ -736,44 +764,28 @@ impl Engine {
                     sliding: c.sliding,
                 }
             })
-            .collect_into_vec(&mut contacts);
+            .collect_into_vec(&mut out.contacts);
+        // The kinetic stress and energy, summed in the engine's order in one pass (the sums
+        // of `kinetic_energy_j` and of the loop before it, term for term).
         let mut stress_kinetic = Matrix::zeros();
+        let mut e_kin = 0.0;
         for k in 0..n {
             stress_kinetic += p.v[k] * p.v[k].transpose() * p.m[k];
+            e_kin += kinetic_energy_of(p, k);
         }
-        Record {
-            step: self.step,
-            time_s: self.time_s,
-            cell: h,
-            cell_at_run_start: self.cell.h_run_start,
-            velocity_gradient: self.cell.l,
-            positions: self.in_packing_order(&positions),
-            wraps: self.in_packing_order(&wraps),
-            velocities: self.in_packing_order(&p.v),
-            spins: self.in_packing_order(&p.w),
-            radii: self.in_packing_order(&p.r),
-            masses: self.in_packing_order(&p.m),
-            contact_force: self.in_packing_order(&p.f_contact),
-            nonaffine_displacement: self.in_packing_order(&p.u_nonaffine),
-            contacts,
-            stress_contact: self.stress_contact_pa(),
-            stress_kinetic: stress_kinetic / v,
-            e_kin: self.kinetic_energy_j(),
-            e_pot: self.sums.e_pot_j,
-            kn_n_per_m: self.material.kn_n_per_m,
-            ks_n_per_m: self.material.ks_n_per_m,
-            friction: self.material.friction,
-            density_scale: self.params.density_scale,
-        }
-    }
-
-    /// A per-particle array in the order of the packing the engine was built from.
-    fn in_packing_order<T: Copy + Default>(&self, a: &[T]) -> Vec<T> {
-        let mut out = vec![T::default(); a.len()];
-        for (k, x) in a.iter().enumerate() {
-            out[self.ids[k] as usize] = *x;
-        }
-        out
+        out.step = self.step;
+        out.time_s = self.time_s;
+        out.cell = h;
+        out.cell_at_run_start = self.cell.h_run_start;
+        out.velocity_gradient = self.cell.l;
+        out.stress_contact = self.stress_contact_pa();
+        out.stress_kinetic = stress_kinetic / v;
+        out.e_kin = e_kin;
+        out.e_pot = self.sums.e_pot_j;
+        out.kn_n_per_m = self.material.kn_n_per_m;
+        out.ks_n_per_m = self.material.ks_n_per_m;
+        out.friction = self.material.friction;
+        out.density_scale = self.params.density_scale;
     }
 
     /// The current state as a packing (wrapped positions, velocities), e.g. to hand a
@@ -794,6 +806,31 @@ impl Engine {
             radii: r.radii,
             velocities: Some(r.velocities),
         }
+    }
+}
+
+/// Particle k's kinetic energy `½ m v'² + ½ I ω²` (J).
+#[inline(always)]
+fn kinetic_energy_of(p: &Particles, k: usize) -> f64 {
+    0.5 * p.m[k] * p.v[k].norm_squared() + 0.5 * p.inertia(k) * p.w[k].norm_squared()
+}
+
+/// Clears `v` and fills it from `values`, keeping its allocation.
+fn refill<T>(v: &mut Vec<T>, values: impl ExactSizeIterator<Item = T>) {
+    v.clear();
+    v.extend(values);
+}
+
+/// `x.floor() as i32`, without the call to the C library's `floor` that the baseline x86-64
+/// build makes for it: truncation, then one down for a negative non-integer. The same value
+/// for every x (NaN gives 0, and values beyond `i32` saturate, as `as` does).
+#[inline(always)]
+fn floor_i32(x: f64) -> i32 {
+    let t = x as i32;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
     }
 }
 
@@ -829,4 +866,34 @@ fn record_order(contacts: &[Contact], ids: &[u32]) -> Vec<u32> {
             .sort_unstable_by_key(|&at| ends(&contacts[at as usize]).1);
     }
     order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i32;
+
+    /// `floor_i32` is `floor() as i32` for integers, halves, values next to them, zeros of
+    /// both signs, the ends of `i32`, the infinities and NaN.
+    #[test]
+    fn floor_i32_is_floor_as_i32() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            3e9,
+            -3e9,
+        ];
+        for k in -2_000..=2_000 {
+            let x = k as f64 * 0.5;
+            xs.extend([x, x.next_up(), x.next_down()]);
+        }
+        for e in [i32::MIN as f64, i32::MAX as f64] {
+            xs.extend([e, e + 0.5, e - 0.5, e.next_up(), e.next_down()]);
+        }
+        for x in xs {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x:e}");
+        }
+    }
 }

@@ -92,6 +92,34 @@ pub struct Record {
 }
 
 impl Record {
+    /// A record of no particles and no contacts, to be filled by `Engine::record_into`.
+    pub fn empty() -> Record {
+        Record {
+            step: 0,
+            time_s: 0.0,
+            cell: Matrix::zeros(),
+            cell_at_run_start: Matrix::zeros(),
+            velocity_gradient: Matrix::zeros(),
+            positions: Vec::new(),
+            wraps: Vec::new(),
+            velocities: Vec::new(),
+            spins: Vec::new(),
+            radii: Vec::new(),
+            masses: Vec::new(),
+            contact_force: Vec::new(),
+            nonaffine_displacement: Vec::new(),
+            contacts: Vec::new(),
+            stress_contact: Matrix::zeros(),
+            stress_kinetic: Matrix::zeros(),
+            e_kin: 0.0,
+            e_pot: 0.0,
+            kn_n_per_m: 0.0,
+            ks_n_per_m: 0.0,
+            friction: 0.0,
+            density_scale: 1.0,
+        }
+    }
+
     /// Cell volume `det H` (m³).
     pub fn volume_m3(&self) -> f64 {
         self.cell.determinant().abs()

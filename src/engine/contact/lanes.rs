@@ -429,9 +429,34 @@ fn select<const SPARSE: bool>(
         (b.pi[m], b.pj[m]) = (pair.i() as u32, pair.j() as u32);
         (b.lx[m], b.ly[m], b.lz[m], b.d2[m]) = (l.x, l.y, l.z, d2);
         (b.ri[m], b.rj[m]) = (ri, rj);
+        // A hot pair's contact is read after the selection of the whole round: ask for its
+        // line now. (In the dense selection, without a branch: a pair apart asks for contact
+        // 0's, which is in the cache already.)
+        prefetch(contacts, if SPARSE { k } else { k * hot as usize });
         m += hot as usize;
     }
     m
+}
+
+/// Asks the cache for the line of contact `at`, which the fetch of the hot pairs' histories
+/// reads up to [`CHUNK`] pairs later: the reads of a round then wait on no line one after
+/// the other. Measured in back-to-back pairs (`bench/ab-pairs.sh`, `step_profile`, 1,000–2,000
+/// steps of 10,000 spheres, with over without, median of the per-pair ratios): 0.90, 0.96 and
+/// 0.94 at φ0 = 0.58, 0.98 dense, 0.97 and 0.93 in shear, 1.02 at φ0 = 0.55 (where few pairs
+/// are hot); a prefetch of `v_j` and `ω_j` beside it gained nothing more (1.04, 1.05, the
+/// ratio of that over this). A hint only: the
+/// program's state and numbers are the same without it.
+#[inline(always)]
+fn prefetch(contacts: &[Contact], at: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(c) = contacts.get(at) {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch reads nothing and writes nothing (it only hints the cache), and
+        // its address is that of a live contact.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((c as *const Contact).cast::<i8>()) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (contacts, at);
 }
 
 /// Pair k (second particle j), which touched, is now apart: no force, no history, and no

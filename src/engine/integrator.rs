@@ -88,11 +88,12 @@ pub enum Kick<'a> {
     /// The forces `f`, `t` that the last step's [`assemble_and_kick`] stored.
     Stored,
     /// The last step's second half kick was deferred ([`super::Engine::advance`]): the pass
-    /// assembles those forces from the store's contact sums, damping and drag, and does that
-    /// half kick first, with the same expressions as [`assemble_and_kick`] (the same bits).
+    /// assembles those forces from the last force pass's contact sums (the drift's `sums`),
+    /// damping and drag, and does that half kick first, with the same expressions as
+    /// [`assemble_and_kick`] (the same bits). It leaves each sum zero once read, as the next
+    /// force pass starts them ([`ContactStore::put_particle_sums`]), so that pass need not
+    /// write them all once more.
     Deferred {
-        /// The store of the last force pass.
-        store: &'a ContactStore,
         /// The damping in force.
         damping: &'a Damping,
         /// k_n (N/m), for the background drag rate.
@@ -110,9 +111,11 @@ pub enum Kick<'a> {
 /// cache at 10,000 spheres, so this is about a third of their memory traffic). Each
 /// displacement is also compared with its sphere's reach-ladder allowance
 /// ([`BuildRef::allowance_m`]; none when it is empty).
+#[allow(clippy::too_many_arguments)]
 pub fn kick_drift(
     p: &mut Particles,
     kick: Kick<'_>,
+    sums: &mut [ParticleSum],
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
@@ -124,19 +127,27 @@ pub fn kick_drift(
     let diagonal = is_diagonal(h_inv) && is_diagonal(h_next);
     match (matches!(kick, Kick::Deferred { .. }), diagonal) {
         (false, false) => {
-            drift_pass::<false, false>(p, kick, h_inv, dt_s, h_next, build, positions)
+            drift_pass::<false, false>(p, kick, sums, h_inv, dt_s, h_next, build, positions)
         }
-        (false, true) => drift_pass::<false, true>(p, kick, h_inv, dt_s, h_next, build, positions),
-        (true, false) => drift_pass::<true, false>(p, kick, h_inv, dt_s, h_next, build, positions),
-        (true, true) => drift_pass::<true, true>(p, kick, h_inv, dt_s, h_next, build, positions),
+        (false, true) => {
+            drift_pass::<false, true>(p, kick, sums, h_inv, dt_s, h_next, build, positions)
+        }
+        (true, false) => {
+            drift_pass::<true, false>(p, kick, sums, h_inv, dt_s, h_next, build, positions)
+        }
+        (true, true) => {
+            drift_pass::<true, true>(p, kick, sums, h_inv, dt_s, h_next, build, positions)
+        }
     }
 }
 
 /// [`kick_drift`], compiled with and without the deferred half kick (`DEFERRED`, which says
 /// whether `kick` is [`Kick::Deferred`]), for a general and a rectangular cell (`DIAGONAL`).
+#[allow(clippy::too_many_arguments)]
 fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
     p: &mut Particles,
     kick: Kick<'_>,
+    sums: &mut [ParticleSum],
     h_inv: &Matrix,
     dt_s: f64,
     h_next: &Matrix,
@@ -172,14 +183,16 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         (&f[..n], &t[..n])
     };
     let no_damping = Damping::default();
-    let (sums, damping, kn_n_per_m, m) = match kick {
+    let (damping, kn_n_per_m, m) = match kick {
         Kick::Deferred {
-            store,
             damping,
             kn_n_per_m,
-        } => (Some(&store.particle_sums), damping, kn_n_per_m, &m[..n]),
-        Kick::Stored => (None, &no_damping, 0.0, &[][..]),
+        } => (damping, kn_n_per_m, &m[..n]),
+        Kick::Stored => (&no_damping, 0.0, &[][..]),
     };
+    // One sum per particle in either case (so that the chunks below line up); only a
+    // deferred kick reads them.
+    let sums = &mut sums[..n];
     let s_ref = if with_ref { &s_ref[..n] } else { &[][..] };
     let check = with_ref && allowance_m.len() == n;
     let allowance_m = if check { &allowance_m[..n] } else { &[][..] };
@@ -198,9 +211,10 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
         .zip(w.par_chunks_mut(CHUNK))
         .zip(u_nonaffine.par_chunks_mut(CHUNK))
         .zip(positions.par_chunks_mut(CHUNK))
+        .zip(sums.par_chunks_mut(CHUNK))
         .enumerate()
         .with_min_len(MIN_CHUNKS_PER_TASK)
-        .map(|(b, ((((s, v), w), u), x))| {
+        .map(|(b, (((((s, v), w), u), x), sums))| {
             let first = b * CHUNK;
             let len = s.len();
             let range = first..first + len;
@@ -212,9 +226,10 @@ fn drift_pass<const DEFERRED: bool, const DIAGONAL: bool>(
                 (&f[range.clone()], &t[range.clone()])
             };
             // The contact sums and masses of the deferred kick (empty without one).
-            let (sums, m) = match sums {
-                Some(sums) => (&sums[range.clone()], &m[range.clone()]),
-                None => (&[][..], &[][..]),
+            let (sums, m) = if DEFERRED {
+                (sums, &m[range.clone()])
+            } else {
+                (&mut [][..], &[][..])
             };
             let chunk = DriftChunk {
                 s,
@@ -268,8 +283,8 @@ struct DriftChunk<'a> {
     inv_i: &'a [f64],
     f: &'a [Vector],
     t: &'a [Vector],
-    /// The contact sums and the masses of the deferred kick.
-    sums: (&'a [ParticleSum], &'a [f64]),
+    /// The contact sums (left zero once read) and the masses of the deferred kick.
+    sums: (&'a mut [ParticleSum], &'a [f64]),
     s_ref: &'a [Vector],
     /// The reach ladder's allowances (empty: none to check).
     allowance_m: &'a [f64],
@@ -385,14 +400,16 @@ fn drift_chunk_any<const DEFERRED: bool, const DIAGONAL: bool>(
             // The last step's second half kick, as `assemble_and_kick` does it. (A
             // force or velocity that is not finite makes s so below, in this pass: the
             // finite check of s covers them.)
-            half_kick_from_sums(
+            let fk_tk = half_kick_from_sums(
                 &sums[k],
                 (&mut vk, &mut wk),
                 (&m[k], inv_m[k], inv_i[k]),
                 damping,
                 kn_n_per_m,
                 half,
-            )
+            );
+            sums[k] = ParticleSum::default();
+            fk_tk
         } else {
             (f[k], t[k])
         };
@@ -476,7 +493,7 @@ type LaneState<'a> = (
 type LaneInputs<'a> = (
     &'a [f64],
     &'a [f64],
-    &'a [ParticleSum],
+    &'a mut [ParticleSum],
     &'a [Vector],
     &'a [f64],
     &'a [f64],
@@ -527,7 +544,7 @@ fn drift_lanes_for<const DAMPED: bool, const CHECK: bool>(
         &mut u[..len],
         &inv_m[..len],
         &inv_i[..len],
-        &sums[..len],
+        &mut sums[..len],
         &s_ref[..len],
         &mut x[..len],
         &r[..len],
@@ -539,7 +556,9 @@ fn drift_lanes_for<const DAMPED: bool, const CHECK: bool>(
     let allowance_m = if CHECK { &allowance_m[..len] } else { &[][..] };
     let mut beyond = false;
     for k in 0..len {
-        let sum = &sums[k];
+        let sum = sums[k];
+        // Read: zero for the next force pass.
+        sums[k] = ParticleSum::default();
         let (mut vk, mut wk) = (F4::of3(&v[k]), F4::of3(&w[k]));
         let f = F4::of3(&sum.elastic()) + F4::of3(&sum.viscous());
         let tq = F4::of3(&sum.torque());
@@ -708,6 +727,7 @@ mod tests {
         let h = Matrix::new(2e-3, 0.0, 0.0, 0.0, 3e-3, 0.0, 0.0, 0.0, 2.5e-3);
         let h_inv = h.try_inverse().unwrap();
         let drift = |sums: &[ParticleSum], v0: Vector| {
+            let mut sums = sums.to_vec();
             let mut s: Vec<Vector> = (0..n)
                 .map(|k| Vector::new(0.1, 0.2, 0.3) * (k as f64 + 1.0) / 8.0)
                 .collect();
@@ -718,7 +738,7 @@ mod tests {
             let (ones, r) = (vec![1.0; n], vec![1e-4; n]);
             let (_, finite, _) = drift_lanes(
                 (&mut s, &mut v, &mut w, &mut u),
-                (&ones, &ones, sums, &s_ref, &[], &r),
+                (&ones, &ones, &mut sums, &s_ref, &[], &r),
                 &mut x,
                 (&h_inv, &h),
                 1e-6,

@@ -299,9 +299,11 @@ impl Engine {
         // The force pass's records `[H' s, r]`, which the drift forms where it measures the
         // displacements (out of the store for the pass, which reads the store's sums).
         let mut positions = self.store.take_positions();
-        let kick = if self.kick_pending {
+        // The last pass's contact sums, which a deferred kick reads and leaves zero.
+        let deferred = self.kick_pending;
+        let mut sums = self.store.take_particle_sums(self.particles.len());
+        let kick = if deferred {
             integrator::Kick::Deferred {
-                store: &self.store,
                 damping: &self.params.damping,
                 kn_n_per_m: self.material.kn_n_per_m,
             }
@@ -311,6 +313,7 @@ impl Engine {
         let drift = integrator::kick_drift(
             &mut self.particles,
             kick,
+            &mut sums,
             &self.cell.inverse(),
             dt,
             &next.h,
@@ -321,6 +324,7 @@ impl Engine {
             &mut positions,
         );
         self.store.put_positions(positions);
+        self.store.put_particle_sums(sums, deferred);
         self.kick_pending = false;
         // Deform the cell.
         self.cell = next;

@@ -477,8 +477,11 @@ pub struct ContactStore {
     pub block_targets: Vec<usize>,
     /// Per-particle sums of the last force pass. Sized by the pass; their values are set to
     /// zero block by block, just before the block's scatter (the block's share is then in
-    /// cache).
+    /// cache), unless the drift's deferred kick left them zero (`sums_zeroed`).
     pub particle_sums: Vec<ParticleSum>,
+    /// Every one of `particle_sums` is zero (the drift read them and cleared them; not state):
+    /// the next pass need not write them first.
+    sums_zeroed: bool,
     /// The cross-block buffer: a share per pair that crosses, block b's pairs in the region
     /// `out[out_start[b]..out_start[b + 1]]`, ordered by target then contact (`lanes::Shares`).
     out: Vec<ContactOut>,
@@ -733,6 +736,7 @@ impl ContactStore {
             block_start: &self.block_start,
             active_start: &self.active_start,
             out_start: &self.out_start,
+            sums_zeroed: self.sums_zeroed,
         };
         blocks(
             &index,
@@ -801,6 +805,8 @@ impl ContactStore {
             total.add(s);
         }
         self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
+        // The sums hold this pass's numbers now.
+        self.sums_zeroed = false;
         self.ladder_used = ladder;
         total
     }
@@ -882,6 +888,24 @@ impl ContactStore {
         self.active_start.push(self.active.len());
     }
 
+    /// Takes the per-particle contact sums out of the store, `n` of them (for the drift's
+    /// deferred kick, which reads each and leaves it zero).
+    pub fn take_particle_sums(&mut self, n: usize) -> Vec<ParticleSum> {
+        self.sums_zeroed = false;
+        let mut sums = std::mem::take(&mut self.particle_sums);
+        sums.resize(n, ParticleSum::default());
+        sums
+    }
+
+    /// Gives the sums back ([`ContactStore::take_particle_sums`]); `zeroed`: the drift left
+    /// every one of them zero (`+0` in every number, as [`ParticleSum::default`]), so that the
+    /// next force pass adds to them without writing them all first. The numbers are the same
+    /// either way.
+    pub fn put_particle_sums(&mut self, sums: Vec<ParticleSum>, zeroed: bool) {
+        self.particle_sums = sums;
+        self.sums_zeroed = zeroed;
+    }
+
     /// Takes the buffer of the records `[H s, r]` out of the store (for the drift to fill).
     pub fn take_positions(&mut self) -> Vec<PositionRadius> {
         std::mem::take(&mut self.positions)
@@ -920,6 +944,8 @@ struct BlockIndex<'a> {
     active_start: &'a [usize],
     /// Of its region of the cross-block buffer (`ContactStore::out_start`).
     out_start: &'a [usize],
+    /// The particles' sums are zero already (`ContactStore::sums_zeroed`).
+    sums_zeroed: bool,
 }
 
 impl<'a> Blocks<'a> {
@@ -994,7 +1020,9 @@ fn blocks(
         );
         return;
     }
-    st.sums.fill(ParticleSum::default());
+    if !index.sums_zeroed {
+        st.sums.fill(ParticleSum::default());
+    }
     let sums = lanes::block_pass(
         BlockState {
             keys: st.keys,

@@ -188,6 +188,15 @@ fn print_rounds(
         }
         RoundKind::Together => args.together,
     };
+    // The rounds together run LAMMPS in a folder of their own, set up once, with the packing.
+    let together_dir = args.work.join("together");
+    if kind == RoundKind::Together {
+        std::fs::create_dir_all(&together_dir)?;
+        std::fs::copy(
+            args.work.join("packing.data"),
+            together_dir.join("packing.data"),
+        )?;
+    }
     let mut same = true;
     while rounds.len() < n_rounds {
         let (l, j) = match kind {
@@ -196,11 +205,7 @@ fn print_rounds(
                 (l, run_jam(s, 1, Some(steps_a))?)
             }
             RoundKind::Together => {
-                // LAMMPS in a folder of its own (the main run's log stays as it was).
-                let dir = args.work.join("together");
-                std::fs::create_dir_all(&dir)?;
-                std::fs::copy(args.work.join("packing.data"), dir.join("packing.data"))?;
-                let job = spawn_lammps(args, &dir, s, steps_a)?;
+                let job = spawn_lammps(args, &together_dir, s, steps_a)?;
                 let j = run_jam(s, 1, Some(steps_a))?;
                 (finish_lammps(job)?, j)
             }

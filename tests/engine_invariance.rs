@@ -226,6 +226,38 @@ fn one_and_two_threads_give_identical_bits() {
     assert!(run(1) == run(2));
 }
 
+/// On one thread the force pass adds each share that crosses into a later block at once
+/// (`contact::store::blocks_in_order`), on more it leaves it in a buffer for a second pass:
+/// the same additions in the same order. A run that changes its thread count between
+/// stretches (1, 2, 1, 2 threads) keeps the bits of one on two threads throughout, so the
+/// buffer is right again whenever the parallel pass takes over from the one-thread pass.
+#[test]
+fn a_run_may_change_its_thread_count_between_steps() {
+    let gas = random_gas(6000, 0.3, D, 0.3, 2650.0, 11).unwrap();
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+        })
+        .collect();
+    let new_engine = || {
+        let mut e = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+        e.set_control(CellControl::isotropic_strain_rate(1e-4 / e.dt_s()))
+            .unwrap();
+        e
+    };
+    let (mut a, mut b) = (new_engine(), new_engine());
+    for (stretch, steps) in [400, 400, 400, 300].into_iter().enumerate() {
+        pools[stretch % 2].install(|| a.run(steps)).unwrap();
+        pools[1].install(|| b.run(steps)).unwrap();
+        assert!(a.checkpoint() == b.checkpoint(), "after stretch {stretch}");
+    }
+    assert!(a.observables().n_contacts > 1000);
+}
+
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let mut p = random_gas(50, 0.05, D, 0.0, 2650.0, 9).unwrap();

@@ -81,6 +81,11 @@ pub(super) struct BlockState<'a> {
     /// store's reach ladder knows them; every other listed pair is apart, not flagged
     /// touching, and its share zero, so the pass need not read it. `None`: every contact.
     pub active: Option<&'a [u32]>,
+    /// When the blocks run one after the other, in order, on one thread: the sums of the
+    /// particles beyond the block (from its end on), into which its pairs that cross add
+    /// their shares at once, in contact order: the gather's sums, formed without the buffer
+    /// (`ContactStore::compute_forces`). `None`: the shares go to `shares`.
+    pub incoming: Option<&'a mut [ParticleSum]>,
 }
 
 /// One block's region of the cross-block buffer: the shares for later blocks of its pairs that
@@ -679,6 +684,10 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
         if j < end {
             let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
             st.sums[j - first].add((a, bj, b.qjz[k]));
+        } else if let Some(incoming) = st.incoming.as_deref_mut() {
+            // The gather's sum of j's incoming shares, formed here in the same order.
+            let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
+            incoming[j - end].add((a, bj, b.qjz[k]));
         } else {
             st.shares.set(
                 at,
@@ -854,6 +863,7 @@ mod tests {
                 },
                 sums: &mut ps,
                 active,
+                incoming: None,
             },
             &view,
         );

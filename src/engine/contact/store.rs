@@ -36,7 +36,10 @@
 //! order. A particle's force is thus `(Σ incoming from earlier blocks) + (Σ within its block,
 //! in contact order)`: the same sums in the same order on one thread or many, so the result
 //! is bit-identical whatever the thread count. With the particles in spatial order
-//! (`engine::ordering`) most contacts stay inside their block.
+//! (`engine::ordering`) most contacts stay inside their block. On one thread the blocks run
+//! in order and a crossing share is added at once to j's incoming sum, which j's block adds
+//! after its own pass (`blocks_in_order`): the same additions in the same order, without
+//! the buffer.
 //!
 //! Owns: pairs, history, the contact forces of the current step, their per-particle sums, the
 //! contact reductions (stress, energy, servo stiffness) and the reach ladder. May not touch:
@@ -517,6 +520,22 @@ pub struct ContactStore {
     /// Every listed pair in the order of the records ([`ContactStore::record_order`]); made
     /// at the first record after a build, cleared by [`ContactStore::build_index`].
     record_order: RecordOrder,
+    /// The one-thread pass's sums of each particle's incoming cross-block shares
+    /// ([`blocks_in_order`]).
+    incoming: Incoming,
+}
+
+/// Per particle, the sum of the shares that earlier blocks' pairs leave for it, formed as the
+/// blocks run in order on one thread ([`blocks_in_order`]) and added to the particle's sums
+/// after its own block. Every one is zero between passes (each is taken as it is added), so
+/// it is not state: two stores compare equal whatever it holds.
+#[derive(Clone, Debug, Default)]
+struct Incoming(Vec<ParticleSum>);
+
+impl PartialEq for Incoming {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The listed pairs, as contact indices, in the order of the records: a function of the
@@ -738,28 +757,50 @@ impl ContactStore {
             out_start: &self.out_start,
             sums_zeroed: self.sums_zeroed,
         };
-        blocks(
-            &index,
-            0,
-            n_blocks,
-            Blocks {
-                keys: &mut self.keys[..],
-                contacts: &mut self.contacts[..],
-                dashpots: &self.dashpots[..],
-                shares: lanes::Shares {
-                    slot: &self.out_slot[..],
-                    out: &mut self.out[..],
-                    live: &mut self.live[..],
-                },
-                sums: &mut ps[..n],
-                partials: &mut self.partials[..],
-                active: ladder.then_some(&self.active[..]),
+        let st = Blocks {
+            keys: &mut self.keys[..],
+            contacts: &mut self.contacts[..],
+            dashpots: &self.dashpots[..],
+            shares: lanes::Shares {
+                slot: &self.out_slot[..],
+                out: &mut self.out[..],
+                live: &mut self.live[..],
             },
-            inp,
-            &view,
-        );
-        // Pass 2: each particle adds what earlier blocks left for it, in contact order
-        // (blocks in parallel; only the particles that have such contacts).
+            sums: &mut ps[..n],
+            partials: &mut self.partials[..],
+            active: ladder.then_some(&self.active[..]),
+        };
+        if rayon::current_num_threads() == 1 && n_blocks > 1 {
+            // One thread: the blocks in order, each crossing share added at once
+            // ([`blocks_in_order`]; the same numbers as the two passes below).
+            self.incoming.0.resize(n, ParticleSum::default());
+            blocks_in_order(
+                &index,
+                st,
+                &mut self.incoming.0[..n],
+                (&self.cross_targets, &self.block_targets),
+                inp,
+                &view,
+            );
+        } else {
+            blocks(&index, 0, n_blocks, st, inp, &view);
+            self.gather_cross_block_shares();
+        }
+        let mut total = ContactSums::default();
+        for s in &self.partials {
+            total.add(s);
+        }
+        self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
+        // The sums hold this pass's numbers now.
+        self.sums_zeroed = false;
+        self.ladder_used = ladder;
+        total
+    }
+
+    /// Pass 2 of a pass in parallel: each particle adds what earlier blocks left for it in the
+    /// buffer of shares, in contact order (blocks in parallel; only the particles that have
+    /// such shares).
+    fn gather_cross_block_shares(&mut self) {
         let (out, cross, start) = (&self.out, &self.cross, &self.cross_start);
         let (targets, block_targets) = (&self.cross_targets, &self.block_targets);
         let live = &self.live;
@@ -767,7 +808,8 @@ impl ContactStore {
         // +0 changes no sum (none is −0: they start at +0), so it is passed by on its byte in
         // `live` (a branch the predictor gets right) instead of read from the share buffer.
         let sparse = self.sparse;
-        ps.par_chunks_mut(BLOCK)
+        self.particle_sums
+            .par_chunks_mut(BLOCK)
             .enumerate()
             .with_min_len(4)
             .for_each(|(b, ps)| {
@@ -800,15 +842,6 @@ impl ContactStore {
                     sum.add(ParticleSum::rows(&ce, &cv, &ct));
                 }
             });
-        let mut total = ContactSums::default();
-        for s in &self.partials {
-            total.add(s);
-        }
-        self.sparse = (total.n_touching as f64) < lanes::SPARSE_BELOW * self.contacts.len() as f64;
-        // The sums hold this pass's numbers now.
-        self.sums_zeroed = false;
-        self.ladder_used = ladder;
-        total
     }
 
     /// How many pairs the last pass read, when it used the reach ladder.
@@ -1020,6 +1053,20 @@ fn blocks(
         );
         return;
     }
+    one_block(index, b0, st, None, inp, view);
+}
+
+/// Pass 1 over block b alone (`st` holds its state): its particles' sums zeroed unless the
+/// drift left them so, the block's pass, its reductions into its partial. Returns the
+/// block's particles' sums; `incoming` as [`BlockState::incoming`].
+fn one_block<'a>(
+    index: &BlockIndex<'_>,
+    b: usize,
+    st: Blocks<'a>,
+    incoming: Option<&mut [ParticleSum]>,
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) -> &'a mut [ParticleSum] {
     if !index.sums_zeroed {
         st.sums.fill(ParticleSum::default());
     }
@@ -1029,15 +1076,56 @@ fn blocks(
             contacts: st.contacts,
             dashpots: st.dashpots,
             shares: st.shares,
-            sums: st.sums,
+            sums: &mut *st.sums,
             active: st.active,
+            incoming,
         },
-        b0 * BLOCK,
+        b * BLOCK,
         inp,
         view,
     );
     if let Some(slot) = st.partials.first_mut() {
         *slot = sums;
+    }
+    st.sums
+}
+
+/// Pass 1 and the gather of pass 2 in one walk over the blocks, in order, on one thread: a
+/// pair that crosses adds its share at once to the incoming sum of its j (`incoming`, indexed
+/// by particle), in contact order, and each block's particles take their incoming sums right
+/// after the block's own pass. These are the additions of the two passes, in their order,
+/// so the numbers are theirs bit for bit; what it saves is the buffer of shares, written by
+/// one pass and read back out of order by the other.
+///
+/// Particle k's incoming sum is added when it holds a share (the gather of a dense pass adds
+/// even an empty one, which is `+0` and leaves every sum as it is: a sum that starts at `+0`
+/// is never `−0`).
+fn blocks_in_order(
+    index: &BlockIndex<'_>,
+    st: Blocks<'_>,
+    incoming: &mut [ParticleSum],
+    (targets, block_targets): (&[u32], &[usize]),
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) {
+    let n_blocks = index.block_start.len() - 1;
+    let mut rest = st;
+    for b in 0..n_blocks {
+        let (one, others) = rest.split(index, b, b + 1);
+        rest = others;
+        let first = b * BLOCK;
+        let end = first + one.sums.len();
+        let sums = one_block(index, b, one, Some(&mut incoming[end..]), inp, view);
+        for &k in &targets[block_targets[b]..block_targets[b + 1]] {
+            let k = k as usize;
+            let inc = std::mem::take(&mut incoming[k]);
+            // `inc + sum` number by number, as the gather adds it.
+            sums[k - first].add(ParticleSum::rows(
+                &inc.elastic(),
+                &inc.viscous(),
+                &inc.torque(),
+            ));
+        }
     }
 }
 

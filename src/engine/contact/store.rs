@@ -424,6 +424,12 @@ impl ParticleSum {
         )
     }
 
+    /// These sums as the rows of a share ([`ParticleSum::rows`]), to be added to others.
+    #[inline(always)]
+    pub(super) fn as_rows(&self) -> (F4, F4, f64) {
+        (F4::load(&self.0, 0), F4::load(&self.0, 4), self.0[8])
+    }
+
     /// `self + share`, number by number, the share given as its rows ([`ParticleSum::rows`]).
     #[inline(always)]
     pub(super) fn add(&mut self, (a, b, c): (F4, F4, f64)) {
@@ -1097,9 +1103,9 @@ fn one_block<'a>(
 /// so the numbers are theirs bit for bit; what it saves is the buffer of shares, written by
 /// one pass and read back out of order by the other.
 ///
-/// Particle k's incoming sum is added when it holds a share (the gather of a dense pass adds
-/// even an empty one, which is `+0` and leaves every sum as it is: a sum that starts at `+0`
-/// is never `−0`).
+/// Every target's incoming sum is added, empty or not. The gather of a sparse pass skips an
+/// empty one (that of a dense pass adds it too): adding `+0` leaves every sum as it is, since a
+/// sum that starts at `+0` is never `−0`.
 fn blocks_in_order(
     index: &BlockIndex<'_>,
     st: Blocks<'_>,
@@ -1120,11 +1126,7 @@ fn blocks_in_order(
             let k = k as usize;
             let inc = std::mem::take(&mut incoming[k]);
             // `inc + sum` number by number, as the gather adds it.
-            sums[k - first].add(ParticleSum::rows(
-                &inc.elastic(),
-                &inc.viscous(),
-                &inc.torque(),
-            ));
+            sums[k - first].add(inc.as_rows());
         }
     }
 }

@@ -4,7 +4,13 @@
 //!
 //! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
 //!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
-//!  [--reanalyse] [--rounds K] [--together K]`
+//!  [--reanalyse] [--rounds K] [--together K] [--full-record]`
+//!
+//! At each record jam computes what LAMMPS's thermo line does (φ and the pair stress, the
+//! dashpot's part included); a third one-thread jam run takes a full record instead
+//! (`Engine::record_into`, every particle and contact in the packing's order, what a `.jam`
+//! run's criteria read) and is printed as its own row. `--full-record`: every jam run takes
+//! full records (every table before 21 Dec, 15:30 UTC, was measured so).
 //!
 //! `--rounds K` (K ≥ 2): after the first round, K − 1 more rounds of LAMMPS then jam (one
 //! thread each, one right after the other, the same steps) and a table of each round's ratio
@@ -53,6 +59,7 @@ struct Args {
     reanalyse: bool,
     rounds: usize,
     together: usize,
+    full_record: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -72,6 +79,7 @@ fn parse_args() -> Result<Args, String> {
         reanalyse: false,
         rounds: 1,
         together: 0,
+        full_record: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(x) = it.next() {
@@ -81,6 +89,7 @@ fn parse_args() -> Result<Args, String> {
             "--no-lammps" => a.no_lammps = true,
             "--jam-law" => a.jam_law = true,
             "--reanalyse" => a.reanalyse = true,
+            "--full-record" => a.full_record = true,
             "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
             "--work" => a.work = PathBuf::from(val("--work")?),
             "--lmp" => a.lmp = val("--lmp")?,
@@ -532,6 +541,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         cfg.record_every = x;
     }
     cfg.lammps_conventions = !args.jam_law;
+    cfg.full_record = args.full_record;
     std::fs::create_dir_all(&args.work)?;
     let psd = Psd::from_table_csv(Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -594,6 +604,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let identical = jam1.fingerprint == jam2.fingerprint
         && jam1.compress.series == jam2.compress.series
         && jam1.shear.series == jam2.shear.series;
+    // What a `.jam` run pays for its criteria: one thread, a full record at each record
+    // instead of LAMMPS's observables (the same trajectory, checked below).
+    let jam1_full = if cfg.full_record {
+        None
+    } else {
+        let mut full = s.clone();
+        full.config.full_record = true;
+        Some(run_jam(&full, 1, Some(steps_a))?)
+    };
 
     let lmp_ok = !args.no_lammps
         && Command::new(&args.lmp)
@@ -635,13 +654,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 l.neighbor_builds
             );
         }
-        for j in [&jam1, &jam2] {
+        let record = if cfg.full_record {
+            "jam, full records"
+        } else {
+            "jam"
+        };
+        let runs = [(record, &jam1), (record, &jam2)]
+            .into_iter()
+            .chain(jam1_full.as_ref().map(|j| ("jam, full records", j)));
+        for (code, j) in runs {
             let ph = if pick == 0 { &j.compress } else { &j.shear };
             let ratio = lp.map_or("-".to_string(), |l| {
                 format!("{:.2}", ph.rate(n) / l.rate(n))
             });
             println!(
-                "| {name} | jam | {n} | {} | {} | {:.2} | {:.3e} | {ratio} | {} | {} |",
+                "| {name} | {code} | {n} | {} | {} | {:.2} | {:.3e} | {ratio} | {} | {} |",
                 j.threads,
                 ph.steps,
                 ph.wall_s,
@@ -659,6 +686,14 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         if identical { "PASS" } else { "FAIL" }
     );
     pass &= identical;
+    if let Some(f) = &jam1_full {
+        let same = f.fingerprint == jam1.fingerprint;
+        println!(
+            "jam's records: LAMMPS's observables (phi, pair stress with the dashpot's) at each of them; a full record (every particle and contact, what a .jam run's criteria read) leaves the same final state: {}",
+            if same { "PASS" } else { "FAIL" }
+        );
+        pass &= same;
+    }
     let end = |ph: &Phase| ph.series.last().copied();
     if let (Some(a), Some(b)) = (end(&jam1.shear), end(&jam1.compress)) {
         println!(

@@ -67,6 +67,61 @@ fn smoke_protocol_is_sane_and_independent_of_the_thread_count() {
     assert!(input.contains(&format!("timestep {:e}\n", s.dt_s)));
 }
 
+/// A record of the harness computes LAMMPS's thermo observables (φ and the pair stress, its
+/// dashpot part summed over the engine's contacts in the store's order) unless `full_record`
+/// asks for a full `Engine::record_into` (the dashpot part then summed in the record's order).
+/// Observing changes no trajectory (the same final bits), and the two dashpot stresses are the
+/// same terms in another order: equal to round-off at every record, while the dashpot's part
+/// of p is itself not negligible in the flow (the impact at the start, the collisional flow).
+#[test]
+fn a_light_record_observes_what_a_full_record_does() {
+    let psd = Psd::from_table_csv(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/data/toyoura_psd.csv"
+    )))
+    .unwrap();
+    let mut cfg = CompareConfig::smoke();
+    cfg.shear_steps = 200;
+    let light = setup(&cfg, &psd).unwrap();
+    cfg.full_record = true;
+    let full = setup(&cfg, &psd).unwrap();
+    let steps = 1500;
+    let a = run_jam(&light, 1, Some(steps)).unwrap();
+    let b = run_jam(&full, 1, Some(steps)).unwrap();
+    assert_eq!(
+        a.fingerprint, b.fingerprint,
+        "a record changed the trajectory"
+    );
+    let (sa, sb) = (
+        [&a.compress.series[..], &a.shear.series[..]].concat(),
+        [&b.compress.series[..], &b.shear.series[..]].concat(),
+    );
+    assert_eq!(sa.len(), sb.len());
+    let mut largest_dashpot_share: f64 = 0.0;
+    for (x, y) in sa.iter().zip(&sb) {
+        assert_eq!((x.step, x.phi.to_bits()), (y.step, y.phi.to_bits()));
+        let scale = x.p_pa.abs().max(x.q_pa.abs()).max(1e-300);
+        for (u, v) in [
+            (x.p_pa, y.p_pa),
+            (x.q_pa, y.q_pa),
+            (x.p_dashpot_pa, y.p_dashpot_pa),
+        ] {
+            assert!(
+                (u - v).abs() <= 1e-12 * scale,
+                "step {}: {u} vs {v}",
+                x.step
+            );
+        }
+        if x.p_pa > 0.0 {
+            largest_dashpot_share = largest_dashpot_share.max(x.p_dashpot_pa.abs() / x.p_pa);
+        }
+    }
+    assert!(
+        largest_dashpot_share > 1e-3,
+        "the dashpot's part never mattered ({largest_dashpot_share:e}): nothing was compared"
+    );
+}
+
 /// `jam run --threads N`: N wins; without it RAYON_NUM_THREADS, else the cores the runs in
 /// flight leave free (never fewer than one).
 #[test]

@@ -79,9 +79,17 @@ pub struct CompareConfig {
     pub shear_strain_per_step: f64,
     /// Shear: number of steps.
     pub shear_steps: u64,
-    /// A record (jam: `Engine::record` + observables; LAMMPS: a thermo line) every this many
-    /// steps.
+    /// A record (LAMMPS: a thermo line; jam: the same observables, or a full
+    /// `Engine::record_into` with [`CompareConfig::full_record`]) every this many steps.
     pub record_every: u64,
+    /// jam takes a full record (`Engine::record_into`: every particle and contact in the
+    /// packing's order, what a `.jam` run's criteria read) at each record, and its dashpot
+    /// stress from it. Without it (the default) a record computes what LAMMPS's thermo line
+    /// does: φ and the pair stress, elastic (from the force pass's sums) plus dashpot
+    /// ([`dashpot_stress_of_engine_pa`], the same terms as [`dashpot_stress_pa`] in the
+    /// store's order). The trajectory is the same either way; only the cost of a record and
+    /// the round-off of the dashpot stress's sum differ.
+    pub full_record: bool,
     /// jam runs LAMMPS's conventions of the law ([`super::Conventions::Lammps`]): the same
     /// physics in both codes. With jam's own law the known differences below remain.
     pub lammps_conventions: bool,
@@ -110,6 +118,7 @@ impl CompareConfig {
             shear_steps: 10_000,
             record_every: 20,
             lammps_conventions: true,
+            full_record: false,
         }
     }
 
@@ -326,11 +335,41 @@ pub fn dashpot_stress_pa(record: &Record, gamma_n_per_s: f64, affine: bool) -> M
     s / record.volume_m3()
 }
 
-/// A point of jam's series from a record: the elastic contact stress plus the dashpot's, as
-/// LAMMPS measures it.
-fn point(e: &Engine, record: &Record, gamma_n_per_s: f64, affine: bool) -> Point {
+/// [`dashpot_stress_pa`] from the engine's own arrays, without a record: the same terms (each
+/// to the bit: a pair the record lists the other way round flips both `f_v` and `l`), summed
+/// over the touching contacts in the store's order instead of the packing's `(i, j)` order, so
+/// the sum agrees with the record's to round-off. Reads the contacts front to back and their
+/// particles near each other (the store is in the particles' spatial order): what LAMMPS's
+/// `compute pressure NULL pair` costs at a thermo line, where a full record reads every
+/// particle and contact out of order. The engine must be settled.
+pub fn dashpot_stress_of_engine_pa(e: &Engine, gamma_n_per_s: f64, affine: bool) -> Matrix {
+    e.assert_settled("dashpot stress");
+    let (h, velocity_gradient) = (e.cell.h, e.cell.l);
+    let p = &e.particles;
+    let mut s = Matrix::zeros();
+    for c in e.store.contacts.iter().filter(|c| c.touching()) {
+        let (i, j) = (c.i as usize, c.j as usize);
+        let (mi, mj) = (p.m[i], p.m[j]);
+        let l = c.geometry(&h, &p.s, &p.r).branch;
+        let mut v_rel = p.v[j] - p.v[i];
+        if affine {
+            v_rel += velocity_gradient * l;
+        }
+        let n = l / l.norm();
+        let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
+        s += f_v * l.transpose();
+    }
+    s / e.cell.volume_m3()
+}
+
+/// A point of jam's series: the elastic contact stress plus the dashpot's, as LAMMPS measures
+/// it; the dashpot's from `record` where given (a full record), else from the engine.
+fn point(e: &Engine, record: Option<&Record>, gamma_n_per_s: f64, affine: bool) -> Point {
     let o = e.observables();
-    let d = dashpot_stress_pa(record, gamma_n_per_s, affine);
+    let d = match record {
+        Some(r) => dashpot_stress_pa(r, gamma_n_per_s, affine),
+        None => dashpot_stress_of_engine_pa(e, gamma_n_per_s, affine),
+    };
     let s = o.stress_pa + d;
     Point {
         step: o.step,
@@ -365,7 +404,8 @@ fn run_jam_here(
     let p_unjammed = c.pressure_pa(c.unjammed_reduced_pressure, setup.d50_m);
     let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);
     let mut was_unjammed = false;
-    let mut series = vec![point(&e, &e.record(), gamma, affine)];
+    let full = c.full_record;
+    let mut series = vec![point(&e, full.then(|| e.record()).as_ref(), gamma, affine)];
     let builds0 = e.neighbor_builds();
     let mut reached_target = false;
     let max = compress_steps.unwrap_or(c.max_compress_steps);
@@ -393,9 +433,13 @@ fn run_jam_here(
         read.add(&e);
         if steps % c.record_every == 0 || steps == max {
             e.settle()?;
-            // A full record, as a `.jam` run takes for its criteria: its cost is part of the run.
-            e.record_into(&mut record);
-            let pt = point(&e, &record, gamma, affine);
+            // A full record, as a `.jam` run takes for its criteria, or LAMMPS's observables.
+            let pt = if full {
+                e.record_into(&mut record);
+                point(&e, Some(&record), gamma, affine)
+            } else {
+                point(&e, None, gamma, affine)
+            };
             series.push(pt);
             was_unjammed |= pt.p_pa < p_unjammed;
             if was_unjammed && pt.p_pa >= p_target {
@@ -417,7 +461,7 @@ fn run_jam_here(
         c.shear_strain_per_step / setup.dt_s,
     ))?;
     let builds0 = e.neighbor_builds();
-    let mut series = vec![point(&e, &e.record(), gamma, affine)];
+    let mut series = vec![point(&e, full.then(|| e.record()).as_ref(), gamma, affine)];
     let t = Instant::now();
     let mut read = PairsRead::default();
     for k in 1..=c.shear_steps {
@@ -425,8 +469,12 @@ fn run_jam_here(
         read.add(&e);
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
-            e.record_into(&mut record);
-            series.push(point(&e, &record, gamma, affine));
+            series.push(if full {
+                e.record_into(&mut record);
+                point(&e, Some(&record), gamma, affine)
+            } else {
+                point(&e, None, gamma, affine)
+            });
         }
     }
     let shear = Phase {

@@ -15,8 +15,13 @@
 # which LAMMPS and jam start at the same moment, one on each core (--together 3), so that both
 # see the same host: jam then runs all of its time beside LAMMPS, LAMMPS the rest of its time
 # alone (a conservative ratio for jam).
+# At each record both codes compute the same observables (phi and the pair stress, dashpot
+# included: LAMMPS's thermo line); a third one-thread jam run takes a full criteria record
+# instead (Engine::record_into, what a .jam run's criteria read), printed as its own row
+# ("jam, full records"). --full-record: every jam run takes full records (the tables before
+# 21 Dec, 15:00 UTC).
 #
-#   bench/lammps-compare.sh            # the full comparison (10 to 17 min on 2 cores)
+#   bench/lammps-compare.sh            # the full comparison (10 to 18 min on 2 cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp
 #   bench/lammps-compare.sh --ensemble 40  # the compression for seeds 1..40 in both codes (LAMMPS
 #                                          # on one core while jam runs the next seed on the

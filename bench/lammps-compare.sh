@@ -19,7 +19,7 @@
 # included: LAMMPS's thermo line); a third one-thread jam run takes a full criteria record
 # instead (Engine::record_into, what a .jam run's criteria read), printed as its own row
 # ("jam, full records"). --full-record: every jam run takes full records (the tables before
-# 21 Dec, 15:00 UTC).
+# 6ed6a84, 21 Dec).
 #
 #   bench/lammps-compare.sh            # the full comparison (10 to 18 min on 2 cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp

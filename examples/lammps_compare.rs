@@ -10,7 +10,7 @@
 //! dashpot's part included); a third one-thread jam run takes a full record instead
 //! (`Engine::record_into`, every particle and contact in the packing's order, what a `.jam`
 //! run's criteria read) and is printed as its own row. `--full-record`: every jam run takes
-//! full records (every table before 21 Dec, 15:30 UTC, was measured so).
+//! full records (every table before 6ed6a84, 21 Dec, was measured so).
 //!
 //! `--rounds K` (K ≥ 2): after the first round, K − 1 more rounds of LAMMPS then jam (one
 //! thread each, one right after the other, the same steps) and a table of each round's ratio
@@ -654,14 +654,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 l.neighbor_builds
             );
         }
-        let record = if cfg.full_record {
-            "jam, full records"
-        } else {
-            "jam"
-        };
-        let runs = [(record, &jam1), (record, &jam2)]
+        const FULL: &str = "jam, full records";
+        let code = if cfg.full_record { FULL } else { "jam" };
+        let runs = [(code, &jam1), (code, &jam2)]
             .into_iter()
-            .chain(jam1_full.as_ref().map(|j| ("jam, full records", j)));
+            .chain(jam1_full.as_ref().map(|j| (FULL, j)));
         for (code, j) in runs {
             let ph = if pick == 0 { &j.compress } else { &j.shear };
             let ratio = lp.map_or("-".to_string(), |l| {

@@ -34,7 +34,7 @@
 use super::record::Record;
 use super::sample::{generate, Packing, Psd};
 use super::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};
-use crate::math::Matrix;
+use crate::math::{Matrix, Vector};
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -322,17 +322,34 @@ pub fn dashpot_stress_pa(record: &Record, gamma_n_per_s: f64, affine: bool) -> M
     let mut s = Matrix::zeros();
     for c in &record.contacts {
         let (i, j) = (c.i as usize, c.j as usize);
-        let (mi, mj) = (record.masses[i], record.masses[j]);
-        let l = c.branch;
-        let mut v_rel = record.velocities[j] - record.velocities[i];
-        if affine {
-            v_rel += record.velocity_gradient * l;
-        }
-        let n = l / l.norm();
-        let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
-        s += f_v * l.transpose();
+        let v_rel = record.velocities[j] - record.velocities[i];
+        s += dashpot_term(
+            c.branch,
+            v_rel,
+            (record.masses[i], record.masses[j]),
+            gamma_n_per_s,
+            affine.then_some(&record.velocity_gradient),
+        );
     }
     s / record.volume_m3()
+}
+
+/// One touching contact's `f_v ⊗ l` ([`dashpot_stress_pa`]): branch `l` from i to j, relative
+/// velocity `v_rel = v_j − v_i`, the affine part `L l` added where `velocity_gradient` is given.
+#[inline]
+fn dashpot_term(
+    l: Vector,
+    mut v_rel: Vector,
+    (mi, mj): (f64, f64),
+    gamma_n_per_s: f64,
+    velocity_gradient: Option<&Matrix>,
+) -> Matrix {
+    if let Some(grad) = velocity_gradient {
+        v_rel += grad * l;
+    }
+    let n = l / l.norm();
+    let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
+    f_v * l.transpose()
 }
 
 /// [`dashpot_stress_pa`] from the engine's own arrays, without a record: the same terms (each
@@ -344,31 +361,32 @@ pub fn dashpot_stress_pa(record: &Record, gamma_n_per_s: f64, affine: bool) -> M
 /// particle and contact out of order. The engine must be settled.
 pub fn dashpot_stress_of_engine_pa(e: &Engine, gamma_n_per_s: f64, affine: bool) -> Matrix {
     e.assert_settled("dashpot stress");
-    let (h, velocity_gradient) = (e.cell.h, e.cell.l);
+    let h = e.cell.h;
     let p = &e.particles;
     let mut s = Matrix::zeros();
     for c in e.store.contacts.iter().filter(|c| c.touching()) {
         let (i, j) = (c.i as usize, c.j as usize);
-        let (mi, mj) = (p.m[i], p.m[j]);
-        let l = c.geometry(&h, &p.s, &p.r).branch;
-        let mut v_rel = p.v[j] - p.v[i];
-        if affine {
-            v_rel += velocity_gradient * l;
-        }
-        let n = l / l.norm();
-        let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
-        s += f_v * l.transpose();
+        s += dashpot_term(
+            c.geometry(&h, &p.s, &p.r).branch,
+            p.v[j] - p.v[i],
+            (p.m[i], p.m[j]),
+            gamma_n_per_s,
+            affine.then_some(&e.cell.l),
+        );
     }
     s / e.cell.volume_m3()
 }
 
 /// A point of jam's series: the elastic contact stress plus the dashpot's, as LAMMPS measures
-/// it; the dashpot's from `record` where given (a full record), else from the engine.
-fn point(e: &Engine, record: Option<&Record>, gamma_n_per_s: f64, affine: bool) -> Point {
+/// it. With `full` a full record is taken into `record` (a `.jam` run's cost at a record) and
+/// the dashpot's stress summed from it; without, from the engine (LAMMPS's cost).
+fn observe(e: &Engine, full: bool, record: &mut Record, gamma_n_per_s: f64, affine: bool) -> Point {
     let o = e.observables();
-    let d = match record {
-        Some(r) => dashpot_stress_pa(r, gamma_n_per_s, affine),
-        None => dashpot_stress_of_engine_pa(e, gamma_n_per_s, affine),
+    let d = if full {
+        e.record_into(record);
+        dashpot_stress_pa(record, gamma_n_per_s, affine)
+    } else {
+        dashpot_stress_of_engine_pa(e, gamma_n_per_s, affine)
     };
     let s = o.stress_pa + d;
     Point {
@@ -405,15 +423,15 @@ fn run_jam_here(
     let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);
     let mut was_unjammed = false;
     let full = c.full_record;
-    let mut series = vec![point(&e, full.then(|| e.record()).as_ref(), gamma, affine)];
+    // One record's memory, refilled at each record.
+    let mut record = Record::empty();
+    let mut series = vec![observe(&e, full, &mut record, gamma, affine)];
     let builds0 = e.neighbor_builds();
     let mut reached_target = false;
     let max = compress_steps.unwrap_or(c.max_compress_steps);
     let t = Instant::now();
     let mut steps = 0;
     let mut read = PairsRead::default();
-    // One record's memory, refilled at each record.
-    let mut record = Record::empty();
     while steps < max {
         // The second half kick waits for the next step's pass unless a record follows.
         if let Err(x) = e.advance() {
@@ -433,13 +451,7 @@ fn run_jam_here(
         read.add(&e);
         if steps % c.record_every == 0 || steps == max {
             e.settle()?;
-            // A full record, as a `.jam` run takes for its criteria, or LAMMPS's observables.
-            let pt = if full {
-                e.record_into(&mut record);
-                point(&e, Some(&record), gamma, affine)
-            } else {
-                point(&e, None, gamma, affine)
-            };
+            let pt = observe(&e, full, &mut record, gamma, affine);
             series.push(pt);
             was_unjammed |= pt.p_pa < p_unjammed;
             if was_unjammed && pt.p_pa >= p_target {
@@ -461,7 +473,7 @@ fn run_jam_here(
         c.shear_strain_per_step / setup.dt_s,
     ))?;
     let builds0 = e.neighbor_builds();
-    let mut series = vec![point(&e, full.then(|| e.record()).as_ref(), gamma, affine)];
+    let mut series = vec![observe(&e, full, &mut record, gamma, affine)];
     let t = Instant::now();
     let mut read = PairsRead::default();
     for k in 1..=c.shear_steps {
@@ -469,12 +481,7 @@ fn run_jam_here(
         read.add(&e);
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
-            series.push(if full {
-                e.record_into(&mut record);
-                point(&e, Some(&record), gamma, affine)
-            } else {
-                point(&e, None, gamma, affine)
-            });
+            series.push(observe(&e, full, &mut record, gamma, affine));
         }
     }
     let shear = Phase {
@@ -1146,7 +1153,6 @@ Neighbor list builds = 2
     #[test]
     fn dashpot_stress_of_two_approaching_spheres() {
         use crate::engine::sample::Packing;
-        use crate::math::Vector;
         let (r, delta, u, gamma) = (1e-3, 1e-6, 0.02, 300.0);
         let side = 0.01;
         let l = 2.0 * r - delta;

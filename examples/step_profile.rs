@@ -7,6 +7,10 @@
 //! `cargo build --release --example step_profile && valgrind --tool=callgrind
 //!  target/release/examples/step_profile [N] [S] [PHI0] [shear]`
 //!
+//! With `--sums-at-records` the passes between records leave the elastic sums (stress, energy,
+//! stiffness) to the record that reads them (`Engine::set_elastic_sums_every_step(false)`):
+//! the same state hash.
+//!
 //! With `--lammps-input FILE` it runs nothing and writes LAMMPS's input of the same workload
 //! (the cached packing, the same law, Δt, skin, rate and S steps) to FILE, for
 //! `bench/instructions-vs-lammps.sh`.
@@ -28,6 +32,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(_) => return Err("--lammps-input needs a file name".into()),
         None => None,
     };
+    let sums_at_records = match all.iter().position(|a| a == "--sums-at-records") {
+        Some(k) => {
+            all.remove(k);
+            true
+        }
+        None => false,
+    };
     let mut args = all.into_iter();
     let n: usize = args.next().map_or(Ok(4000), |s| s.parse())?;
     let steps: u64 = args.next().map_or(Ok(300), |s| s.parse())?;
@@ -47,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     pool.install(|| -> Result<(), jam::engine::EngineError> {
         let mut e = Engine::new(&packing, material, params)?;
+        e.set_elastic_sums_every_step(!sums_at_records);
         e.set_control(if shear {
             CellControl::constant_volume_triaxial(PROFILE_STRAIN_PER_STEP / e.dt_s())
         } else {

@@ -544,3 +544,80 @@ fn reach_ladder_reads_fewer_pairs_and_gives_the_same_bits() {
         "the ladder read {least_read:.2} of the pairs at least"
     );
 }
+
+/// `Engine::set_elastic_sums_every_step(false)`: the force pass of a strain-controlled step
+/// leaves `Σ f ⊗ l`, the elastic energy and `Σ k_n |l|²` to the read that asks for them, which
+/// forms them from the pass's records. Every read must give the numbers of the pass that sums
+/// them, bit for bit: the stress, the energy and the checkpoint (which holds all three sums),
+/// read at irregular steps with the kick pending or settled, through a gas compressed into
+/// contact, simple shear and constant-volume triaxial shear, then an isotropic stress servo
+/// (whose passes sum them, since the servo reads them every step), on one thread and on two;
+/// and a pass of a strain-controlled step must have left them, one of the servo's not.
+#[test]
+fn elastic_sums_left_to_their_reads_are_the_passes_bit_for_bit() {
+    let gas = random_gas(2500, 0.3, D, 0.3, 2650.0, 14).unwrap();
+    let mut a = Engine::new(&gas, frictional(), params(0.1)).unwrap();
+    let mut b = a.clone();
+    b.set_elastic_sums_every_step(false);
+    let mut c = b.clone();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let stages = gas_compressed_then_sheared(&a, 300);
+    let (mut left, mut servo_left) = (0, 0);
+    for k in 0..stages.len() + 1 {
+        let (control, steps) = if k < stages.len() {
+            stages[k]
+        } else {
+            // The servo holds the mean stress the shear left.
+            let p = a.stress_contact_pa().trace() / 3.0;
+            (CellControl::consolidation(p, 1e-4 / a.dt_s()), 300)
+        };
+        for e in [&mut a, &mut b] {
+            e.set_control(control).unwrap();
+        }
+        two.install(|| c.set_control(control)).unwrap();
+        for s in 1..=steps {
+            a.advance().unwrap();
+            b.advance().unwrap();
+            two.install(|| c.advance()).unwrap();
+            if k < stages.len() {
+                left += b.elastic_sums_left() as u32;
+            } else {
+                servo_left += b.elastic_sums_left() as u32;
+            }
+            if s % 37 == 0 {
+                // Pending kick: the stress and the energy may be read.
+                let sa = a.stress_contact_pa();
+                assert!(sa == b.stress_contact_pa(), "stage {k}, step {s}");
+                assert!(
+                    sa == two.install(|| c.stress_contact_pa()),
+                    "stage {k}, step {s}"
+                );
+            }
+            if s % 53 == 0 {
+                for e in [&mut a, &mut b] {
+                    e.settle().unwrap();
+                }
+                two.install(|| c.settle()).unwrap();
+                let ea = a.potential_energy_j();
+                assert!(ea > 0.0 || k == 0, "stage {k}, step {s}: E = {ea}");
+                assert_eq!(ea.to_bits(), b.potential_energy_j().to_bits());
+                assert_eq!(ea.to_bits(), c.potential_energy_j().to_bits());
+                let ca = a.checkpoint();
+                assert!(ca == b.checkpoint(), "stage {k}, step {s}");
+                assert!(ca == two.install(|| c.checkpoint()), "stage {k}, step {s}");
+            }
+        }
+    }
+    for e in [&mut a, &mut b] {
+        e.settle().unwrap();
+    }
+    two.install(|| c.settle()).unwrap();
+    assert!(a.checkpoint() == b.checkpoint() && a.checkpoint() == c.checkpoint());
+    let strain_steps: u64 = stages.iter().map(|s| s.1).sum();
+    // Every strain-controlled pass left them; none of the servo's did.
+    assert_eq!(left as u64, strain_steps);
+    assert_eq!(servo_left, 0);
+}

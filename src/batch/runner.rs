@@ -397,6 +397,19 @@ impl<'a> Runner<'a> {
             }
             _ => false,
         });
+        // A stage whose stop atoms read the stress every step has it summed in every force
+        // pass; any other (its stress read at its records, its energies every 16 steps) has
+        // each pass leave it, and a read forms it (the same numbers).
+        let stress_each_step = stop.iter().any(|a| match a {
+            StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
+                is_stress(quantity)
+            }
+            _ => false,
+        }) || stage
+            .max_bound
+            .as_ref()
+            .is_some_and(|b| is_stress(&b.quantity));
+        self.engine.set_elastic_sums_every_step(stress_each_step);
         let rule = RecordSpacing::new(self.run.record, stage.kind);
         let mut prev: Option<(Record, SeriesRow)> = None;
         // The record before `prev`, whose memory the next record reuses.
@@ -695,19 +708,20 @@ impl<'a> Runner<'a> {
     /// when it is not one of the cheap ones (or an energy one with `energy` false).
     fn quantity(&self, name: &str, clock: &StageClock, energy: bool) -> Option<f64> {
         let e = &self.engine;
-        let s = e.stress_contact_pa();
+        // (Read only by the stress quantities: a pass may have left it to be formed.)
+        let s = || e.stress_contact_pa();
         let stage_strains = || strains(e.cell(), &clock.start_cell).ok();
         let run_strains = || strains(e.cell(), e.cell_at_run_start()).ok();
         Some(match name {
             "phi" => e.solid_fraction(),
-            "p" => s.trace() / 3.0,
-            "q" => q_of(&s),
-            "sigma_xx" => s[(0, 0)],
-            "sigma_yy" => s[(1, 1)],
-            "sigma_zz" => s[(2, 2)],
-            "sigma_xy" => s[(0, 1)],
-            "sigma_yz" => s[(1, 2)],
-            "sigma_xz" => s[(0, 2)],
+            "p" => s().trace() / 3.0,
+            "q" => q_of(&s()),
+            "sigma_xx" => s()[(0, 0)],
+            "sigma_yy" => s()[(1, 1)],
+            "sigma_zz" => s()[(2, 2)],
+            "sigma_xy" => s()[(0, 1)],
+            "sigma_yz" => s()[(1, 2)],
+            "sigma_xz" => s()[(0, 2)],
             "eps_v_stage" => stage_strains()?.eps_v,
             "eps_a_stage" => stage_strains()?.eps_a,
             "eps_q_stage" => stage_strains()?.eps_q,
@@ -807,6 +821,14 @@ fn evaluated_each_step(name: &str) -> bool {
 }
 
 /// Quantities the runner evaluates every step from the engine (the rest wait for a record).
+/// Whether the quantity is read from the contact stress.
+fn is_stress(name: &str) -> bool {
+    matches!(
+        name,
+        "p" | "q" | "sigma_xx" | "sigma_yy" | "sigma_zz" | "sigma_xy" | "sigma_yz" | "sigma_xz"
+    )
+}
+
 fn is_cheap(name: &str) -> bool {
     matches!(
         name,

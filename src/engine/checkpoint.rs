@@ -253,7 +253,7 @@ impl Engine {
             w.b(c.touching);
             w.b(c.sliding);
         }
-        let s = &self.sums;
+        let s = &self.contact_sums();
         w.m(&s.fl);
         w.f(s.e_pot_j);
         w.u(s.n_touching as u64);
@@ -422,6 +422,9 @@ impl Engine {
             conventions: super::Conventions::Jam,
             kick_pending: false,
             reach_ladder: true,
+            elastic_sums_every_step: true,
+            elastic_sums_deferred: false,
+            elastic_sums_formed: std::sync::OnceLock::new(),
         })
     }
 }

@@ -62,6 +62,17 @@ impl Default for CellControl {
 }
 
 impl CellControl {
+    /// Whether the servo reads the stress (and the stiffness) each step: a stress servo or a
+    /// cyclic deviator on some axis.
+    pub fn reads_stress(&self) -> bool {
+        self.axes.iter().any(|a| {
+            matches!(
+                a,
+                AxisControl::Stress { .. } | AxisControl::CyclicDeviatoric { .. }
+            )
+        })
+    }
+
     /// A fixed cell (relaxation).
     pub fn hold() -> CellControl {
         CellControl::isotropic_strain_rate(0.0)

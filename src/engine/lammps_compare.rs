@@ -411,6 +411,9 @@ fn run_jam_here(
         ..EngineParams::default()
     };
     let mut e = Engine::new(&setup.packing, setup.material, params)?;
+    // Both phases are strain-controlled and read the stress at their records alone: the
+    // passes between leave it (LAMMPS, too, sums its virial on the steps of a thermo line).
+    e.set_elastic_sums_every_step(false);
     e.set_contact_dashpot_rate(Some(setup.gamma_n_per_s))?;
     if c.lammps_conventions {
         e.set_conventions(super::Conventions::Lammps);

@@ -48,6 +48,7 @@ use rayon::prelude::*;
 use record::{ContactRecord, Record};
 use sample::Packing;
 use servo::{Deformation, ServoInputs};
+use std::sync::OnceLock;
 
 /// Cheap per-step observables for stop conditions (no allocation, no contact list).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -109,6 +110,16 @@ pub struct Engine {
     /// The force pass of a step reads only the pairs that may touch (the store's reach
     /// ladder). Not state: it changes no number ([`Engine::set_reach_ladder`]).
     reach_ladder: bool,
+    /// Every step's force pass sums the elastic stress, energy and stiffness (the default).
+    /// `false`: only the pass of a step whose servo reads the stress does; the others leave
+    /// them to be formed when read ([`Engine::set_elastic_sums_every_step`]). Not state: it
+    /// changes no number.
+    elastic_sums_every_step: bool,
+    /// The last pass left its elastic sums (`Σ f ⊗ l`, the energy, `Σ k_n |l|²`) to be formed
+    /// when read: `sums` holds zeros for them.
+    elastic_sums_deferred: bool,
+    /// Those sums, once a read has formed them (`ContactStore::elastic_sums`).
+    elastic_sums_formed: OnceLock<(Matrix, f64, f64)>,
 }
 
 /// What a step hands its force pass for the reach ladder besides the build's coordinates
@@ -233,6 +244,9 @@ impl Engine {
             conventions: Conventions::Jam,
             kick_pending: false,
             reach_ladder: true,
+            elastic_sums_every_step: true,
+            elastic_sums_deferred: false,
+            elastic_sums_formed: OnceLock::new(),
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -351,7 +365,9 @@ impl Engine {
                 strain_term_m: self.neighbors.strain_term_m(&self.cell),
                 beyond_allowance: drift.beyond_allowance || rebuilt,
             });
-        self.compute_contact_forces_with(drift.positions_written && !rebuilt, ladder);
+        // The elastic sums in the pass when the servo reads them (or every step, the default).
+        let elastic_sums = self.elastic_sums_every_step || self.control.reads_stress();
+        self.compute_contact_forces_with(drift.positions_written && !rebuilt, ladder, elastic_sums);
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
@@ -377,6 +393,7 @@ impl Engine {
     /// step's checks: its NaN stays in the velocities).
     fn settle_before_change(&mut self) {
         let _ = self.settle();
+        self.form_elastic_sums();
     }
 
     /// Panics when the last step's second half kick is pending: a caller's error (it must
@@ -437,7 +454,51 @@ impl Engine {
     }
 
     fn compute_contact_forces(&mut self) {
-        self.compute_contact_forces_with(false, None);
+        self.compute_contact_forces_with(false, None, true);
+    }
+
+    /// With `false`, a step's force pass sums the elastic stress `Σ f ⊗ l`, the elastic
+    /// energy and the servo's stiffness `Σ k_n |l|²` only when the cell's control reads the
+    /// stress (a stress servo); any other step leaves them, and a read of them (the stress,
+    /// the energy, an observation, a record, a checkpoint) forms them from the pass's
+    /// records, once, with the same numbers bit for bit. For a caller that reads them at its
+    /// records only, between which the cell is strain-controlled, as LAMMPS computes its
+    /// virial on the steps of a thermo line alone. The default, `true`, sums them in every pass
+    /// (a caller that reads the stress every step would otherwise form it twice). Not state.
+    pub fn set_elastic_sums_every_step(&mut self, every_step: bool) {
+        self.elastic_sums_every_step = every_step;
+    }
+
+    /// Test hook: the last pass left its elastic sums to the read that asks for them
+    /// ([`Engine::set_elastic_sums_every_step`]) and no read has formed them yet.
+    #[doc(hidden)]
+    pub fn elastic_sums_left(&self) -> bool {
+        self.elastic_sums_deferred && self.elastic_sums_formed.get().is_none()
+    }
+
+    /// The last pass's contact sums, with the elastic ones formed now if it left them.
+    fn contact_sums(&self) -> ContactSums {
+        if !self.elastic_sums_deferred {
+            return self.sums;
+        }
+        let (fl, e_pot_j, kn_l2) = *self.elastic_sums_formed.get_or_init(|| {
+            let inp = self.force_inputs(None, true);
+            self.store.elastic_sums(&inp)
+        });
+        ContactSums {
+            fl,
+            e_pot_j,
+            kn_l2,
+            ..self.sums
+        }
+    }
+
+    /// Forms the elastic sums the last pass left, before a change of what they are formed
+    /// from (the material, the conventions).
+    fn form_elastic_sums(&mut self) {
+        self.sums = self.contact_sums();
+        self.elastic_sums_deferred = false;
+        self.elastic_sums_formed = OnceLock::new();
     }
 
     /// The contact forces; `positions_current`: the store's records `[H s, r]` are those of
@@ -446,8 +507,26 @@ impl Engine {
     /// cell have moved since the neighbour build (a step's pass), which lets the pass skip
     /// the pairs that were farther apart than that (the reach ladder, [`Reach`]); `None`
     /// screens every pair.
-    fn compute_contact_forces_with(&mut self, positions_current: bool, ladder: Option<Ladder>) {
-        let inp = ForceInputs {
+    /// `elastic_sums`: the pass sums the elastic stress, energy and stiffness
+    /// ([`ForceInputs::elastic_sums`]); else a read of them forms them ([`Engine::contact_sums`]).
+    fn compute_contact_forces_with(
+        &mut self,
+        positions_current: bool,
+        ladder: Option<Ladder>,
+        elastic_sums: bool,
+    ) {
+        // (The store out of the engine for the pass, whose inputs borrow the rest of it.)
+        let mut store = std::mem::take(&mut self.store);
+        self.sums =
+            store.compute_forces(&self.force_inputs(ladder, elastic_sums), positions_current);
+        self.store = store;
+        self.elastic_sums_deferred = !elastic_sums;
+        self.elastic_sums_formed = OnceLock::new();
+    }
+
+    /// The force pass's inputs from the engine's state.
+    fn force_inputs(&self, ladder: Option<Ladder>, elastic_sums: bool) -> ForceInputs<'_> {
+        ForceInputs {
             particles: &self.particles,
             h: &self.cell.h,
             l: &self.cell.l,
@@ -474,14 +553,20 @@ impl Engine {
                 beyond_allowance: l.beyond_allowance,
             }),
             skin_m: self.neighbors.skin_m,
-        };
-        self.sums = self.store.compute_forces(&inp, positions_current);
+            elastic_sums,
+        }
     }
 
     fn choose_deformation(&mut self) {
+        // A strain-controlled cell reads neither the stress nor the stiffness.
+        let (stress_pa, kn_l2) = if self.control.reads_stress() {
+            (self.stress_contact_pa(), self.contact_sums().kn_l2)
+        } else {
+            (Matrix::zeros(), 0.0)
+        };
         let inp = ServoInputs {
-            stress_pa: self.stress_contact_pa(),
-            stiffness_pa: servo::stress::stiffness_pa(self.sums.kn_l2, self.cell.volume_m3()),
+            stress_pa,
+            stiffness_pa: servo::stress::stiffness_pa(kn_l2, self.cell.volume_m3()),
             h: self.cell.h,
             dt_s: self.dt_s,
             control_time_s: self.time_s - self.control_start_s,
@@ -625,14 +710,14 @@ impl Engine {
     /// Love–Weber contact stress `σ = (1/V) Σ_c f^c ⊗ l^c`, symmetrised, compression positive
     /// (Pa), of the elastic contact forces.
     pub fn stress_contact_pa(&self) -> Matrix {
-        let s = self.sums.fl / self.cell.volume_m3();
+        let s = self.contact_sums().fl / self.cell.volume_m3();
         (s + s.transpose()) * 0.5
     }
 
     /// `(1/V) Σ_c f^c ⊗ l^c` before symmetrisation (Pa). Its antisymmetric part is the sum of
     /// the contact torques per volume, zero in rotational equilibrium.
     pub fn stress_contact_unsymmetrised_pa(&self) -> Matrix {
-        self.sums.fl / self.cell.volume_m3()
+        self.contact_sums().fl / self.cell.volume_m3()
     }
 
     /// Kinetic energy of the fluctuations `Σ ½ m v'² + ½ I ω²` (J), summed in index order.
@@ -649,7 +734,7 @@ impl Engine {
 
     /// Elastic energy of the contacts (J).
     pub fn potential_energy_j(&self) -> f64 {
-        self.sums.e_pot_j
+        self.contact_sums().e_pot_j
     }
 
     /// The cheap observables of the current step.
@@ -668,7 +753,7 @@ impl Engine {
             gamma: self.cell.shear_strain(),
             n_contacts: self.sums.n_touching,
             e_kin_j: self.kinetic_energy_j(),
-            e_pot_j: self.sums.e_pot_j,
+            e_pot_j: self.contact_sums().e_pot_j,
             q_target_pa: self.deformation.q_target_pa,
         }
     }
@@ -785,7 +870,7 @@ impl Engine {
         out.stress_contact = self.stress_contact_pa();
         out.stress_kinetic = stress_kinetic / v;
         out.e_kin = e_kin;
-        out.e_pot = self.sums.e_pot_j;
+        out.e_pot = self.contact_sums().e_pot_j;
         out.kn_n_per_m = self.material.kn_n_per_m;
         out.ks_n_per_m = self.material.ks_n_per_m;
         out.friction = self.material.friction;

@@ -254,27 +254,39 @@ pub(super) fn block_pass(
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has AVX2 (checked just above), the only requirement of a
             // `target_feature` function.
-            return unsafe { block_pass_avx2(st, first, inp, view) };
+            return unsafe {
+                if inp.elastic_sums {
+                    block_pass_avx2::<true>(st, first, inp, view)
+                } else {
+                    block_pass_avx2::<false>(st, first, inp, view)
+                }
+            };
         }
     }
-    block_pass_any(st, first, inp, view)
+    if inp.elastic_sums {
+        block_pass_any::<true>(st, first, inp, view)
+    } else {
+        block_pass_any::<false>(st, first, inp, view)
+    }
 }
 
 /// [`block_pass`] compiled for AVX2 (four f64 lanes).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn block_pass_avx2(
+unsafe fn block_pass_avx2<const SUMS: bool>(
     st: BlockState<'_>,
     first: usize,
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) -> ContactSums {
-    block_pass_any(st, first, inp, view)
+    block_pass_any::<SUMS>(st, first, inp, view)
 }
 
-/// [`block_pass`] for the baseline instruction set.
+/// [`block_pass`] for the baseline instruction set. `SUMS` ([`ForceInputs::elastic_sums`]):
+/// the pass also sums `Σ f ⊗ l`, the elastic energy and `Σ k_n |l|²`; without it those three
+/// are left zero (the touching count and the largest overlap are summed either way).
 #[inline(always)]
-fn block_pass_any(
+fn block_pass_any<const SUMS: bool>(
     mut st: BlockState<'_>,
     first: usize,
     inp: &ForceInputs<'_>,
@@ -286,7 +298,7 @@ fn block_pass_any(
     let n_contacts = st.contacts.len();
     // One round: screen at most CHUNK contacts, the law over the kept ones, their scatter.
     #[inline(always)]
-    fn round(
+    fn round<const SUMS: bool>(
         st: &mut BlockState<'_>,
         pairs: impl Iterator<Item = usize>,
         (first, end): (usize, usize),
@@ -305,20 +317,20 @@ fn block_pass_any(
             view,
             b,
         );
-        law(b, m, inp);
-        scatter(st, b, m, first, sums);
+        law::<SUMS>(b, m, inp);
+        scatter::<SUMS>(st, b, m, first, sums);
     }
     match st.active {
         Some(active) => {
             for chunk in active.chunks(CHUNK) {
                 let pairs = chunk.iter().map(|&k| k as usize);
-                round(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
+                round::<SUMS>(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
             }
         }
         None => {
             for start in (0..n_contacts).step_by(CHUNK) {
                 let pairs = start..(start + CHUNK).min(n_contacts);
-                round(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
+                round::<SUMS>(&mut st, pairs, (first, end), inp, view, &mut b, &mut sums);
             }
         }
     }
@@ -507,8 +519,11 @@ fn dot3(a0: F4, a1: F4, a2: F4, b0: F4, b1: F4, b2: F4) -> F4 {
 /// data; the branches below are on parameters shared by all contacts; lanes past `m` compute
 /// on stale inputs and are never read). The expressions are those of `store::evaluate`,
 /// `LinearSpring::force` and `rotate_onto_plane`, operation for operation.
+///
+/// `SUMS`: the reduction terms of the elastic sums (`f_n²/2k_n`, `|f_t|²/2k_s`, `k_n |l|²`)
+/// are formed too.
 #[inline(always)]
-fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
+fn law<const SUMS: bool>(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
     let lm = inp.l;
     let e = |r: usize, c: usize| F4::splat(lm[(r, c)]);
     let (l00, l01, l02) = (e(0, 0), e(0, 1), e(0, 2));
@@ -620,9 +635,11 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
         (cx * rj).map(neg).store(&mut b.qjx, at);
         (cy * rj).map(neg).store(&mut b.qjy, at);
         (cz * rj).map(neg).store(&mut b.qjz, at);
-        (fn_elastic * fn_elastic * half_inv_kn).store(&mut b.e_n, at);
-        (dot3(ftx, fty, ftz, ftx, fty, ftz) * half_inv_ks).store(&mut b.e_t, at);
-        (kn * dist * dist).store(&mut b.kn_l2, at);
+        if SUMS {
+            (fn_elastic * fn_elastic * half_inv_kn).store(&mut b.e_n, at);
+            (dot3(ftx, fty, ftz, ftx, fty, ftz) * half_inv_ks).store(&mut b.e_t, at);
+            (kn * dist * dist).store(&mut b.kn_l2, at);
+        }
         overlap.store(&mut b.overlap, at);
     }
 }
@@ -634,8 +651,17 @@ fn law(b: &mut Buffers, m: usize, inp: &ForceInputs<'_>) {
 /// `Σ f ⊗ l` is summed a column at a time in lanes: column b gains `f_e l_b` (the first three
 /// lanes; the fourth is padding), so each element still adds its contacts' products one after
 /// the other, in contact order, as nine scalar sums would.
+///
+/// Without `SUMS` the elastic sums (`Σ f ⊗ l`, the energy, `Σ k_n |l|²`) are not added to
+/// (their terms are [`block_elastic_sums`]' to form, when they are asked for).
 #[inline(always)]
-fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &mut ContactSums) {
+fn scatter<const SUMS: bool>(
+    st: &mut BlockState<'_>,
+    b: &Buffers,
+    m: usize,
+    first: usize,
+    sums: &mut ContactSums,
+) {
     let end = first + st.sums.len();
     let column = |c: usize| F4([sums.fl[(0, c)], sums.fl[(1, c)], sums.fl[(2, c)], 0.0]);
     let mut fl = [column(0), column(1), column(2)];
@@ -660,13 +686,15 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
         // Σ f ⊗ l, whose fourth lane is dropped), then `[f_v,y, f_v,z, t_x, t_y]` and `t_z`
         // with i's and with j's torque term.
         let a = F4([b.fex[k], b.fey[k], b.fez[k], b.fvx[k]]);
-        fl[0] = fl[0] + a * F4::splat(b.lx[k]);
-        fl[1] = fl[1] + a * F4::splat(b.ly[k]);
-        fl[2] = fl[2] + a * F4::splat(b.lz[k]);
-        sums.e_pot_j += b.e_n[k];
-        sums.e_pot_j += b.e_t[k];
+        if SUMS {
+            fl[0] = fl[0] + a * F4::splat(b.lx[k]);
+            fl[1] = fl[1] + a * F4::splat(b.ly[k]);
+            fl[2] = fl[2] + a * F4::splat(b.lz[k]);
+            sums.e_pot_j += b.e_n[k];
+            sums.e_pot_j += b.e_t[k];
+            sums.kn_l2 += b.kn_l2[k];
+        }
         sums.n_touching += 1;
-        sums.kn_l2 += b.kn_l2[k];
         // The ratio δ / min(r_i, r_j) only when it may be a new maximum (a division saved).
         let (overlap, r_min) = (b.overlap[k], b.ri[k].min(b.rj[k]));
         if overlap > sums.max_overlap_ratio * r_min {
@@ -699,11 +727,59 @@ fn scatter(st: &mut BlockState<'_>, b: &Buffers, m: usize, first: usize, sums: &
             );
         }
     }
-    for (c, col) in fl.iter().enumerate() {
-        for a in 0..3 {
-            sums.fl[(a, c)] = col.0[a];
+    if SUMS {
+        for (c, col) in fl.iter().enumerate() {
+            for a in 0..3 {
+                sums.fl[(a, c)] = col.0[a];
+            }
         }
     }
+}
+
+/// The elastic sums of one block's touching contacts, `(Σ f_e ⊗ l, Σ f_n²/2k_n + |f_t|²/2k_s,
+/// Σ k_n |l|²)`, formed after its pass from the pass's records `[x, r]` (`view.x`) and the
+/// contacts' new histories: the terms of [`law`] and the additions of [`scatter`], expression
+/// for expression and in contact order, so that the numbers are those a pass with `SUMS`
+/// returns, bit for bit. Only the touching contacts add a term, as in the scatter; a pass
+/// reads every touching contact (the reach ladder keeps them active), so that the branch
+/// vectors here are those the pass used.
+pub(super) fn block_elastic_sums(
+    keys: &[PairKey],
+    contacts: &[Contact],
+    inp: &ForceInputs<'_>,
+    view: &View<'_>,
+) -> (crate::math::Matrix, f64, f64) {
+    let kn = inp.law.kn_n_per_m;
+    let (half_inv_kn, half_inv_ks) = (inp.half_inv_kn, inp.half_inv_ks);
+    let mut fl = crate::math::Matrix::zeros();
+    let (mut e_pot_j, mut kn_l2) = (0.0, 0.0);
+    for (key, c) in keys.iter().zip(contacts) {
+        if !c.touching {
+            continue;
+        }
+        let (l, d2, ri, rj, _) = classify(*key, view);
+        let dist = d2.sqrt();
+        let overlap = ri + rj - dist;
+        let inv = 1.0 / dist;
+        let (nx, ny, nz) = (l.x * inv, l.y * inv, l.z * inv);
+        let fn_elastic = kn * overlap;
+        let (ftx, fty, ftz) = (c.ft.x, c.ft.y, c.ft.z);
+        let fe = [
+            nx * fn_elastic + ftx,
+            ny * fn_elastic + fty,
+            nz * fn_elastic + ftz,
+        ];
+        let lc = [l.x, l.y, l.z];
+        for (col, lb) in lc.iter().enumerate() {
+            for (row, fa) in fe.iter().enumerate() {
+                fl[(row, col)] += fa * lb;
+            }
+        }
+        e_pot_j += fn_elastic * fn_elastic * half_inv_kn;
+        e_pot_j += (ftx * ftx + fty * fty + ftz * ftz) * half_inv_ks;
+        kn_l2 += kn * dist * dist;
+    }
+    (fl, e_pot_j, kn_l2)
 }
 
 #[cfg(test)]
@@ -797,6 +873,7 @@ mod tests {
             affine_contact_velocity: law.conventions == Conventions::Jam,
             reach: None,
             skin_m: 0.0,
+            elastic_sums: true,
         }
     }
 
@@ -995,11 +1072,45 @@ mod tests {
                 assert!(want.0.iter().any(|c| c.sliding) || friction == 0.0);
                 for sparse in [false, true] {
                     let got = run(&p, &h, &contacts, dashpots, sparse, None, |st, view| {
-                        block_pass_any(st, 0, &inp, view)
+                        block_pass_any::<true>(st, 0, &inp, view)
                     });
                     assert_eq!(
                         got, want,
                         "seed {seed}, mu {friction}, {conventions:?}, sparse {sparse}"
+                    );
+                    // Without the elastic sums: the pass leaves them zero, and
+                    // `block_elastic_sums` forms them afterwards, the same numbers.
+                    let lean = run(&p, &h, &contacts, dashpots, sparse, None, |st, view| {
+                        let BlockState {
+                            keys,
+                            contacts,
+                            dashpots,
+                            shares,
+                            sums,
+                            active,
+                            incoming,
+                        } = st;
+                        let mut s = block_pass_any::<false>(
+                            BlockState {
+                                keys: &mut *keys,
+                                contacts: &mut *contacts,
+                                dashpots,
+                                shares,
+                                sums,
+                                active,
+                                incoming,
+                            },
+                            0,
+                            &inp,
+                            view,
+                        );
+                        assert!(s.fl == Matrix::zeros() && s.e_pot_j == 0.0 && s.kn_l2 == 0.0);
+                        (s.fl, s.e_pot_j, s.kn_l2) = block_elastic_sums(keys, contacts, &inp, view);
+                        s
+                    });
+                    assert_eq!(
+                        lean, want,
+                        "formed sums, seed {seed}, mu {friction}, {conventions:?}, sparse {sparse}"
                     );
                     // The reach ladder's list: every pair that touches now or is flagged
                     // touching, plus every third pair apart (a list may hold pairs apart);
@@ -1024,7 +1135,7 @@ mod tests {
                         dashpots,
                         sparse,
                         Some(&active),
-                        |st, view| block_pass_any(st, 0, &inp, view),
+                        |st, view| block_pass_any::<true>(st, 0, &inp, view),
                     );
                     assert_eq!(
                         laddered, want,
@@ -1034,7 +1145,7 @@ mod tests {
                     if std::arch::is_x86_feature_detected!("avx2") {
                         let avx = run(&p, &h, &contacts, dashpots, sparse, None, |st, view| {
                             // SAFETY: AVX2 is present (checked above).
-                            unsafe { block_pass_avx2(st, 0, &inp, view) }
+                            unsafe { block_pass_avx2::<true>(st, 0, &inp, view) }
                         });
                         assert_eq!(
                             avx, want,

@@ -363,6 +363,12 @@ pub struct ForceInputs<'a> {
     pub reach: Option<Reach<'a>>,
     /// The Verlet skin (m): the ladder's rungs are a fraction of it.
     pub skin_m: f64,
+    /// The pass sums `Σ f ⊗ l`, the elastic energy and `Σ k_n |l|²` too. Without it those
+    /// three of its [`ContactSums`] are zero, and [`ContactStore::elastic_sums`] forms them
+    /// afterwards, with the same numbers, when they are asked for: a step whose stress
+    /// nobody reads (a strain-controlled stage between two records) does not pay for them,
+    /// as LAMMPS computes its virial on the steps of a thermo line alone.
+    pub elastic_sums: bool,
 }
 
 /// What the reach ladder knows of the motion since the neighbour build (subscript b):
@@ -740,14 +746,7 @@ impl ContactStore {
             }
             _ => false,
         };
-        let view = View {
-            sparse: self.sparse,
-            x: &self.positions[..n],
-            shift: &shifts,
-            v: &p.v[..n],
-            w: &p.w[..n],
-            r: &p.r[..n],
-        };
+        let view = view_of(self.sparse, &self.positions[..n], &shifts, p);
         let n_blocks = self.block_start.len() - 1;
         self.particle_sums.resize(n, ParticleSum::default());
         let n_shares = self.out_start[n_blocks];
@@ -800,6 +799,33 @@ impl ContactStore {
         // The sums hold this pass's numbers now.
         self.sums_zeroed = false;
         self.ladder_used = ladder;
+        total
+    }
+
+    /// The elastic sums of the last pass, `(Σ f ⊗ l, Σ f_n²/2k_n + |f_t|²/2k_s, Σ k_n |l|²)`,
+    /// formed again from its records `[H s, r]` and the contacts' new histories, block by
+    /// block and the blocks in order: the numbers that [`ContactStore::compute_forces`]
+    /// returns with [`ForceInputs::elastic_sums`], bit for bit, on any number of threads.
+    /// `inp` must be the last pass's (its cell, law and particles); it reads no velocity.
+    pub fn elastic_sums(&self, inp: &ForceInputs<'_>) -> (Matrix, f64, f64) {
+        let p = inp.particles;
+        let n = p.len();
+        let mut total = (Matrix::zeros(), 0.0, 0.0);
+        if self.positions.len() != n || self.keys.len() != self.contacts.len() {
+            // No pass since the store changed: no contact touches.
+            return total;
+        }
+        let shifts = image_shifts(inp.h);
+        let view = view_of(self.sparse, &self.positions[..n], &shifts, p);
+        for b in self.block_start.windows(2) {
+            let (k0, k1) = (b[0], b[1]);
+            let (fl, e, kl) =
+                lanes::block_elastic_sums(&self.keys[k0..k1], &self.contacts[k0..k1], inp, &view);
+            // `ContactSums::add`, block by block.
+            total.0 += fl;
+            total.1 += e;
+            total.2 += kl;
+        }
         total
     }
 
@@ -1094,6 +1120,25 @@ fn one_block<'a>(
         *slot = sums;
     }
     st.sums
+}
+
+/// The pass's view of the `n` particles of `p`: their records `x` (`[H s, r]`, n of them), the
+/// cell's image shifts, velocities, spins and radii.
+fn view_of<'a>(
+    sparse: bool,
+    x: &'a [PositionRadius],
+    shift: &'a [Vector; 32],
+    p: &'a Particles,
+) -> View<'a> {
+    let n = x.len();
+    View {
+        sparse,
+        x,
+        shift,
+        v: &p.v[..n],
+        w: &p.w[..n],
+        r: &p.r[..n],
+    }
 }
 
 /// Pass 1 and the gather of pass 2 in one walk over the blocks, in order, on one thread: a

@@ -621,3 +621,30 @@ fn elastic_sums_left_to_their_reads_are_the_passes_bit_for_bit() {
     assert_eq!(left as u64, strain_steps);
     assert_eq!(servo_left, 0);
 }
+
+/// A step that fails before its force pass (here the cell shrinks below four largest
+/// diameters in one step) has moved the particles, so elastic sums that the last pass left and
+/// no read formed cannot be formed any more: a read then finds them NaN, never numbers mixed
+/// from two states. Sums a read had formed stay the last pass's, as summed ones do (the
+/// energy, here; the stress is divided by the new volume, as it was before the change).
+#[test]
+fn elastic_sums_left_by_a_pass_are_nan_after_a_step_that_fails_before_its_own() {
+    let mut held = Engine::new(&dense(300, 15), frictional(), params(0.0)).unwrap();
+    held.set_elastic_sums_every_step(false);
+    held.run(10).unwrap();
+    let mut formed = held.clone();
+    let stress = formed.stress_contact_pa();
+    assert!(stress.trace() > 0.0, "a packing in contact: {stress}");
+    let energy = formed.potential_energy_j();
+    for e in [&mut held, &mut formed] {
+        // One step shrinks the cell to a tenth.
+        e.set_control(CellControl::isotropic_strain_rate(0.9 / e.dt_s()))
+            .unwrap();
+        assert!(e.advance().is_err());
+    }
+    assert!(held.stress_contact_pa().iter().all(|x| x.is_nan()));
+    assert!(held.potential_energy_j().is_nan());
+    // (The stress is the sum over the volume of the cell, which the failed step changed.)
+    assert_eq!(formed.potential_energy_j().to_bits(), energy.to_bits());
+    assert!(formed.stress_contact_pa().iter().all(|x| x.is_finite()));
+}

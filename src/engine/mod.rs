@@ -303,6 +303,7 @@ impl Engine {
     /// The phases of a step up to the contact forces and the servo; returns whether every
     /// number of the drift (and of a pending kick done in its pass) is finite.
     fn advance_phases(&mut self) -> Result<bool, EngineError> {
+        self.retire_elastic_sums();
         let dt = self.dt_s;
         // The cell after this step's deformation, with the rate the servos chose:
         // H ← (I + Δt L) H (the drift measures displacements against it).
@@ -491,6 +492,23 @@ impl Engine {
             kn_l2,
             ..self.sums
         }
+    }
+
+    /// At the start of a step, before the drift moves the particles: elastic sums that the
+    /// last pass left and no read formed can no longer be formed from the pass's records, so
+    /// they become NaN (what a read finds if the step fails before its own pass); formed ones
+    /// stay those of the last pass, as summed ones do.
+    fn retire_elastic_sums(&mut self) {
+        if !self.elastic_sums_deferred {
+            return;
+        }
+        let (fl, e_pot_j, kn_l2) = self.elastic_sums_formed.take().unwrap_or((
+            Matrix::repeat(f64::NAN),
+            f64::NAN,
+            f64::NAN,
+        ));
+        (self.sums.fl, self.sums.e_pot_j, self.sums.kn_l2) = (fl, e_pot_j, kn_l2);
+        self.elastic_sums_deferred = false;
     }
 
     /// Forms the elastic sums the last pass left, before a change of what they are formed

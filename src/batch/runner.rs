@@ -820,7 +820,6 @@ fn evaluated_each_step(name: &str) -> bool {
     is_cheap(name) || name == "coord_cr"
 }
 
-/// Quantities the runner evaluates every step from the engine (the rest wait for a record).
 /// Whether the quantity is read from the contact stress.
 fn is_stress(name: &str) -> bool {
     matches!(
@@ -829,35 +828,29 @@ fn is_stress(name: &str) -> bool {
     )
 }
 
+/// Quantities the runner evaluates every step from the engine (the rest wait for a record).
 fn is_cheap(name: &str) -> bool {
-    matches!(
-        name,
-        "phi"
-            | "p"
-            | "q"
-            | "sigma_xx"
-            | "sigma_yy"
-            | "sigma_zz"
-            | "sigma_xy"
-            | "sigma_yz"
-            | "sigma_xz"
-            | "eps_v_stage"
-            | "eps_a_stage"
-            | "eps_q_stage"
-            | "gamma_stage"
-            | "eps_v"
-            | "eps_a"
-            | "eps_q"
-            | "gamma"
-            | "cycle"
-            | "time_stage"
-            | "steps_stage"
-            | "time"
-            | "step"
-            | "e_kin"
-            | "e_pot"
-            | "energy_ratio"
-    )
+    is_stress(name)
+        || matches!(
+            name,
+            "phi"
+                | "eps_v_stage"
+                | "eps_a_stage"
+                | "eps_q_stage"
+                | "gamma_stage"
+                | "eps_v"
+                | "eps_a"
+                | "eps_q"
+                | "gamma"
+                | "cycle"
+                | "time_stage"
+                | "steps_stage"
+                | "time"
+                | "step"
+                | "e_kin"
+                | "e_pot"
+                | "energy_ratio"
+        )
 }
 
 /// The quantity and target value of a stop atom that has one (and whether it is an absolute

@@ -423,8 +423,7 @@ impl Engine {
             kick_pending: false,
             reach_ladder: true,
             elastic_sums_every_step: true,
-            elastic_sums_deferred: false,
-            elastic_sums_formed: std::sync::OnceLock::new(),
+            elastic_sums_left: None,
         })
     }
 }

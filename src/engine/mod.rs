@@ -115,11 +115,10 @@ pub struct Engine {
     /// them to be formed when read ([`Engine::set_elastic_sums_every_step`]). Not state: it
     /// changes no number.
     elastic_sums_every_step: bool,
-    /// The last pass left its elastic sums (`Σ f ⊗ l`, the energy, `Σ k_n |l|²`) to be formed
-    /// when read: `sums` holds zeros for them.
-    elastic_sums_deferred: bool,
-    /// Those sums, once a read has formed them (`ContactStore::elastic_sums`).
-    elastic_sums_formed: OnceLock<(Matrix, f64, f64)>,
+    /// `Some` when the last pass left its elastic sums (`Σ f ⊗ l`, the energy, `Σ k_n |l|²`)
+    /// to be formed when read (`sums` holds zeros for them): those sums, once a read has
+    /// formed them (`ContactStore::elastic_sums`).
+    elastic_sums_left: Option<OnceLock<(Matrix, f64, f64)>>,
 }
 
 /// What a step hands its force pass for the reach ladder besides the build's coordinates
@@ -245,8 +244,7 @@ impl Engine {
             kick_pending: false,
             reach_ladder: true,
             elastic_sums_every_step: true,
-            elastic_sums_deferred: false,
-            elastic_sums_formed: OnceLock::new(),
+            elastic_sums_left: None,
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
@@ -474,15 +472,17 @@ impl Engine {
     /// ([`Engine::set_elastic_sums_every_step`]) and no read has formed them yet.
     #[doc(hidden)]
     pub fn elastic_sums_left(&self) -> bool {
-        self.elastic_sums_deferred && self.elastic_sums_formed.get().is_none()
+        self.elastic_sums_left
+            .as_ref()
+            .is_some_and(|formed| formed.get().is_none())
     }
 
     /// The last pass's contact sums, with the elastic ones formed now if it left them.
     fn contact_sums(&self) -> ContactSums {
-        if !self.elastic_sums_deferred {
+        let Some(formed) = &self.elastic_sums_left else {
             return self.sums;
-        }
-        let (fl, e_pot_j, kn_l2) = *self.elastic_sums_formed.get_or_init(|| {
+        };
+        let (fl, e_pot_j, kn_l2) = *formed.get_or_init(|| {
             let inp = self.force_inputs(None, true);
             self.store.elastic_sums(&inp)
         });
@@ -499,24 +499,21 @@ impl Engine {
     /// they become NaN (what a read finds if the step fails before its own pass); formed ones
     /// stay those of the last pass, as summed ones do.
     fn retire_elastic_sums(&mut self) {
-        if !self.elastic_sums_deferred {
+        let Some(formed) = self.elastic_sums_left.take() else {
             return;
-        }
-        let (fl, e_pot_j, kn_l2) = self.elastic_sums_formed.take().unwrap_or((
-            Matrix::repeat(f64::NAN),
-            f64::NAN,
-            f64::NAN,
-        ));
+        };
+        let (fl, e_pot_j, kn_l2) =
+            formed
+                .into_inner()
+                .unwrap_or((Matrix::repeat(f64::NAN), f64::NAN, f64::NAN));
         (self.sums.fl, self.sums.e_pot_j, self.sums.kn_l2) = (fl, e_pot_j, kn_l2);
-        self.elastic_sums_deferred = false;
     }
 
     /// Forms the elastic sums the last pass left, before a change of what they are formed
     /// from (the material, the conventions).
     fn form_elastic_sums(&mut self) {
         self.sums = self.contact_sums();
-        self.elastic_sums_deferred = false;
-        self.elastic_sums_formed = OnceLock::new();
+        self.elastic_sums_left = None;
     }
 
     /// The contact forces; `positions_current`: the store's records `[H s, r]` are those of
@@ -538,8 +535,7 @@ impl Engine {
         self.sums =
             store.compute_forces(&self.force_inputs(ladder, elastic_sums), positions_current);
         self.store = store;
-        self.elastic_sums_deferred = !elastic_sums;
-        self.elastic_sums_formed = OnceLock::new();
+        self.elastic_sums_left = (!elastic_sums).then(OnceLock::new);
     }
 
     /// The force pass's inputs from the engine's state.

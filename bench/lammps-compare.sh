@@ -13,8 +13,8 @@
 # round's ratio with the median of the three: on a shared VM the host's speed drifts by tens of
 # percent within minutes, so one pair of runs minutes apart is not enough. Last, three rounds in
 # which LAMMPS and jam start at the same moment, one on each core (--together 3), so that both
-# see the same host: jam then runs all of its time beside LAMMPS, LAMMPS the rest of its time
-# alone (a conservative ratio for jam).
+# see the same host: each code runs all of its time beside the other (LAMMPS, once jam has ended,
+# beside jam's compression again).
 # At each record both codes compute the same observables (phi and the pair stress, dashpot
 # included: LAMMPS's thermo line); a third one-thread jam run takes a full criteria record
 # instead (Engine::record_into, what a .jam run's criteria read), printed as its own row

@@ -19,9 +19,10 @@
 //!
 //! `--together K`: K rounds in which LAMMPS and jam (one thread each) start at the same moment,
 //! one on each core, so that both codes see the same host. jam runs every second of its two
-//! phases beside LAMMPS; LAMMPS, the slower, runs the rest of its compression and its whole
-//! shear alone, with the memory bandwidth to itself. The ratio of a round is so, if anything,
-//! an understatement of jam's.
+//! phases beside LAMMPS; LAMMPS, the slower, runs the rest of its time beside jam's compression
+//! again, from its start, over and over (`keep_busy_beside`), so that neither code has the
+//! memory bandwidth to itself. (Before 22 Dec LAMMPS ran that rest alone, which made a round's
+//! ratio an understatement of jam's.)
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
 //! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV
@@ -32,9 +33,9 @@
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
 use jam::engine::lammps_compare::{
-    compare_compression, compare_ensemble, fraction_at_pressure, jamming_branch, lammps_input,
-    parse_lammps_log, run_jam, setup, Agreement, CompareConfig, JamRun, Phase, Point, Setup,
-    UPPER_LEVEL_OF_TARGET,
+    compare_compression, compare_ensemble, compression_engine, fraction_at_pressure,
+    jamming_branch, lammps_input, parse_lammps_log, run_jam, setup, Agreement, CompareConfig,
+    JamRun, Phase, Point, Setup, UPPER_LEVEL_OF_TARGET,
 };
 use jam::engine::sample::{generate, write_lammps_data, Psd};
 use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
@@ -214,8 +215,9 @@ fn print_rounds(
                 (l, run_jam(s, 1, Some(steps_a))?)
             }
             RoundKind::Together => {
-                let job = spawn_lammps(args, &together_dir, s, steps_a)?;
+                let mut job = spawn_lammps(args, &together_dir, s, steps_a)?;
                 let j = run_jam(s, 1, Some(steps_a))?;
+                keep_busy_beside(s, steps_a, &mut job)?;
                 (finish_lammps(job)?, j)
             }
         };
@@ -234,7 +236,7 @@ fn print_rounds(
             rounds.len()
         ),
         RoundKind::Together => println!(
-            "rounds together: LAMMPS and jam started at the same moment, one thread each, one per core ({} rounds; jam ran all of its time beside LAMMPS, LAMMPS the rest of its compression and its shear alone)",
+            "rounds together: LAMMPS and jam started at the same moment, one thread each, one per core ({} rounds; each code ran all of its time beside the other: LAMMPS, once jam had ended, beside jam's compression again)",
             rounds.len()
         ),
     }
@@ -328,6 +330,39 @@ fn spawn_lammps(
         child: Some(child),
         dir: dir.to_path_buf(),
     })
+}
+
+/// The rest of a round together, once jam has ended: jam's compression again from its start,
+/// over and over on one thread (numbers unused), until LAMMPS ends. LAMMPS then runs every
+/// second of its two phases beside jam's load, as jam ran every second of its own beside
+/// LAMMPS, and neither code has the memory bandwidth to itself.
+fn keep_busy_beside(
+    s: &Setup,
+    steps_a: u64,
+    job: &mut LammpsJob,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let child = job
+        .child
+        .as_mut()
+        .ok_or("the LAMMPS run was already waited for")?;
+    pool.install(|| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        // How often (steps) to ask whether LAMMPS has ended: about a tenth of a second.
+        const ASK_EVERY: u64 = 100;
+        let mut e = compression_engine(s)?;
+        let mut steps = 0;
+        while child.try_wait()?.is_none() {
+            for _ in 0..ASK_EVERY {
+                if steps == steps_a || e.advance().is_err() {
+                    e = compression_engine(s)?;
+                    steps = 0;
+                }
+                steps += 1;
+            }
+        }
+        Ok(())
+    })
+    .map_err(|x| x as Box<dyn std::error::Error>)
 }
 
 /// Waits for a LAMMPS run and reads its compression and shear phases from its log.

@@ -398,11 +398,11 @@ fn observe(e: &Engine, full: bool, record: &mut Record, gamma_n_per_s: f64, affi
     }
 }
 
-fn run_jam_here(
-    setup: &Setup,
-    threads: usize,
-    compress_steps: Option<u64>,
-) -> Result<JamRun, EngineError> {
+/// jam at the start of phase (a): the packing, the law and the damping of the setup, under the
+/// isotropic compression. Both phases are strain-controlled and read the stress at their
+/// records alone, so the passes between leave the elastic sums to them (LAMMPS, too, sums its
+/// virial on the steps of a thermo line).
+pub fn compression_engine(setup: &Setup) -> Result<Engine, EngineError> {
     let c = &setup.config;
     let params = EngineParams {
         time_step: TimeStep::Fixed(setup.dt_s),
@@ -411,8 +411,6 @@ fn run_jam_here(
         ..EngineParams::default()
     };
     let mut e = Engine::new(&setup.packing, setup.material, params)?;
-    // Both phases are strain-controlled and read the stress at their records alone: the
-    // passes between leave it (LAMMPS, too, sums its virial on the steps of a thermo line).
     e.set_elastic_sums_every_step(false);
     e.set_contact_dashpot_rate(Some(setup.gamma_n_per_s))?;
     if c.lammps_conventions {
@@ -421,6 +419,16 @@ fn run_jam_here(
     e.set_control(CellControl::isotropic_strain_rate(
         c.compress_strain_per_step / setup.dt_s,
     ))?;
+    Ok(e)
+}
+
+fn run_jam_here(
+    setup: &Setup,
+    threads: usize,
+    compress_steps: Option<u64>,
+) -> Result<JamRun, EngineError> {
+    let c = &setup.config;
+    let mut e = compression_engine(setup)?;
     let p_target = c.pressure_pa(c.target_reduced_pressure, setup.d50_m);
     let p_unjammed = c.pressure_pa(c.unjammed_reduced_pressure, setup.d50_m);
     let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);

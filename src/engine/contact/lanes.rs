@@ -85,7 +85,17 @@ pub(super) struct BlockState<'a> {
     /// particles beyond the block (from its end on), into which its pairs that cross add
     /// their shares at once, in contact order: the gather's sums, formed without the buffer
     /// (`ContactStore::compute_forces`). `None`: the shares go to `shares`.
-    pub incoming: Option<&'a mut [ParticleSum]>,
+    pub incoming: Option<Incoming<'a>>,
+}
+
+/// The incoming sums of the particles beyond a block ([`BlockState::incoming`]), and beside
+/// each whether a share was added to it in this pass: the particle's block then adds only
+/// the sums that were (the others are `+0`, and adding `+0` changes no sum, none being `−0`).
+pub(super) struct Incoming<'a> {
+    /// The sums, from the block's end on.
+    pub sums: &'a mut [ParticleSum],
+    /// Beside `sums`: a share was added to it.
+    pub added: &'a mut [bool],
 }
 
 /// One block's region of the cross-block buffer: the shares for later blocks of its pairs that
@@ -712,10 +722,11 @@ fn scatter<const SUMS: bool>(
         if j < end {
             let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
             st.sums[j - first].add((a, bj, b.qjz[k]));
-        } else if let Some(incoming) = st.incoming.as_deref_mut() {
+        } else if let Some(incoming) = st.incoming.as_mut() {
             // The gather's sum of j's incoming shares, formed here in the same order.
             let bj = F4([b.fvy[k], b.fvz[k], b.qjx[k], b.qjy[k]]);
-            incoming[j - end].add((a, bj, b.qjz[k]));
+            incoming.sums[j - end].add((a, bj, b.qjz[k]));
+            incoming.added[j - end] = true;
         } else {
             st.shares.set(
                 at,

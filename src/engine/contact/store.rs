@@ -539,10 +539,14 @@ pub struct ContactStore {
 
 /// Per particle, the sum of the shares that earlier blocks' pairs leave for it, formed as the
 /// blocks run in order on one thread ([`blocks_in_order`]) and added to the particle's sums
-/// after its own block. Every one is zero between passes (each is taken as it is added), so
-/// it is not state: two stores compare equal whatever it holds.
+/// after its own block, and beside it whether a share was added in this pass. Every sum is
+/// zero and every flag false between passes (each is taken as it is added), so it is not
+/// state: two stores compare equal whatever it holds.
 #[derive(Clone, Debug, Default)]
-struct Incoming(Vec<ParticleSum>);
+struct Incoming {
+    sums: Vec<ParticleSum>,
+    added: Vec<bool>,
+}
 
 impl PartialEq for Incoming {
     fn eq(&self, _: &Self) -> bool {
@@ -778,11 +782,15 @@ impl ContactStore {
         if rayon::current_num_threads() == 1 && n_blocks > 1 {
             // One thread: the blocks in order, each crossing share added at once
             // ([`blocks_in_order`]; the same numbers as the two passes below).
-            self.incoming.0.resize(n, ParticleSum::default());
+            self.incoming.sums.resize(n, ParticleSum::default());
+            self.incoming.added.resize(n, false);
             blocks_in_order(
                 &index,
                 st,
-                &mut self.incoming.0[..n],
+                lanes::Incoming {
+                    sums: &mut self.incoming.sums[..n],
+                    added: &mut self.incoming.added[..n],
+                },
                 (&self.cross_targets, &self.block_targets),
                 inp,
                 &view,
@@ -1095,7 +1103,7 @@ fn one_block<'a>(
     index: &BlockIndex<'_>,
     b: usize,
     st: Blocks<'a>,
-    incoming: Option<&mut [ParticleSum]>,
+    incoming: Option<lanes::Incoming<'_>>,
     inp: &ForceInputs<'_>,
     view: &View<'_>,
 ) -> &'a mut [ParticleSum] {
@@ -1148,13 +1156,14 @@ fn view_of<'a>(
 /// so the numbers are theirs bit for bit; what it saves is the buffer of shares, written by
 /// one pass and read back out of order by the other.
 ///
-/// Every target's incoming sum is added, empty or not. The gather of a sparse pass skips an
-/// empty one (that of a dense pass adds it too): adding `+0` leaves every sum as it is, since a
-/// sum that starts at `+0` is never `−0`.
+/// A target's incoming sum is added only when a share was (`lanes::Incoming::added`): in a
+/// loose packing most targets' pairs are apart, and their sums need not be read. The gather of
+/// a sparse pass skips an empty one likewise (that of a dense pass adds it): adding `+0` leaves
+/// every sum as it is, since a sum that starts at `+0` is never `−0`.
 fn blocks_in_order(
     index: &BlockIndex<'_>,
     st: Blocks<'_>,
-    incoming: &mut [ParticleSum],
+    incoming: lanes::Incoming<'_>,
     (targets, block_targets): (&[u32], &[usize]),
     inp: &ForceInputs<'_>,
     view: &View<'_>,
@@ -1166,12 +1175,20 @@ fn blocks_in_order(
         rest = others;
         let first = b * BLOCK;
         let end = first + one.sums.len();
-        let sums = one_block(index, b, one, Some(&mut incoming[end..]), inp, view);
+        let beyond = lanes::Incoming {
+            sums: &mut incoming.sums[end..],
+            added: &mut incoming.added[end..],
+        };
+        let sums = one_block(index, b, one, Some(beyond), inp, view);
         for &k in &targets[block_targets[b]..block_targets[b + 1]] {
             let k = k as usize;
-            let inc = std::mem::take(&mut incoming[k]);
-            // `inc + sum` number by number, as the gather adds it.
-            sums[k - first].add(inc.as_rows());
+            // Only the sums a share was added to (the others are `+0`, and so is every one
+            // left behind).
+            if std::mem::take(&mut incoming.added[k]) {
+                let inc = std::mem::take(&mut incoming.sums[k]);
+                // `inc + sum` number by number, as the gather adds it.
+                sums[k - first].add(inc.as_rows());
+            }
         }
     }
 }

@@ -353,11 +353,15 @@ fn keep_busy_beside(
         let mut steps = 0;
         while child.try_wait()?.is_none() {
             for _ in 0..ASK_EVERY {
-                if steps == steps_a || e.advance().is_err() {
+                // At the end of jam's compression (or should it fail), from its start again.
+                if steps == steps_a {
                     e = compression_engine(s)?;
                     steps = 0;
                 }
-                steps += 1;
+                steps = match e.advance() {
+                    Ok(_) => steps + 1,
+                    Err(_) => steps_a,
+                };
             }
         }
         Ok(())

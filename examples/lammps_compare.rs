@@ -21,8 +21,8 @@
 //! one on each core, so that both codes see the same host. jam runs every second of its two
 //! phases beside LAMMPS; LAMMPS, the slower, runs the rest of its time beside jam's compression
 //! again, from its start, over and over (`keep_busy_beside`), so that neither code has the
-//! memory bandwidth to itself. (Before 22 Dec LAMMPS ran that rest alone, which made a round's
-//! ratio an understatement of jam's.)
+//! memory bandwidth to itself. (Until cdca18d, 21 Dec, LAMMPS ran that rest alone, which made
+//! a round's ratio an understatement of jam's.)
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
 //! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV

@@ -6,8 +6,15 @@
 use std::path::Path;
 use std::process::Command;
 
+/// Runs git without letting it write: a plain `git status` refreshes `.git/index` (in a fresh
+/// clone every entry is racily clean, so it always does), which would make cargo rerun this
+/// script, and rebuild jam, at the next command.
 fn git(args: &[&str]) -> Option<String> {
-    let out = Command::new("git").args(args).output().ok()?;
+    let out = Command::new("git")
+        .env("GIT_OPTIONAL_LOCKS", "0")
+        .args(args)
+        .output()
+        .ok()?;
     if !out.status.success() {
         return None;
     }
@@ -26,13 +33,12 @@ fn main() {
     let Some(commit) = git(&["rev-parse", "HEAD"]) else {
         return;
     };
-    // Rerun when HEAD moves (a commit, a checkout) or the index changes (git add).
+    // Rerun when HEAD moves (a commit, a checkout). Edits to the sources are watched above; the
+    // index is not watched, since staging changes no byte of the binary.
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
-        for f in ["HEAD", "index"] {
-            let p = Path::new(&dir).join(f);
-            if p.exists() {
-                println!("cargo:rerun-if-changed={}", p.display());
-            }
+        let head = Path::new(&dir).join("HEAD");
+        if head.exists() {
+            println!("cargo:rerun-if-changed={}", head.display());
         }
     }
     if let Some(dir) = git(&["rev-parse", "--git-common-dir"]) {

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# jam side by side with LAMMPS (issue 7). jam writes one Toyoura packing (10,000 spheres,
+# jam side by side with LAMMPS. jam writes one Toyoura packing (10,000 spheres,
 # mu = 0.25) as a LAMMPS data file; both codes run (a) isotropic compression at a constant true
 # strain rate through jamming to p d50/kn = 1e-4 and (b) constant-volume triaxial shear for a
 # fixed number of steps, with the same kn, ks, mu, viscous normal damping (gamma_n per unit
@@ -18,8 +18,7 @@
 # At each record both codes compute the same observables (phi and the pair stress, dashpot
 # included: LAMMPS's thermo line); a third one-thread jam run takes a full criteria record
 # instead (Engine::record_into, what a .jam run's criteria read), printed as its own row
-# ("jam, full records"). --full-record: every jam run takes full records (the tables before
-# 6ed6a84, 21 Dec).
+# ("jam, full records"). --full-record: every jam run takes full records.
 #
 #   bench/lammps-compare.sh            # the full comparison (10 to 18 min on 2 cores)
 #   bench/lammps-compare.sh --smoke    # 1,000 spheres, a few hundred steps; jam only if no lmp

@@ -1,4 +1,4 @@
-//! Cost of the criteria per record on a dense 20,000-particle packing (issue 4, item 4).
+//! Cost of the criteria per record on a dense 20,000-particle packing.
 //!
 //! Builds a random packing of 20,000 spheres (radii 0.5 mm ± 20 %) at φ = 0.70, relaxes it by
 //! FIRE with the criteria's test helper, then times `compute_row` with the increment from a

@@ -1,4 +1,4 @@
-//! Side by side with LAMMPS (issue 7): one Toyoura packing, the same protocol in jam (1 and 2
+//! Side by side with LAMMPS: one Toyoura packing, the same protocol in jam (1 and 2
 //! threads) and in LAMMPS (serial), a table of particle-steps per second and a check that the
 //! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
 //!
@@ -10,7 +10,7 @@
 //! dashpot's part included); a third one-thread jam run takes a full record instead
 //! (`Engine::record_into`, every particle and contact in the packing's order, what a `.jam`
 //! run's criteria read) and is printed as its own row. `--full-record`: every jam run takes
-//! full records (every table before 6ed6a84, 21 Dec, was measured so).
+//! full records.
 //!
 //! `--rounds K` (K ≥ 2): after the first round, K − 1 more rounds of LAMMPS then jam (one
 //! thread each, one right after the other, the same steps) and a table of each round's ratio
@@ -21,8 +21,7 @@
 //! one on each core, so that both codes see the same host. jam runs every second of its two
 //! phases beside LAMMPS; LAMMPS, the slower, runs the rest of its time beside jam's compression
 //! again, from its start, over and over (`keep_busy_beside`), so that neither code has the
-//! memory bandwidth to itself. (Until cdca18d, 21 Dec, LAMMPS ran that rest alone, which made
-//! a round's ratio an understatement of jam's.)
+//! memory bandwidth to itself (LAMMPS running that rest alone would understate jam's ratio).
 //!
 //! `--ensemble K`: the compression for seeds 1..=K in both codes and the p–φ checks on the
 //! means over the seeds (no timing table, no scaling); each seed's two series are kept as CSV

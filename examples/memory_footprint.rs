@@ -1,4 +1,4 @@
-//! Resident memory of the engine at large N (issue 7): a packing of N0 Toyoura spheres
+//! Resident memory of the engine at large N: a packing of N0 Toyoura spheres
 //! generated at φ0 = 0.62 (cached in target/step_profile_N0.data) is tiled periodically
 //! `k × k × k` times (a valid packing of k³ N0 spheres: periodic images do not overlap), an
 //! engine is built on it and stepped S times under compression, with one record at the end.

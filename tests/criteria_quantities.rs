@@ -1,5 +1,5 @@
-//! Whole-row tests of the criteria quantities on hand-built configurations with known answers
-//! (issue 4, "Tests that must exist and pass"). Each expected number is derived by hand in the
+//! Whole-row tests of the criteria quantities on hand-built configurations with known answers.
+//! Each expected number is derived by hand in the
 //! comment above its assertion, never by the code under test.
 
 use jam::criteria::inertial::RateMeasure;

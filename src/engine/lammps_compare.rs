@@ -1,4 +1,4 @@
-//! The side-by-side protocol of jam and LAMMPS (issue 7): one packing, the same contact law,
+//! The side-by-side protocol of jam and LAMMPS: one packing, the same contact law,
 //! damping, time step, skin, step counts and record interval in both codes.
 //!
 //! Protocol. A Toyoura packing of N spheres (ρ = 2650 kg/m³) is generated at φ0 by

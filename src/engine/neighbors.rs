@@ -10,10 +10,10 @@
 //! that was not listed (`|l_b| ≥ r_i + r_j + skin`; another image of a listed pair, or a
 //! sphere's own image, lies further still) can touch while the approach bound
 //! `A = 2 max_k |H Δs_k| + ε (d_max + skin)` stays below the skin, and a listed pair is never
-//! closer than `|l_b| − A`. The list is rebuilt when A exceeds the skin. (Until 18 Dec the
-//! bound was `2 max_k |H s_k − H_b s_b,k| + Σ_c |ΔH e_c|`, which counts the affine motion of
-//! the whole cell, up to the strain times its size, where this one counts it over one pair's
-//! reach: under compression or shear the list was rebuilt several times as often.)
+//! closer than `|l_b| − A`. The list is rebuilt when A exceeds the skin. (A bound that counts the
+//! affine motion of the whole cell, `2 max_k |H s_k − H_b s_b,k| + Σ_c |ΔH e_c|`, is also safe
+//! but grows with the strain times the cell's size, not one pair's reach: under compression
+//! or shear it rebuilds the list several times as often.)
 //!
 //! Binning in fractional coordinates is correct for tilted cells: a real distance d changes
 //! fractional coordinate a by at most `d / w_a` (w_a the perpendicular width), so with

@@ -139,7 +139,11 @@ fn a_run_writes_its_tables_and_the_summary_reports_the_known_transitions() {
     assert!((down - 0.6213).abs() < 1e-12, "{down}");
     let cr: f64 = cell(lines[1], "coord_cr_6").parse().unwrap();
     assert!((cr - 0.6531).abs() < 1e-12, "{cr}");
-    assert_eq!(cell(lines[2], "percolation_k1"), "–");
+    assert_eq!(
+        cell(lines[2], "percolation_k1"),
+        "",
+        "not fired: an empty field"
+    );
     assert_eq!(cell(lines[1], "direction"), "jamming");
     assert_eq!(cell(lines[2], "direction"), "unjamming");
     let text = summary.render(Some(&TABLE3_DETECTORS));

@@ -565,9 +565,9 @@ fn summary_has_the_table_3_layout_in_csv_parquet_and_text() {
     assert_eq!(
         s.to_csv(),
         "run_id,stage,stage_kind,direction,coordinate,stress,coord_cr_6,w2_micro,q_peak\n\
-         g1-seed1,0,compress,jamming,phi,0.6531,0.6531,–,–\n\
-         g1-seed1,1,decompress,unjamming,phi,0.6213,–,0.6213,–\n\
-         \"g3,seed2\",0,triaxial,jamming,eps_a_stage,5.783,–,5.783,5.9\n"
+         g1-seed1,0,compress,jamming,phi,0.6531,0.6531,,\n\
+         g1-seed1,1,decompress,unjamming,phi,0.6213,,0.6213,\n\
+         \"g3,seed2\",0,triaxial,jamming,eps_a_stage,5.783,,5.783,5.9\n"
     );
     let text = s.render(Some(&["stress", "w2_micro"]));
     let lines: Vec<&str> = text.lines().collect();

@@ -273,12 +273,12 @@ impl Diagram {
         names
     }
 
-    /// The table as CSV; key values in SI, statistics in full precision, `–` where no run
-    /// fired (and for `std` with fewer than two).
+    /// The table as CSV; key values in SI, statistics in full precision, an empty field where
+    /// no run fired (and for `std` with fewer than two).
     pub fn to_csv(&self) -> String {
         let mut out = String::new();
         push_csv_line(&mut out, &self.column_names());
-        let num = |v: Option<f64>| v.map_or(NOT_FIRED.to_string(), |x| format!("{x}"));
+        let num = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
         for r in &self.rows {
             let mut cells: Vec<String> = r.point.iter().map(|v| num(v.si)).collect();
             cells.extend(r.point.iter().map(|v| v.text.clone()));

@@ -3,7 +3,7 @@
 //! in long form (every transition row with its run id); and a text table for the terminal.
 //!
 //! Files in `results/<experiment>/`: `summary.parquet` (wide, nulls where not fired),
-//! `summary.csv` (wide, `–` where not fired), `summary_long.parquet` (long).
+//! `summary.csv` (wide, an empty field where not fired), `summary_long.parquet` (long).
 //!
 //! Owns: those layouts. May not touch: the detectors.
 
@@ -19,7 +19,8 @@ use arrow_schema::{DataType, Schema};
 use std::path::Path;
 use std::sync::Arc;
 
-/// The placeholder for a detector that did not fire (as in the paper's Table 3).
+/// The placeholder for a detector that did not fire in a terminal table (as in the paper's
+/// Table 3); CSV files leave the field empty, which CSV readers take for a null.
 pub const NOT_FIRED: &str = "–";
 
 /// The detector columns of the paper's Table 3, in its order, for the terminal table of
@@ -122,7 +123,7 @@ impl Summary {
     }
 
     /// The wide table as CSV: `run_id,stage,stage_kind,direction,coordinate,<detector>…`, each
-    /// value in full precision (shortest round-trip decimal) or `–`.
+    /// value in full precision (shortest round-trip decimal) or empty where not fired.
     pub fn to_csv(&self) -> String {
         let mut out = String::new();
         let mut header: Vec<String> = ["run_id", "stage", "stage_kind", "direction", "coordinate"]
@@ -141,7 +142,7 @@ impl Summary {
             ];
             line.extend(r.values.iter().map(|v| match v {
                 Some(v) => format!("{v}"),
-                None => NOT_FIRED.to_string(),
+                None => String::new(),
             }));
             push_csv_line(&mut out, &line);
         }

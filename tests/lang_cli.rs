@@ -91,3 +91,69 @@ fn set_and_sweep_from_the_command_line() {
     assert_eq!(code, 1);
     assert!(err.contains("cannot read"), "{err}");
 }
+
+#[test]
+fn check_summary_gives_stop_values_with_their_units() {
+    let (code, out, err) = jam(&["check", "experiments/quickstart.jam"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("until p > 2000000 Pa"), "{out}");
+    assert!(out.contains("until phi = 0.55 ("), "φ has no unit: {out}");
+}
+
+#[test]
+fn quiet_prints_errors_only() {
+    let (code, out, err) = jam(&["check", "--quiet", "experiments/quickstart.jam"]);
+    assert_eq!((code, out.as_str(), err.as_str()), (0, "", ""));
+    let f = "tests/lang/errors/compress_below_phi0.jam";
+    let (code, out, err) = jam(&["-q", "check", f]);
+    assert_eq!((code, out.as_str()), (1, ""));
+    assert!(err.contains(&format!("{f}:5:29")), "{err}");
+}
+
+#[test]
+fn completions_are_scripts_for_the_shell() {
+    let (code, out, err) = jam(&["completions", "bash"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("complete -F") && out.contains("jam"), "{out}");
+    for sub in ["check", "run", "figures", "diagram", "table", "status"] {
+        assert!(out.contains(sub), "no `{sub}` in the bash script");
+    }
+    let (code, out, _) = jam(&["completions", "zsh"]);
+    assert!(code == 0 && out.starts_with("#compdef jam"), "{out}");
+    let (code, _, err) = jam(&["completions", "tcsh"]);
+    assert_eq!(code, 2, "an unknown shell is a usage error: {err}");
+}
+
+#[test]
+fn status_of_a_missing_folder_is_an_error() {
+    let (code, out, err) = jam(&["status", "results/no-such-folder-here"]);
+    assert_eq!(code, 1, "{out}");
+    assert!(err.contains("no such results folder"), "{err}");
+}
+
+#[test]
+fn a_command_line_sweep_repeating_the_files_keeps_its_run_ids() {
+    let ids = |extra: &[&str]| {
+        let mut args = vec!["check", "--json", "tests/batch/sweep.jam"];
+        args.extend_from_slice(extra);
+        let (code, out, err) = jam(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v[0]["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["id"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    let own = ids(&[]);
+    assert_eq!(own.len(), 4, "{own:?}");
+    assert_eq!(ids(&["--sweep", "friction=[0, 0.2]"]), own);
+    assert_eq!(ids(&["--sweep", "seed=1..2"]), own);
+    let changed = ids(&["--sweep", "friction=[0, 0.5]"]);
+    assert_eq!(changed.len(), 4);
+    assert!(
+        changed[0].starts_with("friction=0,") && changed[2].starts_with("friction=0.5,"),
+        "{changed:?}"
+    );
+}

@@ -474,7 +474,12 @@ impl Compiler {
             ) else {
                 continue;
             };
-            // The command line replaces the file's axis of the same key.
+            // The command line replaces the file's axis of the same key, in its place when it
+            // sweeps alone, so that repeating the file's values keeps its run ids (and cache).
+            if let Some(g) = groups.iter_mut().find(|g| g.len() == 1 && g[0].key == *key) {
+                g[0] = axis;
+                continue;
+            }
             for g in &mut groups {
                 g.retain(|a| a.key != *key);
             }

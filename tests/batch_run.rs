@@ -157,7 +157,7 @@ fn frictionless_unjamming_point_and_files() {
         "W2 micro on unloading: {jammed:?}"
     );
     // The experiment summary exists.
-    let summary = jam::batch::summarise(&out, "frictionless").unwrap();
+    let summary = jam::batch::summarise(&out, "frictionless", None).unwrap();
     assert!(summary.contains("decompress"));
     assert!(out.join("frictionless").join("summary.csv").exists());
 

@@ -65,16 +65,23 @@ fn status_lists_done_failed_and_interrupted_runs() {
         ]
     );
 
-    // An empty folder has no runs, and that is not an error.
+    // An empty folder has no runs, and that is not an error; a missing one is.
     let empty = results_dir("status-cli-empty");
-    let o = Command::new(env!("CARGO_BIN_EXE_jam"))
-        .arg("status")
-        .arg(&empty)
-        .output()
-        .expect("jam status");
+    let status = |dir: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_jam"))
+            .arg("status")
+            .arg(dir)
+            .output()
+            .expect("jam status")
+    };
+    let o = status(&empty);
+    assert_eq!(o.status.code(), Some(1), "a missing folder");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = status(&empty);
     assert!(o.status.success());
     assert!(String::from_utf8(o.stdout)
         .unwrap()
         .ends_with(": no runs\n"));
+    let _ = std::fs::remove_dir_all(&empty);
     let _ = std::fs::remove_dir_all(&out);
 }

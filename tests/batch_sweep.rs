@@ -64,7 +64,7 @@ fn sweep_results_do_not_depend_on_jobs() {
         assert_eq!(s1, s2, "{id}: --jobs 1 and --jobs 2 differ");
     }
     // The summary: one row per run and stage (2 stages).
-    jam::batch::summarise(&a, "sweep").unwrap();
+    jam::batch::summarise(&a, "sweep", None).unwrap();
     let csv = std::fs::read_to_string(a.join("sweep").join("summary.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4 * 2, "{csv}");
     // Friction lowers the unjamming point (both seeds): μ = 0.2 unjams below μ = 0.
@@ -171,6 +171,12 @@ fn sweep_results_do_not_depend_on_jobs() {
     assert!(
         !o.status.success() && err.contains("its keys are: friction"),
         "{err}"
+    );
+    let o = diagram(&["--stage", "9"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no transitions in stage [9]"),
+        "an empty diagram is an error: {err}"
     );
     let o = diagram(&["--detector", "stres"]);
     let err = String::from_utf8_lossy(&o.stderr);

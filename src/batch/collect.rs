@@ -28,7 +28,7 @@ pub fn collect(results_dir: &Path) -> Result<Vec<(String, String)>, String> {
     }
     let mut out = Vec::new();
     for exp in experiments {
-        let table = super::summarise(results_dir, &exp).map_err(|e| format!("{exp}: {e}"))?;
+        let table = super::summarise(results_dir, &exp, None).map_err(|e| format!("{exp}: {e}"))?;
         out.push((exp, table));
     }
     Ok(out)

@@ -346,8 +346,12 @@ fn one_run(
 
 /// Reads the transitions of every completed run of an experiment and writes its summary, and,
 /// when the experiment is swept, its jamming diagram table (`diagram.{parquet,csv}`); returns
-/// the rendered summary.
-pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String> {
+/// the rendered summary (the given detector columns, all when `None`).
+pub fn summarise(
+    results_dir: &Path,
+    experiment: &str,
+    columns: Option<&[&str]>,
+) -> Result<String, String> {
     let dir = results_dir.join(experiment);
     let runs: Vec<RunTransitions> =
         crate::output::summary::collect_runs(&dir).map_err(|e| e.to_string())?;
@@ -361,7 +365,7 @@ pub fn summarise(results_dir: &Path, experiment: &str) -> Result<String, String>
             .write(&dir, &provenance)
             .map_err(|e| e.to_string())?;
     }
-    Ok(summary.render(None))
+    Ok(summary.render(columns))
 }
 
 /// `jam diagram`: rebuilds the jamming diagram of the experiment in `experiment_dir` from its

@@ -15,6 +15,9 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "jam", version, about)]
 struct Cli {
+    /// Print only errors and warnings: no progress, summaries or lists of written files.
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -95,6 +98,9 @@ enum Command {
         /// sbatch scripts run).
         #[arg(long, value_name = "PLAN:LEVEL:TASK")]
         only_task: Option<String>,
+        /// Print every detector in the closing summary, not only the paper's Table 3 ones.
+        #[arg(long)]
+        wide: bool,
     },
     /// The jamming diagram of a swept experiment: each detector's transition against the swept
     /// keys, mean and spread over seeds, as diagram.{parquet,csv} and a PNG/SVG plot.
@@ -138,6 +144,20 @@ enum Command {
         #[arg(long = "sweep", value_name = "KEY=LIST")]
         sweep: Vec<String>,
     },
+    /// Print a shell completion script: e.g. `jam completions bash > ~/.local/share/bash-completion/completions/jam`.
+    Completions {
+        /// The shell: bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
+}
+
+/// What a command prints besides its errors.
+#[derive(Clone, Copy, Debug, Default)]
+struct Echo {
+    /// `--quiet`: errors and warnings only.
+    quiet: bool,
+    /// `--wide`: every detector in `jam run`'s summary.
+    wide: bool,
 }
 
 /// Where `jam run` executes the runs.
@@ -162,14 +182,23 @@ pub fn main() -> ExitCode {
             };
         }
     };
+    let mut echo = Echo {
+        quiet: cli.quiet,
+        wide: false,
+    };
     match cli.command {
         Command::Check {
             files,
             json,
             set,
             sweep,
-        } => check(&files, json, &set, &sweep),
-        Command::Figures { paths, out } => figures(&paths, out.as_deref()),
+        } => check(&files, json, &set, &sweep, echo),
+        Command::Figures { paths, out } => figures(&paths, out.as_deref(), echo),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "jam", &mut std::io::stdout());
+            ExitCode::SUCCESS
+        }
         Command::Table { dir } => table(&dir),
         Command::Run {
             files,
@@ -186,7 +215,9 @@ pub fn main() -> ExitCode {
             runs_per_task,
             sbatch_arg,
             only_task,
+            wide,
         } => {
+            echo.wide = wide;
             let slurm_flags = partition.is_some()
                 || time.is_some()
                 || runs_per_task != 1
@@ -199,7 +230,9 @@ pub fn main() -> ExitCode {
                     );
                     return ExitCode::from(2);
                 }
-                return run(&files, out, jobs, threads, &set, &sweep, force, dry_run);
+                return run(
+                    &files, out, jobs, threads, &set, &sweep, force, dry_run, echo,
+                );
             }
             let o = match overrides(&set, &sweep) {
                 Ok(o) => o,
@@ -325,6 +358,16 @@ fn diagram(
             Ok((mut d, files)) => {
                 if let Some(st) = only {
                     d.rows.retain(|r| st.contains(&r.stage));
+                    if d.rows.is_empty() {
+                        eprintln!(
+                            "error: {}: no transitions in stage {st:?}; `jam diagram {}` without \
+                             --stage lists the stages that have them",
+                            dir.display(),
+                            t.display()
+                        );
+                        failed = true;
+                        continue;
+                    }
                 }
                 let shown: Vec<&str> = if options.detectors.is_empty() {
                     let mut shown = TABLE3_DETECTORS.to_vec();
@@ -366,6 +409,16 @@ fn status(dir: &std::path::Path, files: &[PathBuf], set: &[String], sweep: &[Str
             return ExitCode::from(2);
         }
     };
+    if files.is_empty() && !dir.is_dir() {
+        eprintln!(
+            "error: {}: no such results folder; `jam run FILE.jam --out {}` makes it, and \
+             `jam status {} FILE.jam` lists what such a run would do",
+            dir.display(),
+            dir.display(),
+            dir.display()
+        );
+        return ExitCode::FAILURE;
+    }
     let planned = if files.is_empty() {
         None
     } else {
@@ -395,10 +448,11 @@ fn status(dir: &std::path::Path, files: &[PathBuf], set: &[String], sweep: &[Str
 const EXIT_INTERRUPTED: u8 = 130;
 
 /// `jam figures`: draws every run found under the paths; exit 0 iff all were drawn.
-fn figures(paths: &[PathBuf], out: Option<&std::path::Path>) -> ExitCode {
+fn figures(paths: &[PathBuf], out: Option<&std::path::Path>, echo: Echo) -> ExitCode {
     let mut ok = true;
     for p in paths {
         match crate::figures::render(p, out) {
+            Ok(files) if echo.quiet => drop(files),
             Ok(files) => println!("{}: {} figure files", p.display(), files.len()),
             Err(e) => {
                 eprintln!("error: {}: {e}", p.display());
@@ -424,9 +478,10 @@ fn run(
     sweep: &[String],
     force: bool,
     dry_run: bool,
+    echo: Echo,
 ) -> ExitCode {
     use crate::batch::progress::{Bars, NoProgress, Progress};
-    use crate::batch::{execute_plan_with_threads, plan, summarise, BatchOptions, Outcome};
+    use crate::batch::{execute_plan_with_threads, plan, BatchOptions, Outcome};
     use std::io::IsTerminal;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
@@ -504,7 +559,7 @@ fn run(
     // Bars on a terminal; plain periodic log lines otherwise.
     let terminal = std::io::stderr().is_terminal();
     let bars;
-    let progress: &dyn Progress = if terminal {
+    let progress: &dyn Progress = if terminal && !echo.quiet {
         bars = Bars::new();
         &bars
     } else {
@@ -515,17 +570,10 @@ fn run(
         overrides: o,
         force,
         jobs,
-        echo: !terminal,
+        echo: !terminal && !echo.quiet,
     };
     let results = execute_plan_with_threads(&planned, &opts, threads, progress, &stop);
-    let mut experiments: Vec<String> = results.iter().map(|(r, _)| r.experiment.clone()).collect();
-    experiments.dedup();
-    for exp in &experiments {
-        match summarise(&out, exp) {
-            Ok(table) => println!("{exp}:\n{table}"),
-            Err(e) => eprintln!("{exp}: no summary: {e}"),
-        }
-    }
+    print_summaries(&out, &results, echo);
     let failed: Vec<String> = results
         .iter()
         .filter_map(|(r, o)| match o {
@@ -545,11 +593,13 @@ fn run(
         .filter(|(_, o)| matches!(o, Outcome::Done(_)))
         .count();
     let cached = results.len() - done - failed.len() - interrupted.len();
-    println!(
-        "{done} runs done, {cached} up to date, {} failed, {} interrupted",
-        failed.len(),
-        interrupted.len()
-    );
+    if !echo.quiet {
+        println!(
+            "{done} runs done, {cached} up to date, {} failed, {} interrupted",
+            failed.len(),
+            interrupted.len()
+        );
+    }
     for f in &failed {
         eprintln!("failed: {f}");
     }
@@ -564,6 +614,33 @@ fn run(
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
+    }
+}
+
+/// The closing summary of each experiment with a finished run (done now or up to date): the
+/// Table 3 detectors, or every detector with `--wide`; nothing with `--quiet`.
+fn print_summaries(
+    out: &std::path::Path,
+    results: &[(crate::batch::PlannedRun, crate::batch::Outcome)],
+    echo: Echo,
+) {
+    use crate::batch::Outcome;
+    use crate::output::summary::TABLE3_DETECTORS;
+    if echo.quiet {
+        return;
+    }
+    let mut experiments: Vec<&str> = results
+        .iter()
+        .filter(|(_, o)| !matches!(o, Outcome::Failed(_) | Outcome::Interrupted(_)))
+        .map(|(r, _)| r.experiment.as_str())
+        .collect();
+    experiments.dedup();
+    let columns = (!echo.wide).then_some(&TABLE3_DETECTORS[..]);
+    for exp in experiments {
+        match crate::batch::summarise(out, exp, columns) {
+            Ok(table) => println!("{exp}:\n{table}"),
+            Err(e) => eprintln!("{exp}: no summary: {e}"),
+        }
     }
 }
 
@@ -582,7 +659,7 @@ fn overrides(set: &[String], sweep: &[String]) -> Result<Overrides, String> {
 
 /// `jam check`: compiles every file, prints summaries (or JSON) on stdout and diagnostics on
 /// stderr.
-fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String]) -> ExitCode {
+fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String], echo: Echo) -> ExitCode {
     let o = match overrides(set, sweep) {
         Ok(o) => o,
         Err(e) => {
@@ -595,7 +672,7 @@ fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String]) -> Exi
     for f in files {
         match compile_file_with_overrides(f, &o) {
             Ok(p) => {
-                if !json {
+                if !json && !echo.quiet {
                     print!("{}", summary::summary(&p));
                 }
                 programs.push(p);

@@ -2,6 +2,7 @@
 
 use crate::program::{
     AxisControl, CellControl, MaterialChange, Program, RecordRule, SampleSpec, Stage, StageKind,
+    StopAtom,
 };
 use std::fmt::Write;
 
@@ -68,13 +69,26 @@ fn stage_line(st: &Stage) -> String {
     }
     let _ = write!(line, " [{}]", control_text(&st.control));
     if let Some(stop) = &st.stop {
-        let atoms: Vec<String> = stop.any.iter().map(|a| a.to_string()).collect();
+        let atoms: Vec<String> = stop.any.iter().map(atom_text).collect();
         let _ = write!(line, " until {}", atoms.join(" or "));
     }
     if let Some(m) = &st.max_bound {
         let _ = write!(line, " (max |{}| = {:.4})", m.quantity, m.value);
     }
     line
+}
+
+/// A stop condition as the user wrote it, its value followed by the unit of its quantity
+/// (`p > 100000 Pa`, `time = 0.5 s`; numbers such as φ or a strain stand alone).
+fn atom_text(atom: &StopAtom) -> String {
+    let quantity = match atom {
+        StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => quantity,
+        _ => return atom.to_string(),
+    };
+    match crate::output::series::column_unit(quantity) {
+        Some(unit) if unit != "1" => format!("{atom} {unit}"),
+        _ => atom.to_string(),
+    }
 }
 
 fn axis_text(a: &AxisControl) -> String {

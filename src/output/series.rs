@@ -426,3 +426,16 @@ pub fn read_series(path: impl AsRef<Path>) -> Result<Vec<SeriesRow>, OutputError
     }
     Ok(out)
 }
+
+/// The unit of a series column as its schema records it (`"Pa"`, `"s"`, `"J"`, `"1"` for a
+/// number), `None` for text or an unknown name. A stage-relative column (`eps_a_stage`,
+/// `time_stage`) has the unit of its base column.
+pub fn column_unit(name: &str) -> Option<&'static str> {
+    let find = |n: &str| {
+        HEAD.iter()
+            .chain(TAIL)
+            .find(|(c, _, _)| *c == n)
+            .and_then(|(_, u, _)| *u)
+    };
+    find(name).or_else(|| find(name.strip_suffix("_stage")?))
+}

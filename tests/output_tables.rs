@@ -588,6 +588,12 @@ fn summary_has_the_table_3_layout_in_csv_parquet_and_text() {
         s.to_csv()
     );
     let (wide, schema) = read_all(&dir.join("summary.parquet"));
+    // Provenance is in the Arrow schema's metadata too, where Arrow readers look for it.
+    assert_eq!(
+        schema.metadata().get("jam.input_hash").map(String::as_str),
+        Some("h")
+    );
+    assert!(schema.metadata().contains_key("jam.version"));
     let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
     assert_eq!(
         names,

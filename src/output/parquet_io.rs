@@ -1,5 +1,6 @@
 //! The Parquet plumbing shared by every table: field definitions with units, writer properties
-//! (zstd, bounded row groups, provenance), and an atomic Arrow writer.
+//! (zstd, bounded row groups, provenance in the Parquet and the Arrow schema metadata), and an
+//! atomic Arrow writer.
 //!
 //! Owns: how tables are encoded. May not touch: what their columns mean.
 
@@ -67,7 +68,11 @@ impl TableWriter {
         provenance: &Provenance,
         row_group_rows: usize,
     ) -> Result<TableWriter, OutputError> {
-        let schema = Arc::new(schema);
+        // Provenance also in the Arrow schema's metadata, where Arrow readers (pyarrow's
+        // `schema.metadata`, polars) look for it; the Parquet key-value metadata keeps it too.
+        let mut metadata = schema.metadata().clone();
+        metadata.extend(provenance.key_values());
+        let schema = Arc::new(schema.with_metadata(metadata));
         let file = AtomicFile::create(path)?;
         let writer = ArrowWriter::try_new(
             file,

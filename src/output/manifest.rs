@@ -4,6 +4,7 @@
 //! Owns: the manifest format. May not touch: resolving parameters (the caller passes them).
 
 use super::atomic::write_atomic;
+use super::checksum::FileRecord;
 use super::{OutputError, JAM_VERSION};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -43,6 +44,10 @@ pub struct Manifest {
     /// What happened, for a stopped or failed run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
+    /// The files the run wrote, with their sizes and checksums: a completed run is up to
+    /// date only while every one of them is as listed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<FileRecord>,
     /// The resolved parameters (sample, material, path, record, detect), in SI units.
     pub parameters: toml::Value,
 }
@@ -67,6 +72,7 @@ impl Manifest {
             git_commit: option_env!("JAM_GIT_COMMIT").map(str::to_string),
             status,
             message: None,
+            files: Vec::new(),
             parameters,
         }
     }

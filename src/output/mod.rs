@@ -13,6 +13,8 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod checkpoint_file;
+pub mod checksum;
 pub mod diagram;
 pub mod error;
 pub mod layout;
@@ -28,6 +30,13 @@ pub use error::OutputError;
 
 /// The version of `jam` that wrote a file (the crate version).
 pub const JAM_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The commit of the `jam` source this binary was built from (`-dirty` when the checkout had
+/// changes; empty outside a git checkout). Part of every run's cache key.
+pub const JAM_COMMIT: &str = match option_env!("JAM_GIT_COMMIT") {
+    Some(c) => c,
+    None => "",
+};
 
 /// Who wrote a table and from what: stored as Parquet key-value metadata (`jam.version`,
 /// `jam.input_hash`, `jam.run_id`, and any extra `jam.*` pairs).

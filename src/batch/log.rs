@@ -14,10 +14,16 @@ pub struct RunLog {
 }
 
 impl RunLog {
-    /// Creates (truncates) the log file.
+    /// Creates the log file anew: an old log (or a symbolic link in its place) is removed
+    /// first and the new file is created exclusively, so nothing is written through a link.
     pub fn create(path: &Path, run_id: &str, echo: bool) -> std::io::Result<RunLog> {
+        match std::fs::remove_file(path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+        let file = File::options().write(true).create_new(true).open(path)?;
         Ok(RunLog {
-            file: Mutex::new(File::create(path)?),
+            file: Mutex::new(file),
             run_id: run_id.to_string(),
             echo,
             started: std::time::Instant::now(),

@@ -32,7 +32,12 @@ impl AtomicFile {
             .into_owned();
         let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         let tmp = dest.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()));
-        let file = File::create(&tmp).map_err(|e| OutputError::at(&tmp, e))?;
+        // A new file, never one already there (nor a link planted under the temporary name).
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|e| OutputError::at(&tmp, e))?;
         Ok(AtomicFile {
             dest,
             tmp,
@@ -50,8 +55,16 @@ impl AtomicFile {
         &self.tmp
     }
 
+    /// [`finish`](AtomicFile::finish) under another name in the same folder (a failed run's
+    /// `series.partial.parquet`).
+    pub fn finish_as(mut self, dest: PathBuf) -> Result<PathBuf, OutputError> {
+        self.dest = dest;
+        self.finish()
+    }
+
     /// Flushes, fsyncs and renames the file into place (and fsyncs the folder where the
-    /// platform allows it).
+    /// platform allows it). The rename replaces whatever the destination was, a symbolic link
+    /// included: nothing is written through a link.
     pub fn finish(mut self) -> Result<PathBuf, OutputError> {
         let file = self.file.take().expect("file present until finish");
         file.sync_all().map_err(|e| OutputError::at(&self.tmp, e))?;

@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 
 /// Time series of a run.
 pub const SERIES: &str = "series.parquet";
+/// What a failed or interrupted run had recorded (never `series.parquet`, which only a
+/// completed run has).
+pub const SERIES_PARTIAL: &str = "series.partial.parquet";
 /// Transition table of a run.
 pub const TRANSITIONS: &str = "transitions.parquet";
 /// Particles of a run's sample.
@@ -61,6 +64,11 @@ impl RunFolder {
     /// `series.parquet`.
     pub fn series(&self) -> PathBuf {
         self.dir.join(SERIES)
+    }
+
+    /// `series.partial.parquet`.
+    pub fn series_partial(&self) -> PathBuf {
+        self.dir.join(SERIES_PARTIAL)
     }
 
     /// `transitions.parquet`.

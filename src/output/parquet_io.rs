@@ -96,6 +96,12 @@ impl TableWriter {
         let file = self.writer.into_inner()?;
         file.finish()
     }
+
+    /// [`finish`](TableWriter::finish) under another name in the same folder.
+    pub fn finish_as(self, dest: std::path::PathBuf) -> Result<std::path::PathBuf, OutputError> {
+        let file = self.writer.into_inner()?;
+        file.finish_as(dest)
+    }
 }
 
 /// Writes a whole (small) table in one go.

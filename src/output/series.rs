@@ -291,6 +291,13 @@ impl SeriesWriter {
         self.flush_row_group()?;
         self.writer.finish()
     }
+
+    /// Writes what was recorded as `dest` instead (a failed run's
+    /// [`series.partial.parquet`](super::layout::SERIES_PARTIAL)).
+    pub fn finish_as(mut self, dest: PathBuf) -> Result<PathBuf, OutputError> {
+        self.flush_row_group()?;
+        self.writer.finish_as(dest)
+    }
 }
 
 fn typed<'a, T: 'static>(

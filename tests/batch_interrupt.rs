@@ -31,6 +31,7 @@ fn options(out: &Path) -> BatchOptions {
         force: false,
         jobs: 1,
         echo: false,
+        wait: false,
     }
 }
 

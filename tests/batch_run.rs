@@ -52,6 +52,7 @@ fn run_once(out: &Path) -> Vec<Outcome> {
         force: false,
         jobs: 1,
         echo: false,
+        wait: false,
     };
     execute_plan(&planned, &opts)
         .into_iter()
@@ -181,6 +182,7 @@ fn a_step_count_stops_a_stage_exactly_beside_an_energy_condition() {
         force: false,
         jobs: 1,
         echo: false,
+        wait: false,
     };
     let r = execute_plan(&planned, &opts);
     assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);

@@ -21,6 +21,7 @@ fn run(files: &[&str], out: &Path, jobs: usize) -> Vec<(PlannedRun, Outcome)> {
         force: false,
         jobs,
         echo: false,
+        wait: false,
     };
     execute_plan(&planned, &opts)
 }

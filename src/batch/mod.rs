@@ -7,7 +7,9 @@
 
 pub mod collect;
 pub mod estimate;
+pub mod lock;
 pub mod log;
+pub mod memory;
 pub mod plan_file;
 pub mod progress;
 pub mod runner;
@@ -16,9 +18,9 @@ pub mod slurm;
 pub mod status;
 
 use crate::output::diagram::Diagram;
-use crate::output::manifest::{Manifest, RunStatus};
+use crate::output::layout::RunFolder;
 use crate::output::summary::{RunTransitions, Summary};
-use crate::output::{Provenance, JAM_VERSION};
+use crate::output::{Provenance, JAM_COMMIT, JAM_VERSION};
 use crate::program::{self, compile_file_with_overrides, Overrides, Program, Run};
 use progress::{NoProgress, Progress};
 use rayon::prelude::*;
@@ -40,6 +42,8 @@ pub struct BatchOptions {
     pub jobs: usize,
     /// Progress lines on stderr.
     pub echo: bool,
+    /// Wait for another `jam run` writing one of the same run folders instead of failing.
+    pub wait: bool,
 }
 
 /// One run of the plan.
@@ -90,9 +94,11 @@ pub struct PlanError {
     pub message: String,
 }
 
-/// Hash of a run's resolved input: the serialised run and the jam version. Where a stage was
-/// written in its file (its span, kept for messages) is left out, so that editing a comment or
-/// the layout of a `.jam` file does not make its runs rerun.
+/// Hash of a run's own resolved input: the serialised run (a size table's rows included), the
+/// checksum of a LAMMPS data file it reads, the jam version and the commit it was built from.
+/// Where a stage was written in its file (its span, kept for messages) is left out, so that
+/// editing a comment or the layout of a `.jam` file does not make its runs rerun. [`plan`]
+/// chains it with the hash of the producer a run starts from.
 pub fn input_hash(run: &Run) -> String {
     let mut resolved = run.clone();
     for stage in &mut resolved.stages {
@@ -104,7 +110,23 @@ pub fn input_hash(run: &Run) -> String {
         };
     }
     let text = serde_json::to_string(&resolved).unwrap_or_default();
-    program::source_hash(&format!("{JAM_VERSION}\n{text}"))
+    let read = match &run.sample {
+        program::SampleSpec::FromLammps { path } => {
+            match crate::output::checksum::file_digest(Path::new(path)) {
+                Ok((bytes, digest)) => format!("lammps {bytes} {digest}"),
+                Err(e) => format!("lammps unreadable: {e}"),
+            }
+        }
+        _ => String::new(),
+    };
+    crate::output::checksum::digest_hex(
+        format!("{JAM_VERSION}\n{JAM_COMMIT}\n{read}\n{text}").as_bytes(),
+    )
+}
+
+/// A consumer's hash: its own and its producer's, so that any change upstream reruns it.
+fn chained_hash(own: &str, producer: &str) -> String {
+    crate::output::checksum::digest_hex(format!("{own}\nproducer {producer}").as_bytes())
 }
 
 /// Compiles the files (and the experiments their samples come from) into a plan: every run
@@ -114,6 +136,8 @@ pub fn plan(files: &[PathBuf], overrides: &Overrides) -> Result<Vec<PlannedRun>,
     let mut order: Vec<(String, String)> = Vec::new();
     let mut queue: Vec<(PathBuf, bool)> = files.iter().map(|f| (f.clone(), true)).collect();
     let mut seen_files: Vec<PathBuf> = Vec::new();
+    // The file each planned run comes from: two runs may not share a folder.
+    let mut origin: BTreeMap<(String, String), String> = BTreeMap::new();
     while let Some((file, user_given)) = queue.pop() {
         let canonical = file.canonicalize().unwrap_or_else(|_| file.clone());
         if seen_files.contains(&canonical) {
@@ -137,9 +161,19 @@ pub fn plan(files: &[PathBuf], overrides: &Overrides) -> Result<Vec<PlannedRun>,
                 queue.push((PathBuf::from(&dep.file), false));
             }
             let key = (experiment.clone(), run.id.clone());
-            if !planned.contains_key(&key) {
-                order.push(key.clone());
+            let here = file.display().to_string();
+            if let Some(first) = origin.insert(key.clone(), here.clone()) {
+                return Err(PlanError {
+                    message: format!(
+                        "error: {first} and {here} both make run {} of experiment {}: they \
+                         would write the same folder <out>/{}/{}; rename one of the files (the \
+                         experiment's folder is the file's stem) or give the runs distinct \
+                         sweep values\n",
+                        key.1, key.0, key.0, key.1
+                    ),
+                });
             }
+            order.push(key.clone());
             planned.insert(
                 key,
                 PlannedRun {
@@ -182,23 +216,27 @@ pub fn plan(files: &[PathBuf], overrides: &Overrides) -> Result<Vec<PlannedRun>,
     }
     let mut runs: Vec<PlannedRun> = order.iter().map(|k| planned[k].clone()).collect();
     runs.sort_by_key(|r| r.level);
+    // A consumer's key covers its producer's, transitively (producers come first).
+    let mut hashes: BTreeMap<(String, String), String> = BTreeMap::new();
+    for r in &mut runs {
+        if let Some(dep) = &r.run.depends_on {
+            let pkey = (experiment_stem(&dep.file), dep.run_id.clone());
+            if let Some(ph) = hashes.get(&pkey) {
+                r.input_hash = chained_hash(&r.input_hash, ph);
+            }
+        }
+        hashes.insert(
+            (r.experiment.clone(), r.run.id.clone()),
+            r.input_hash.clone(),
+        );
+    }
     Ok(runs)
 }
 
-/// Whether a run's folder already holds a completed run of the same input.
+/// Whether a run's folder already holds a completed run of the same input whose files are
+/// all as its `run.toml` lists them.
 pub fn is_up_to_date(results_dir: &Path, r: &PlannedRun) -> bool {
-    let path = results_dir
-        .join(&r.experiment)
-        .join(&r.run.id)
-        .join("run.toml");
-    match Manifest::read(&path) {
-        Ok(m) => {
-            m.status == RunStatus::Completed
-                && m.input_hash == r.input_hash
-                && m.jam_version == JAM_VERSION
-        }
-        Err(_) => false,
-    }
+    status::verdict(results_dir, r) == status::Verdict::UpToDate
 }
 
 /// Runs the plan level by level, the runs of a level in parallel; a failed run does not stop
@@ -252,6 +290,7 @@ pub fn execute_plan_with_threads(
         .build()
         .ok();
     let max_level = plan.iter().map(|r| r.level).max().unwrap_or(0);
+    let sizes = memory::plan_particles(plan);
     let mut results: Vec<(PlannedRun, Outcome)> = Vec::new();
     for level in 0..=max_level {
         let this: Vec<&PlannedRun> = plan.iter().filter(|r| r.level == level).collect();
@@ -266,7 +305,9 @@ pub fn execute_plan_with_threads(
             this.par_iter()
                 .map(|r| {
                     let key = format!("{}/{}", r.experiment, r.run.id);
-                    let go = || one_run(r, opts, &failed_producers, progress, stop, &key);
+                    let n = plan.iter().zip(&sizes).find(|(p, _)| std::ptr::eq(*p, *r));
+                    let n = n.and_then(|(_, n)| *n);
+                    let go = || one_run(r, n, opts, &failed_producers, progress, stop, &key);
                     // The run's own pool, entered from a plain thread: a worker of the batch
                     // pool that called `install` itself would take further runs while it waits,
                     // and more runs than `--jobs` would be in flight.
@@ -295,8 +336,10 @@ pub fn execute_plan_with_threads(
 }
 
 /// One run of the plan: skipped (failed producer, stop flag), cached, or executed.
+#[allow(clippy::too_many_arguments)]
 fn one_run(
     r: &PlannedRun,
+    particles: Option<f64>,
     opts: &BatchOptions,
     failed_producers: &[(String, String)],
     progress: &dyn Progress,
@@ -312,6 +355,15 @@ fn one_run(
             ));
         }
     }
+    // One writer per run folder, from the cache check to the manifest.
+    let folder = match RunFolder::create(&opts.results_dir, &r.experiment, &r.run.id) {
+        Ok(f) => f,
+        Err(e) => return Outcome::Failed(e.to_string()),
+    };
+    let _lock = match lock::RunLock::acquire(&folder.dir, opts.wait) {
+        Ok(l) => l,
+        Err(e) => return Outcome::Failed(e),
+    };
     if !opts.force && is_up_to_date(&opts.results_dir, r) {
         if opts.echo {
             eprintln!(
@@ -332,6 +384,9 @@ fn one_run(
         input_hash: r.input_hash.clone(),
         echo: opts.echo,
     };
+    if let Some(Err(e)) = particles.map(|n| memory::check_fits(n, memory::available_bytes())) {
+        return Outcome::Failed(e);
+    }
     let hooks = RunHooks {
         progress,
         stop,

@@ -16,12 +16,14 @@ use crate::engine::record::Record;
 use crate::engine::sample::{self, Packing};
 use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
-use crate::output::layout::RunFolder;
+use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
+use crate::output::checksum::FileRecord;
+use crate::output::layout::{RunFolder, SAMPLE, SERIES, TRANSITIONS};
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::sample::write_sample;
 use crate::output::series::SeriesWriter;
 use crate::output::transitions::write_transitions;
-use crate::output::{atomic::write_atomic, Provenance};
+use crate::output::Provenance;
 use crate::program::{
     self, AxisControl, Compare, MaterialChange, RecordRule, Run, SampleSpec, Stage, StageKind,
     StopAtom,
@@ -132,12 +134,14 @@ pub fn execute(
 ) -> Result<RunReport, RunError> {
     let folder = RunFolder::create(&target.results_dir, &target.experiment, &run.id)
         .map_err(|e| err(e.to_string()))?;
-    // A stale manifest of an earlier attempt must not make this one look finished, and the
-    // temporary files of an attempt that was killed are partial: both go.
-    let _ = std::fs::remove_file(folder.manifest());
+    // A stale manifest of an earlier attempt must not make this one look finished, its
+    // outputs must not outlive it if this one fails, and the temporary files of an attempt
+    // that was killed are partial: all go.
+    remove_old_outputs(&folder)?;
     remove_partial_files(&folder.dir);
-    let log = RunLog::create(&folder.dir.join("log.txt"), &run.id, target.echo)
-        .map_err(|e| err(e.to_string()))?;
+    let log_path = folder.dir.join("log.txt");
+    let log = RunLog::create(&log_path, &run.id, target.echo)
+        .map_err(|e| err(format!("{}: {e}", log_path.display())))?;
     let parameters = toml::Value::try_from(run).map_err(|e| err(format!("run.toml: {e}")))?;
     let seed = match &run.sample {
         SampleSpec::Generate { seed, .. } => *seed,
@@ -168,6 +172,9 @@ pub fn execute(
             return result;
         }
     }
+    if result.is_ok() {
+        manifest.files = output_records(&folder).map_err(err)?;
+    }
     match &result {
         Ok(rep) if !rep.warnings.is_empty() => manifest.message = Some(rep.warnings.join("; ")),
         Ok(_) => {}
@@ -180,6 +187,48 @@ pub fn execute(
         .write(folder.manifest())
         .map_err(|e| err(e.to_string()))?;
     result
+}
+
+/// Removes what an earlier attempt wrote that this one writes again: `run.toml`, the series
+/// (final and partial), the transitions.
+fn remove_old_outputs(folder: &RunFolder) -> Result<(), RunError> {
+    for p in [
+        folder.manifest(),
+        folder.series(),
+        folder.series_partial(),
+        folder.transitions(),
+    ] {
+        match std::fs::remove_file(&p) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(err(format!("{}: cannot remove ({e})", p.display())));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// The size and checksum of every file a completed run leaves (its tables and saves), for
+/// `run.toml`.
+fn output_records(folder: &RunFolder) -> Result<Vec<FileRecord>, String> {
+    let mut names: Vec<String> = [SERIES, TRANSITIONS, SAMPLE]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    if let Ok(entries) = std::fs::read_dir(folder.dir.join("saves")) {
+        let mut saves: Vec<String> = entries
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".ckpt") && !n.starts_with('.'))
+            .map(|n| format!("saves/{n}"))
+            .collect();
+        saves.sort();
+        names.extend(saves);
+    }
+    names
+        .iter()
+        .map(|n| FileRecord::of(&folder.dir, n).map_err(|e| format!("{n}: {e}")))
+        .collect()
 }
 
 /// Removes the temporary files (`.<name>.tmp-<pid>-<n>`, see [`crate::output::atomic`]) that
@@ -282,9 +331,10 @@ impl<'a> Runner<'a> {
     fn run_all(&mut self) -> Result<RunReport, RunError> {
         for (index, stage) in self.run.stages.iter().enumerate() {
             if let Err(e) = self.stage(index as u32, stage) {
-                // Keep what was recorded up to the failure: the series is finished, not lost.
+                // Keep what was recorded up to the failure, under a name that says so: only a
+                // completed run has a `series.parquet`.
                 if let Some(w) = self.writer.take() {
-                    let _ = w.finish();
+                    let _ = w.finish_as(self.folder.series_partial());
                 }
                 return Err(RunError {
                     message: format!(
@@ -360,7 +410,8 @@ impl<'a> Runner<'a> {
                     std::fs::create_dir_all(dir)
                         .map_err(|e| err(format!("{}: {e}", dir.display())))?;
                 }
-                write_atomic(&path, &self.engine.checkpoint()).map_err(|e| err(e.to_string()))?;
+                write_checkpoint(&path, &self.engine.checkpoint())
+                    .map_err(|e| err(e.to_string()))?;
                 self.log.line(&format!(
                     "stage {index}: saved \"{label}\" at phi = {:.5}",
                     self.engine.solid_fraction()
@@ -1111,14 +1162,18 @@ fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
             let stem = experiment_stem(file);
             let dir = target.results_dir.join(&stem).join(producer_run);
             let path = save_path(&dir, label);
-            let bytes = std::fs::read(&path).map_err(|e| {
+            let regenerate = format!(
+                "run {file} again to regenerate it (jam run FILE reruns a producer whose save \
+                 is missing or corrupt, before its consumers)"
+            );
+            let bytes = read_checkpoint(&path, &regenerate)
+                .map_err(|e| err(format!("sample from \"{file}\" save \"{label}\": {e}")))?;
+            let mut e = Engine::restore(&bytes).map_err(|e| {
                 err(format!(
-                    "sample from \"{file}\" save \"{label}\": cannot read {} ({e}); run {file} \
-                     first (jam run runs producers before their consumers when given both)",
+                    "sample from \"{file}\" save \"{label}\": {}: {e}; {regenerate}",
                     path.display()
                 ))
             })?;
-            let mut e = Engine::restore(&bytes).map_err(engine_err)?;
             e.set_friction(material.friction).map_err(engine_err)?;
             e.set_stiffness(material.kn_n_per_m, material.ks_n_per_m)
                 .map_err(engine_err)?;

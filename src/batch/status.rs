@@ -3,14 +3,15 @@
 //! plan file (`.jam-plan/`, written by `jam run --executor slurm`) is a campaign: its planned
 //! runs that have no folder yet are listed as missing, with a count of every state.
 //!
-//! Owns: reading run folders' manifests and `.running` markers and comparing them with a plan.
-//! May not touch: the runs themselves (it only reads `run.toml`, `.running` and the plan file),
-//! or the caching rule, which it takes from [`super::is_up_to_date`]'s fields (status, input
-//! hash, jam version).
+//! Owns: reading run folders' manifests and `.running` markers and comparing them with a plan,
+//! and the caching rule ([`verdict`]: status, input hash, jam version, the files `run.toml`
+//! lists). May not touch: the runs themselves (it only reads `run.toml`, the files it lists,
+//! `.running` and the plan file).
 
 use super::plan_file::PlanFile;
 use super::running::RunningMarker;
 use super::PlannedRun;
+use crate::output::checksum::verify_all;
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::JAM_VERSION;
 use std::path::{Path, PathBuf};
@@ -103,7 +104,12 @@ pub fn folder_state(dir: &Path) -> FolderState {
     }
     match Manifest::read(&path) {
         Ok(m) => match m.status {
-            RunStatus::Completed => FolderState::Done(m.message),
+            RunStatus::Completed => match verify_all(dir, &m.files) {
+                Ok(()) => FolderState::Done(m.message),
+                Err(why) => FolderState::Incomplete(format!(
+                    "run.toml says completed, but {why}: reruns next time"
+                )),
+            },
             RunStatus::Failed | RunStatus::Stopped => {
                 FolderState::Failed(m.message.unwrap_or_else(|| "no message".into()))
             }
@@ -150,11 +156,21 @@ pub fn verdict(results_dir: &Path, r: &PlannedRun) -> Verdict {
     }
     if m.input_hash != r.input_hash {
         return Verdict::Rerun(format!(
-            "input changed (hash {} → {})",
-            m.input_hash, r.input_hash
+            "input changed (its program, a producer's input, a file it reads, or the jam \
+             build; hash {} → {})",
+            short(&m.input_hash),
+            short(&r.input_hash)
         ));
     }
+    if let Err(why) = verify_all(&dir, &m.files) {
+        return Verdict::Rerun(format!("outputs changed: {why}"));
+    }
     Verdict::UpToDate
+}
+
+/// The first 16 digits of a hash, for messages.
+fn short(h: &str) -> &str {
+    h.get(..16).unwrap_or(h)
 }
 
 /// The lines of `jam status`: every run folder, then (with a plan) each planned run's verdict.

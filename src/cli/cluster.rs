@@ -202,6 +202,7 @@ pub fn task(a: &RunArgs<'_>, only_task: &str, jobs: usize) -> ExitCode {
         force: force || a.force,
         jobs: jobs.max(1),
         echo: true,
+        wait: false,
     };
     let results = execute_task(&runs, &opts, &NoProgress, &AtomicBool::new(false));
     let mut interrupted = false;

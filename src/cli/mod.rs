@@ -71,6 +71,10 @@ enum Command {
         /// Rerun runs whose results are up to date.
         #[arg(long)]
         force: bool,
+        /// When another `jam run` is writing one of the run folders, wait for it instead of
+        /// failing that run.
+        #[arg(long)]
+        wait: bool,
         /// Print the plan and exit (with --executor slurm: the sbatch scripts and command
         /// lines; nothing is submitted).
         #[arg(long)]
@@ -179,6 +183,7 @@ pub fn main() -> ExitCode {
             set,
             sweep,
             force,
+            wait,
             dry_run,
             executor,
             partition,
@@ -199,7 +204,9 @@ pub fn main() -> ExitCode {
                     );
                     return ExitCode::from(2);
                 }
-                return run(&files, out, jobs, threads, &set, &sweep, force, dry_run);
+                return run(
+                    &files, out, jobs, threads, &set, &sweep, force, wait, dry_run,
+                );
             }
             let o = match overrides(&set, &sweep) {
                 Ok(o) => o,
@@ -423,6 +430,7 @@ fn run(
     set: &[String],
     sweep: &[String],
     force: bool,
+    wait: bool,
     dry_run: bool,
 ) -> ExitCode {
     use crate::batch::progress::{Bars, NoProgress, Progress};
@@ -446,8 +454,9 @@ fn run(
     };
     if dry_run {
         let estimates = crate::batch::estimate::plan_estimates(&planned);
+        let sizes = crate::batch::memory::plan_particles(&planned);
         let (mut known, mut bounded) = (0.0, 0.0);
-        for (r, est) in planned.iter().zip(&estimates) {
+        for ((r, est), n) in planned.iter().zip(&estimates).zip(&sizes) {
             let dep = r
                 .run
                 .depends_on
@@ -461,6 +470,10 @@ fn run(
                     e.describe()
                 }
                 None => "particle-steps unknown (sample size read at run time)".into(),
+            };
+            let cost = match n {
+                Some(n) => format!("{cost}; memory {}", crate::batch::memory::describe_n(*n)),
+                None => cost,
             };
             println!(
                 "level {} {}/{} ({} stage{}){dep}: {cost}",
@@ -481,6 +494,10 @@ fn run(
             }
         );
         return ExitCode::SUCCESS;
+    }
+    if let Err(e) = crate::batch::memory::check_plan(&planned) {
+        eprint!("{e}");
+        return ExitCode::FAILURE;
     }
     // Ctrl-C sets the flag; the runs stop at their next check and leave no run.toml.
     let stop = Arc::new(AtomicBool::new(false));
@@ -516,6 +533,7 @@ fn run(
         force,
         jobs,
         echo: !terminal,
+        wait,
     };
     let results = execute_plan_with_threads(&planned, &opts, threads, progress, &stop);
     let mut experiments: Vec<String> = results.iter().map(|(r, _)| r.experiment.clone()).collect();

@@ -536,6 +536,8 @@ impl Compiler {
         let mut runs = Vec::new();
         let mut saves_out = Vec::new();
         for (producer_id, producer_saves) in &producer_runs {
+            // Each run id names a folder: two points of the sweep may not share one.
+            let mut ids_seen: HashMap<String, Vec<usize>> = HashMap::new();
             for point in &points {
                 let mut env = env.clone();
                 let mut id_parts = Vec::new();
@@ -556,6 +558,10 @@ impl Compiler {
                 } else {
                     id_parts.join(",")
                 };
+                if let Some(first) = ids_seen.insert(id.clone(), point.clone()) {
+                    self.same_run_id(&axes, &first, point, &id);
+                    continue;
+                }
                 let depends_on = producer.as_ref().map(|(dep, _)| Dependency {
                     run_id: producer_id.clone(),
                     ..dep.clone()
@@ -595,6 +601,41 @@ impl Compiler {
             },
             saves_out,
         ))
+    }
+
+    /// Two sweep points whose values write the same run id (`a b` and `ab`, `a/b` and `a_b`):
+    /// an error at the first value where they differ, naming both.
+    fn same_run_id(&mut self, axes: &[&Axis], first: &[usize], second: &[usize], id: &str) {
+        let Some(k) = (0..axes.len()).find(|&k| first[k] != second[k]) else {
+            return;
+        };
+        let text = |i: usize| {
+            let v = &axes[k].values[i].0;
+            let sp = v.value.span();
+            v.origin
+                .text
+                .get(sp.start..sp.end)
+                .unwrap_or("")
+                .to_string()
+        };
+        let (a, b) = (text(first[k]), text(second[k]));
+        let v = &axes[k].values[second[k]].0;
+        let origin = v.origin.clone();
+        let span = v.value.span();
+        self.err(
+            &origin,
+            span,
+            format!(
+                "the values {a} and {b} of '{}' both make the run id `{id}`: the two runs would \
+                 share one folder",
+                axes[k].key
+            ),
+        )
+        .hint = Some(
+            "sweep values that differ in more than spaces and `/` (an id drops spaces and writes \
+             `/` as `_`)"
+                .into(),
+        );
     }
 
     fn check_duplicate_keys(&mut self, block: &ast::Block) {

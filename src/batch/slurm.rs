@@ -102,8 +102,7 @@ impl Submission {
                 &plan,
                 opts,
                 &format!("jam-L{}", l.level),
-                &dir.join("logs")
-                    .join(format!("{stem}-L{}-%A_%a.out", l.level)),
+                &format!("{}/logs/{stem}-L{}-%A_%a.out", slurm_literal(&dir), l.level),
             );
             text.insert_str(
                 text.find('\n').map_or(0, |i| i + 1),
@@ -154,7 +153,7 @@ impl Submission {
                 &plan,
                 opts,
                 "jam-collect",
-                &dir.join("logs").join(format!("{stem}-collect-%j.out")),
+                &format!("{}/logs/{stem}-collect-%j.out", slurm_literal(&dir)),
             );
             text.push_str(&format!(
                 "exec {} collect {}\n",
@@ -271,12 +270,123 @@ impl Submission {
     }
 }
 
+impl SlurmOptions {
+    /// Refuses what would change the scripts' meaning: a control character (a newline would
+    /// end a `#SBATCH` line and start a shell line) in any field, white space or `%` (a Slurm
+    /// file pattern) in `--partition` and `--time`, and an `--sbatch-arg` that is not an
+    /// option. An `--sbatch-arg` is Slurm's own syntax and is written as given, its `%`
+    /// patterns (`--error=e-%j.out`) included.
+    pub fn check(&self) -> Result<(), String> {
+        for (flag, v) in [("--partition", &self.partition), ("--time", &self.time)] {
+            let Some(v) = v else { continue };
+            if let Some(c) = v
+                .chars()
+                .find(|c| c.is_control() || c.is_whitespace() || *c == '%')
+            {
+                return Err(format!(
+                    "{flag} {}: {} is not allowed there (it would change the #SBATCH lines \
+                     of the scripts)",
+                    escape_controls(v),
+                    describe_char(c)
+                ));
+            }
+        }
+        for a in &self.sbatch_args {
+            if let Some(c) = a.chars().find(|c| c.is_control()) {
+                return Err(format!(
+                    "--sbatch-arg {}: {} is not allowed (a #SBATCH line ends at a newline, and \
+                     what follows would run as a shell command)",
+                    escape_controls(a),
+                    describe_char(c)
+                ));
+            }
+            if !a.starts_with('-') {
+                return Err(format!(
+                    "--sbatch-arg {}: an sbatch option starts with '-', e.g. \
+                     --sbatch-arg=--account=grains",
+                    escape_controls(a)
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Refuses a control character in the files, overrides and folders a plan writes into its
+/// scripts (they are quoted for the shell, but a newline would still end a comment or a
+/// `#SBATCH` line), and `%` in the working folder (`#SBATCH --chdir`).
+pub fn check_plan_words(plan: &PlanFile, results_dir: &Path) -> Result<(), String> {
+    let mut words: Vec<(&str, String)> = vec![
+        (
+            "the results folder",
+            results_dir.to_string_lossy().into_owned(),
+        ),
+        (
+            "the current folder",
+            plan.cwd.to_string_lossy().into_owned(),
+        ),
+    ];
+    words.extend(
+        plan.files
+            .iter()
+            .map(|f| ("the file", f.to_string_lossy().into_owned())),
+    );
+    words.extend(plan.set.iter().map(|s| ("--set", s.clone())));
+    words.extend(plan.sweep.iter().map(|s| ("--sweep", s.clone())));
+    for (what, w) in &words {
+        if let Some(c) = w.chars().find(|c| c.is_control()) {
+            return Err(format!(
+                "{what} {} holds {}, which a Slurm script cannot carry safely",
+                escape_controls(w),
+                describe_char(c)
+            ));
+        }
+    }
+    if plan.cwd.to_string_lossy().contains('%') {
+        return Err(format!(
+            "the current folder {} has a '%' in its path, which Slurm would read as a file \
+             pattern in #SBATCH --chdir; submit from a folder without one",
+            plan.cwd.display()
+        ));
+    }
+    Ok(())
+}
+
+/// `s` with every control character written as an escape (`\n`, `\u{1b}`), for messages.
+pub fn escape_controls(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+fn describe_char(c: char) -> String {
+    if c.is_control() {
+        format!("the control character {}", c.escape_default())
+    } else if c.is_whitespace() {
+        "white space".into()
+    } else {
+        format!("'{c}'")
+    }
+}
+
+/// A path as Slurm's `--output` takes it: `%` written `%%`, so that only the patterns jam
+/// adds itself (`%A`, `%a`, `%j`) are expanded.
+fn slurm_literal(p: &Path) -> String {
+    p.to_string_lossy().replace('%', "%%")
+}
+
 /// The first lines of every script: shebang, job name, log file, folder, partition, time,
 /// the extra arguments, `set -eu`.
-fn header(plan: &PlanFile, opts: &SlurmOptions, name: &str, log: &Path) -> String {
+fn header(plan: &PlanFile, opts: &SlurmOptions, name: &str, log: &str) -> String {
     let mut s = String::from("#!/bin/bash\n");
     s.push_str(&format!("#SBATCH --job-name={name}\n"));
-    s.push_str(&format!("#SBATCH --output={}\n", log.display()));
+    s.push_str(&format!("#SBATCH --output={log}\n"));
     s.push_str(&format!("#SBATCH --chdir={}\n", plan.cwd.display()));
     if let Some(p) = &opts.partition {
         s.push_str(&format!("#SBATCH --partition={p}\n"));

@@ -6,7 +6,9 @@
 
 use crate::batch::plan_file::{PlanFile, TaskSpec, PLAN_DIR};
 use crate::batch::progress::NoProgress;
-use crate::batch::slurm::{execute_task, live_runs, task_runs, SlurmOptions, Submission};
+use crate::batch::slurm::{
+    check_plan_words, execute_task, live_runs, task_runs, SlurmOptions, Submission,
+};
 use crate::batch::{plan, BatchOptions, Outcome};
 use crate::program::Overrides;
 use std::path::{Path, PathBuf};
@@ -134,6 +136,13 @@ pub fn submit(
         sbatch_args,
         jam_exe,
     };
+    if let Err(e) = opts
+        .check()
+        .and_then(|()| check_plan_words(&plan_file, &results_dir))
+    {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let sub = Submission::new(plan_file, &results_dir, &opts);
     if a.dry_run {
         print!("{}", sub.dry_run_text());

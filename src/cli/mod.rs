@@ -621,7 +621,7 @@ fn check(files: &[PathBuf], json: bool, set: &[String], sweep: &[String]) -> Exi
             Err(diags) => {
                 ok = false;
                 for d in &diags {
-                    eprint!("{}", d.render());
+                    eprint!("{}", summary::printable(&d.render()));
                 }
                 eprintln!(
                     "{}: {} error{}",

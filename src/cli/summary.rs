@@ -5,8 +5,25 @@ use crate::program::{
 };
 use std::fmt::Write;
 
-/// Several lines: experiment, runs, sample, each stage with its control and stop, record rule.
+/// `text` with every control character but the newline and the tab written as an escape
+/// (`\u{1b}`), so that a name from a file cannot move the terminal's cursor or recolour it.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            '\n' | '\t' => c.to_string(),
+            c if c.is_control() => c.escape_unicode().to_string(),
+            c => c.to_string(),
+        })
+        .collect()
+}
+
+/// Several lines: experiment, runs, sample, each stage with its control and stop, record rule;
+/// control characters escaped ([`printable`]).
 pub fn summary(p: &Program) -> String {
+    printable(&summary_raw(p))
+}
+
+fn summary_raw(p: &Program) -> String {
     let mut s = String::new();
     let n = p.runs.len();
     let _ = writeln!(s, "{}: \"{}\"", p.source_file, p.experiment);

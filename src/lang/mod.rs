@@ -8,6 +8,7 @@
 
 pub mod ast;
 pub mod diagnostic;
+pub mod input_file;
 pub mod parse;
 pub mod units;
 

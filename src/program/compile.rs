@@ -35,6 +35,10 @@ const RELAX_MAX_STEPS: f64 = 2.0e6;
 const MAX_RUNS: usize = 100_000;
 /// Depth of `sample from "…jam"` chains accepted.
 const MAX_DEPENDENCY_DEPTH: usize = 8;
+/// Percolation thresholds k a `detect` block may give (six series columns each).
+const MAX_PERCOLATION_KS: usize = 8;
+/// Length of a chain of `$` references followed (`let a = $b`, `let b = $c`, …).
+const MAX_REF_DEPTH: usize = 32;
 
 /// Compiles the `.jam` file at `path` (read from disk).
 pub fn compile_file(path: &Path) -> Result<Program, Vec<Diagnostic>> {
@@ -47,15 +51,12 @@ pub fn compile_file_with_overrides(
     overrides: &Overrides,
 ) -> Result<Program, Vec<Diagnostic>> {
     let label = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        vec![Diagnostic::new(
-            &label,
-            "",
-            Span::default(),
-            format!("cannot read {label}: {e}"),
-        )]
-    })?;
-    let source = String::from_utf8_lossy(&bytes).into_owned();
+    let source = crate::lang::input_file::read_text(
+        path,
+        crate::lang::parse::MAX_SOURCE_BYTES as u64,
+        "a .jam file",
+    )
+    .map_err(|e| vec![Diagnostic::new(&label, "", Span::default(), e)])?;
     compile_with_overrides(&source, path, overrides)
 }
 
@@ -194,6 +195,16 @@ struct Compiler {
     errors: Vec<Diagnostic>,
     /// Grading tables already read (a sweep compiles the sample once per run).
     tables: HashMap<PathBuf, Result<Vec<PsdRow>, String>>,
+    /// Byte offset of the start of every line of the main file: a stage's line and column
+    /// by binary search, so that compiling stays linear in the file's length.
+    line_starts: Vec<usize>,
+}
+
+/// The byte offsets where the lines of `text` start (0 first).
+fn line_starts(text: &str) -> Vec<usize> {
+    std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect()
 }
 
 fn compile_inner(
@@ -212,6 +223,7 @@ fn compile_inner(
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         errors: Vec::new(),
         tables: HashMap::new(),
+        line_starts: line_starts(source),
     };
     let result = c.program(&file, overrides, stack);
     let mut errors = c.errors;
@@ -793,18 +805,19 @@ impl Compiler {
         let path = join_clean(&self.dir, &file.value);
         let shown = path.display().to_string();
         let canonical = path.canonicalize().unwrap_or_else(|_| path.clone());
-        let source = match std::fs::read(&path) {
-            Ok(b) => String::from_utf8_lossy(&b).into_owned(),
+        let max = crate::lang::parse::MAX_SOURCE_BYTES as u64;
+        let source = match crate::lang::input_file::read_text(&path, max, "a .jam file") {
+            Ok(s) => s,
             Err(e) => {
                 self.err_main(
                     file.span,
-                    format!("cannot read the experiment '{shown}': {e}"),
+                    format!("{e} (the experiment this file samples from)"),
                 )
                 .hint = Some("the path is relative to this .jam file".into());
                 return None;
             }
         };
-        if stack.contains(&canonical) || stack.len() >= MAX_DEPENDENCY_DEPTH {
+        if stack.contains(&canonical) {
             self.err_main(
                 file.span,
                 "experiments that start from each other's saves form a cycle",
@@ -812,6 +825,17 @@ impl Compiler {
             .hint = Some(
                 "an experiment cannot start from its own save, directly or through others".into(),
             );
+            return None;
+        }
+        if stack.len() >= MAX_DEPENDENCY_DEPTH {
+            self.err_main(
+                file.span,
+                format!(
+                    "this chain of 'sample from' experiments is more than \
+                     {MAX_DEPENDENCY_DEPTH} deep, the most jam follows"
+                ),
+            )
+            .hint = Some("start a deep chain from a LAMMPS data file or a shorter chain".into());
             return None;
         }
         stack.push(canonical);
@@ -877,10 +901,15 @@ impl Compiler {
     /// Follows `$name` references to a value.
     fn resolve(&mut self, env: &Env, val: &Val) -> Option<Val> {
         let mut cur = val.clone();
-        for _ in 0..16 {
+        let mut names: Vec<String> = Vec::new();
+        for _ in 0..MAX_REF_DEPTH {
             let Value::Scalar(Scalar::Ref(r)) = &cur.value else {
                 return Some(cur);
             };
+            if names.contains(&r.name) {
+                break;
+            }
+            names.push(r.name.clone());
             match env.vars.get(&r.name) {
                 Some(v) => cur = v.clone(),
                 None => {
@@ -896,11 +925,19 @@ impl Compiler {
             }
         }
         let origin = val.origin.clone();
-        self.err(
-            &origin,
-            val.value.span(),
-            "these '$' references refer to each other in a circle",
-        );
+        let msg = if names.len() >= MAX_REF_DEPTH {
+            format!(
+                "this '$' reference goes through more than {MAX_REF_DEPTH} variables (${}); \
+                 that is the most jam follows",
+                names.join(" → $")
+            )
+        } else {
+            format!(
+                "these '$' references refer to each other in a circle (${})",
+                names.join(" → $")
+            )
+        };
+        self.err(&origin, val.value.span(), msg);
         None
     }
 
@@ -1084,6 +1121,26 @@ impl Compiler {
     }
 
     /// Reports `value` outside a range at the value's span.
+    /// A further percolation threshold `k`: refused when one before it names the same columns
+    /// (`1` and `1.0`) or when there are already [`MAX_PERCOLATION_KS`].
+    fn percolation_k_fits(&mut self, before: &[f64], k: f64, sv: &Sv) -> Option<()> {
+        let column = |k: f64| crate::output::series::percolation_columns(k)[0].clone();
+        let why = if before.iter().any(|&b| column(b) == column(k)) {
+            format!(
+                "the percolation threshold k = {k} is given twice (column {})",
+                column(k)
+            )
+        } else if before.len() >= MAX_PERCOLATION_KS {
+            format!("at most {MAX_PERCOLATION_KS} percolation thresholds may be given")
+        } else {
+            return Some(());
+        };
+        let origin = sv.origin.clone();
+        self.err(&origin, sv.scalar.span(), why).hint =
+            Some("give each k once, e.g. 'percolation = [1, 1.5, 2.2]'".into());
+        None
+    }
+
     fn range_err(&mut self, key: &str, sv: &Sv, value: f64, what: &str) {
         let origin = sv.origin.clone();
         self.err(
@@ -1669,6 +1726,7 @@ impl Compiler {
                     self.range_err("percolation", &sv, x, "positive");
                     return None;
                 }
+                self.percolation_k_fits(&d.percolation_k, x, &sv)?;
                 d.percolation_k.push(x);
             }
         }
@@ -1678,12 +1736,18 @@ impl Compiler {
     // ------------------------------------------------------------ stages
 
     fn source_span(&self, span: Span) -> SourceSpan {
-        let d = Diagnostic::new("", &self.main.text, span, "");
+        let text = &self.main.text;
+        let mut start = span.start.min(text.len());
+        while !text.is_char_boundary(start) {
+            start -= 1;
+        }
+        let line = self.line_starts.partition_point(|&s| s <= start);
+        let line_start = self.line_starts[line - 1];
         SourceSpan {
             start: span.start,
             end: span.end,
-            line: d.line,
-            column: d.column,
+            line,
+            column: text[line_start..start].chars().count() + 1,
         }
     }
 
@@ -2406,8 +2470,11 @@ fn eps_target(c: &StopCondition, column: &str) -> Option<f64> {
 /// (`diameter_mm`, `diameter_um` or `diameter_m`), then `diameter,percent_passing` rows with
 /// diameters increasing and percentages non-decreasing from 0 to 100.
 pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read the size table '{}': {e}", path.display()))?;
+    let text = crate::lang::input_file::read_text(
+        path,
+        crate::lang::input_file::MAX_TABLE_BYTES,
+        "a size table",
+    )?;
     let mut exp10 = None;
     let mut rows: Vec<PsdRow> = Vec::new();
     for (i, line) in text.lines().enumerate() {

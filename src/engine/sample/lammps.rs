@@ -34,7 +34,15 @@ use std::path::Path;
 /// Read a LAMMPS data file of `atom_style sphere` (units si) as a [`Packing`].
 pub fn read_lammps_data(path: &Path) -> Result<Packing, SampleError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SampleError::io(&name, &e))?;
+    let text = crate::lang::input_file::read_text(
+        path,
+        crate::lang::input_file::MAX_DATA_BYTES,
+        "a LAMMPS data file",
+    )
+    .map_err(|message| SampleError::Io {
+        path: name.clone(),
+        message,
+    })?;
     parse_lammps_data(&text, &name)
 }
 

@@ -131,7 +131,15 @@ impl Psd {
     /// file and line.
     pub fn from_table_csv(path: &Path) -> Result<Psd, SampleError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SampleError::io(&name, &e))?;
+        let text = crate::lang::input_file::read_text(
+            path,
+            crate::lang::input_file::MAX_TABLE_BYTES,
+            "a size table",
+        )
+        .map_err(|message| SampleError::Io {
+            path: name.clone(),
+            message,
+        })?;
         Psd::parse_table_csv(&text, &name)
     }
 

@@ -66,12 +66,21 @@ fn editing_a_producer_reruns_its_consumers() {
     let d = temp("producer-edit");
     let out = d.join("out");
     let (p, c) = producer_and_consumer(&d);
-    assert_eq!(words(&run(&[c.clone()], &out)), ["done", "done"]);
-    assert_eq!(words(&run(&[c.clone()], &out)), ["cached", "cached"]);
+    assert_eq!(
+        words(&run(std::slice::from_ref(&c), &out)),
+        ["done", "done"]
+    );
+    assert_eq!(
+        words(&run(std::slice::from_ref(&c), &out)),
+        ["cached", "cached"]
+    );
     let text = std::fs::read_to_string(&p).unwrap();
     std::fs::write(&p, text.replace("p > 200 kPa", "p > 150 kPa")).unwrap();
     // The producer's save changes, so the consumer's results are stale too.
-    assert_eq!(words(&run(&[c.clone()], &out)), ["done", "done"]);
+    assert_eq!(
+        words(&run(std::slice::from_ref(&c), &out)),
+        ["done", "done"]
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -80,24 +89,24 @@ fn a_deleted_or_truncated_output_makes_its_run_rerun() {
     let d = temp("outputs");
     let out = d.join("out");
     let f = PathBuf::from("tests/batch/producer.jam");
-    assert_eq!(words(&run(&[f.clone()], &out)), ["done"]);
+    assert_eq!(words(&run(std::slice::from_ref(&f), &out)), ["done"]);
     let series = out.join("producer/base/series.parquet");
     let good = std::fs::read(&series).unwrap();
     std::fs::write(&series, &good[..good.len() / 2]).unwrap();
-    let planned = plan(&[f.clone()], &Overrides::default()).unwrap();
+    let planned = plan(std::slice::from_ref(&f), &Overrides::default()).unwrap();
     let why = match jam::batch::status::verdict(&out, &planned[0]) {
         jam::batch::status::Verdict::Rerun(w) => w,
         v => panic!("{v:?}"),
     };
     assert!(why.contains("series.parquet"), "{why}");
-    assert_eq!(words(&run(&[f.clone()], &out)), ["done"]);
+    assert_eq!(words(&run(std::slice::from_ref(&f), &out)), ["done"]);
     assert_eq!(
         std::fs::read(&series).unwrap(),
         good,
         "the rerun is the same bytes"
     );
     std::fs::remove_file(&series).unwrap();
-    assert_eq!(words(&run(&[f.clone()], &out)), ["done"]);
+    assert_eq!(words(&run(std::slice::from_ref(&f), &out)), ["done"]);
     assert!(series.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -107,7 +116,10 @@ fn a_corrupt_save_is_refused_by_name_and_its_producer_reruns() {
     let d = temp("corrupt-save");
     let out = d.join("out");
     let (_, c) = producer_and_consumer(&d);
-    assert_eq!(words(&run(&[c.clone()], &out)), ["done", "done"]);
+    assert_eq!(
+        words(&run(std::slice::from_ref(&c), &out)),
+        ["done", "done"]
+    );
     let ckpt = out.join("producer/base/saves/dense.ckpt");
     let good = std::fs::read(&ckpt).unwrap();
     let mut bad = good.clone();
@@ -117,7 +129,7 @@ fn a_corrupt_save_is_refused_by_name_and_its_producer_reruns() {
     }
     std::fs::write(&ckpt, &bad).unwrap();
     // The consumer alone, forced: it refuses the save, naming it and how to regenerate it.
-    let planned = plan(&[c.clone()], &Overrides::default()).unwrap();
+    let planned = plan(std::slice::from_ref(&c), &Overrides::default()).unwrap();
     let consumer: Vec<PlannedRun> = planned.iter().filter(|r| r.level == 1).cloned().collect();
     let mut o = options(&out);
     o.force = true;
@@ -135,7 +147,10 @@ fn a_corrupt_save_is_refused_by_name_and_its_producer_reruns() {
     );
     // A plain `jam run`: the producer's save is not as its run.toml lists it, so the producer
     // reruns, and the consumer after it.
-    assert_eq!(words(&run(&[c.clone()], &out)), ["done", "done"]);
+    assert_eq!(
+        words(&run(std::slice::from_ref(&c), &out)),
+        ["done", "done"]
+    );
     assert_eq!(std::fs::read(&ckpt).unwrap(), good);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -147,14 +162,14 @@ fn a_run_folder_has_one_writer_and_a_dead_holders_lock_is_taken_over() {
     let f = PathBuf::from("tests/batch/producer.jam");
     let dir = out.join("producer/base");
     let held = RunLock::acquire(&dir, false).unwrap();
-    let r = run(&[f.clone()], &out);
+    let r = run(std::slice::from_ref(&f), &out);
     assert!(
         r[0].1.contains("another jam") && r[0].1.contains("--wait"),
         "{r:?}"
     );
     assert!(!dir.join("run.toml").exists());
     // With --wait: it starts once the holder lets go.
-    let planned = plan(&[f.clone()], &Overrides::default()).unwrap();
+    let planned = plan(std::slice::from_ref(&f), &Overrides::default()).unwrap();
     let mut o = options(&out);
     o.wait = true;
     let waiter = std::thread::spawn(move || outcomes(&execute_plan(&planned, &o)));
@@ -166,7 +181,7 @@ fn a_run_folder_has_one_writer_and_a_dead_holders_lock_is_taken_over() {
     std::fs::write(dir.join(".lock"), "pid 999999 on elsewhere").unwrap();
     let mut o = options(&out);
     o.force = true;
-    let planned = plan(&[f.clone()], &Overrides::default()).unwrap();
+    let planned = plan(std::slice::from_ref(&f), &Overrides::default()).unwrap();
     assert_eq!(words(&outcomes(&execute_plan(&planned, &o))), ["done"]);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -222,7 +237,7 @@ fn a_failed_rerun_leaves_a_partial_series_and_no_stale_one() {
     assert!(dir.join("series.parquet").exists());
     let r = run(&[bad], &out);
     assert!(r[0].1.starts_with("failed"), "{r:?}");
-    let m = Manifest::read(&dir.join("run.toml")).unwrap();
+    let m = Manifest::read(dir.join("run.toml")).unwrap();
     assert_eq!(m.status, RunStatus::Failed);
     assert!(
         !dir.join("series.parquet").exists(),

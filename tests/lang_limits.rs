@@ -54,12 +54,10 @@ fn devices_fifos_and_non_utf8_input_are_refused_before_reading() {
     // A size table and a producer that are a FIFO and a device: refused at once.
     let fifo = d.join("table.csv");
     mkfifo(&fifo);
-    let src = format!(
-        "experiment \"t\"\nsample {{ particles = 300; psd = table \"table.csv\"; density = 2650 kg/m^3; phi0 = 0.5; seed = 1 }}\n\
-         material {{ kn = 1e5 N/m; friction = 0.2 }}\npath {{ compress rate 1/s to phi = 0.6; }}\n"
-    );
+    let src = "experiment \"t\"\nsample { particles = 300; psd = table \"table.csv\"; density = 2650 kg/m^3; phi0 = 0.5; seed = 1 }\n\
+         material { kn = 1e5 N/m; friction = 0.2 }\npath { compress rate 1/s to phi = 0.6; }\n";
     let jam = d.join("t.jam");
-    std::fs::write(&jam, &src).unwrap();
+    std::fs::write(&jam, src).unwrap();
     let e = within(10, move || compile_file(&jam).unwrap_err()[0].render());
     assert!(e.contains("FIFO") && e.contains("table.csv"), "{e}");
     let src = "experiment \"c\"\nsample from \"/dev/zero\" save \"s\"\nmaterial { kn = 1e5 N/m; friction = 0.2 }\n\

@@ -153,7 +153,7 @@ fn result_files(dir: &Path) -> Vec<PathBuf> {
         for e in std::fs::read_dir(d).unwrap().flatten() {
             let p = e.path();
             let name = e.file_name().to_string_lossy().into_owned();
-            if name == ".jam-plan" || name == "log.txt" {
+            if name == ".jam-plan" || name == "log.txt" || name == ".lock" {
                 continue;
             }
             if p.is_dir() {

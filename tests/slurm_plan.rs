@@ -93,13 +93,15 @@ fn run_array(submission: &[String], job_id: &str, cpus: usize) -> Vec<Output> {
         .collect()
 }
 
-/// Every file under `dir` (relative paths, sorted), except the logs and the plan folder.
+/// Every file under `dir` (relative paths, sorted), except the logs, the run locks and the
+/// plan folder.
 fn result_files(dir: &Path) -> Vec<PathBuf> {
     fn walk(base: &Path, d: &Path, out: &mut Vec<PathBuf>) {
         for e in std::fs::read_dir(d).unwrap().flatten() {
             let p = e.path();
             let name = e.file_name().to_string_lossy().into_owned();
-            if name == ".jam-plan" || name == "log.txt" {
+            // The run lock holds its holder's pid: not a result.
+            if name == ".jam-plan" || name == "log.txt" || name == ".lock" {
                 continue;
             }
             if p.is_dir() {

@@ -4,8 +4,9 @@
 //! The estimate is `FIXED_BYTES + N × BYTES_PER_PARTICLE`. The per-sphere figure covers the
 //! particle arrays (positions, velocities, forces, radii, masses), the cell list, and the
 //! contact store at a dense packing's coordination (about 6 to 7 contacts per sphere, 12
-//! neighbour pairs, each with its tangential spring), with a margin; it was measured as the
-//! growth of the peak resident size of `jam run` between two sample sizes.
+//! neighbour pairs, each with its tangential spring), with a margin: the peak resident size of
+//! `jam run` generating 20 000 spheres up to φ ≈ 0.64 was 22.9 MB, about 1.1 kB a sphere with
+//! everything fixed included.
 //!
 //! Owns: the estimate and the check. May not touch: the engine (it reads only the plan).
 

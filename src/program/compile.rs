@@ -811,7 +811,10 @@ impl Compiler {
             Err(e) => {
                 self.err_main(
                     file.span,
-                    format!("{e} (the experiment this file samples from)"),
+                    format!(
+                        "cannot read the experiment '{shown}': {}",
+                        e.trim_start_matches(&format!("cannot read {shown}: "))
+                    ),
                 )
                 .hint = Some("the path is relative to this .jam file".into());
                 return None;
@@ -2470,11 +2473,18 @@ fn eps_target(c: &StopCondition, column: &str) -> Option<f64> {
 /// (`diameter_mm`, `diameter_um` or `diameter_m`), then `diameter,percent_passing` rows with
 /// diameters increasing and percentages non-decreasing from 0 to 100.
 pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
+    let shown = path.display();
     let text = crate::lang::input_file::read_text(
         path,
         crate::lang::input_file::MAX_TABLE_BYTES,
         "a size table",
-    )?;
+    )
+    .map_err(|e| {
+        let e = e
+            .trim_start_matches(&format!("cannot read {shown}: "))
+            .to_string();
+        format!("cannot read the size table '{shown}': {e}")
+    })?;
     let mut exp10 = None;
     let mut rows: Vec<PsdRow> = Vec::new();
     for (i, line) in text.lines().enumerate() {

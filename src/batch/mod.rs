@@ -100,6 +100,11 @@ pub struct PlanError {
 /// editing a comment or the layout of a `.jam` file does not make its runs rerun. [`plan`]
 /// chains it with the hash of the producer a run starts from.
 pub fn input_hash(run: &Run) -> String {
+    input_hash_built(run, JAM_VERSION, JAM_COMMIT)
+}
+
+/// [`input_hash`] for a build of `version` from `commit`.
+fn input_hash_built(run: &Run, version: &str, commit: &str) -> String {
     let mut resolved = run.clone();
     for stage in &mut resolved.stages {
         stage.span = program::SourceSpan {
@@ -119,9 +124,7 @@ pub fn input_hash(run: &Run) -> String {
         }
         _ => String::new(),
     };
-    crate::output::checksum::digest_hex(
-        format!("{JAM_VERSION}\n{JAM_COMMIT}\n{read}\n{text}").as_bytes(),
-    )
+    crate::output::checksum::digest_hex(format!("{version}\n{commit}\n{read}\n{text}").as_bytes())
 }
 
 /// A consumer's hash: its own and its producer's, so that any change upstream reruns it.
@@ -499,5 +502,16 @@ mod tests {
         assert_eq!(input_hash(&moved), base);
         let changed = FILE.replace("friction = 0.2", "friction = 0.25");
         assert_ne!(input_hash(&first_run(&changed)), base);
+    }
+
+    /// Another build (commit or version) is another input: its runs rerun.
+    #[test]
+    fn the_input_hash_covers_the_build() {
+        let run = first_run(FILE);
+        let a = input_hash_built(&run, "0.1.0", "abc123");
+        assert_eq!(a, input_hash_built(&run, "0.1.0", "abc123"));
+        assert_ne!(a, input_hash_built(&run, "0.1.0", "abc124"));
+        assert_ne!(a, input_hash_built(&run, "0.1.0", "abc123-dirty"));
+        assert_ne!(a, input_hash_built(&run, "0.1.1", "abc123"));
     }
 }

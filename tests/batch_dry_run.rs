@@ -18,6 +18,14 @@ fn dry_run_prints_the_plan_with_particle_steps_and_runs_nothing() {
     let text = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 4, "{text}");
+    // Each run's line ends with its memory estimate (300 spheres: the fixed part).
+    for l in &lines[..3] {
+        assert!(l.contains("; memory ~64 MiB (N = 300"), "{text}");
+    }
+    let lines: Vec<&str> = lines
+        .iter()
+        .map(|l| l.split("; memory ~").next().unwrap_or(l))
+        .collect();
     assert!(
         lines[0].starts_with("level 0 producer/base (3 stages): ~0.0e0 particle-steps (+ ≤ "),
         "{text}"

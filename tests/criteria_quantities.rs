@@ -433,12 +433,12 @@ fn later(a: &Record, cfg: &Config) -> Record {
 fn affine_increment_of_a_jammed_packing_matches_macro_work() {
     // Micro and macro forms differ by terms of relative order overlap/diameter (geometric
     // stiffness, f ⊗ δl and σ δV): decompress the φ = 0.70 packing towards jamming until the
-    // mean overlap is below 0.2 % of the diameter, so that 1 % agreement is meaningful.
+    // mean overlap is below 0.05 % of the diameter, so that 1e-3 agreement is meaningful.
     let mut cfg = random_spheres(500, 0.70, 0.2, 11);
     cfg.friction = 0.0;
     relax(&mut cfg, 5_000, 1e-5);
-    let ratio = decompress_towards_jamming(&mut cfg, 2e-3, 40, 4_000, 1e-6);
-    assert!(ratio <= 2e-3, "mean overlap/d = {ratio}");
+    let ratio = decompress_towards_jamming(&mut cfg, 5e-4, 80, 4_000, 1e-6);
+    assert!(ratio <= 5e-4, "mean overlap/d = {ratio}");
     let a = build_record(&cfg);
     let overlap_ratio = a
         .contacts
@@ -477,8 +477,15 @@ fn affine_increment_of_a_jammed_packing_matches_macro_work() {
     assert!(rel(micro, macro_) < 0.01, "micro {micro} vs macro {macro_}");
     // For an axisymmetric increment Eq. 1 is exactly V δσ:δε.
     assert!(rel(macro_, full) < 1e-9);
-    assert!(rb.w2_micro_norm.unwrap() > 0.0 && rb.w2_micro_norm.unwrap() <= 1.0);
-    assert!(rb.w2_macro_norm.unwrap() > 0.0 && rb.w2_macro_norm.unwrap() <= 1.0);
+    // The Nicot–Darve normaliser V |δσ| |δε|: on this affine increment W2μ ≈ V δσ:δε, so
+    // w2_micro_norm is the cosine of the angle between δσ and δε (to overlap/d).
+    let de = Matrix::from_diagonal(&Vector::new(ex, ex, ez));
+    let cosine = ds.dot(&de) / (ds.norm() * de.norm());
+    let norm = rb.w2_micro_norm.unwrap();
+    eprintln!("w2_micro_norm = {norm:.6}, cos(δσ, δε) = {cosine:.6}");
+    assert!((norm - cosine).abs() < 1e-3, "{norm} vs {cosine}");
+    assert!(cosine > 0.0 && cosine <= 1.0);
+    assert!(rel(rb.w2_macro_norm.unwrap(), cosine) < 1e-9);
 }
 
 #[test]
@@ -594,20 +601,18 @@ fn macro_second_order_work_by_hand() {
     let a = row(&rec, &[]);
     let mut b = a.clone();
     // dε_v = 1e-3, dp = 10 Pa, dε_q = 2e-3, dq = ±4 Pa, V = 1e-6 m³ (mean of both ends):
-    // W2 = (1e-2 ± 8e-3) × 1e-6 J; norm = (1e-2 ± 8e-3) / 1.8e-2.
+    // W2 = (1e-2 ± 8e-3) × 1e-6 J.
     b.eps_v += 1e-3;
     b.p += 10.0;
     b.eps_q += 2e-3;
     b.q += 4.0;
     let w = macro_second_order_work(&a, &b, 1e-6);
     assert!(rel(w.w2, 1.8e-8) < 1e-9);
-    assert!(rel(w.norm.unwrap(), 1.0) < 1e-9);
     b.q -= 8.0;
     let w = macro_second_order_work(&a, &b, 1e-6);
     assert!(rel(w.w2, 2e-9) < 1e-6);
-    assert!(rel(w.norm.unwrap(), 2e-3 / 1.8e-2) < 1e-6);
-    // No change: the normalised form is null.
-    assert_eq!(macro_second_order_work(&a, &a, 1e-6).norm, None);
+    // No change: no work.
+    assert_eq!(macro_second_order_work(&a, &a, 1e-6).w2, 0.0);
 }
 
 #[test]
@@ -727,10 +732,11 @@ fn normalised_micro_work_of_affine_and_non_affine_increments() {
     // Random affine strains (all directions, loading and unloading) plus random non-affine
     // displacements of a jammed packing, 20 seeded draws. Hill's condition: a jammed elastic
     // packing is stable, its stiffness positive definite, so a purely affine increment in any
-    // direction has W2μ > 0; with no non-affine motion the particle term vanishes and
-    // Cauchy–Schwarz puts W2μ / Σ_c |δf||δl| in (0, 1]. With non-affine motion the
-    // normaliser is still the contact sum alone (criteria spec), which need not bound W2μ;
-    // Cauchy–Schwarz bounds it by both sums, |W2μ| ≤ Σ_c |δf||δl| + Σ_p |δF||δu|.
+    // direction has W2μ > 0, and W2μ ≈ V δσ:δε puts the Nicot–Darve form W2μ / (V|δσ||δε|)
+    // in (0, 1] up to terms of relative order overlap/d (the φ = 0.70 packing's geometric
+    // stiffness and the rotation of its stress by the draw's antisymmetric part: up to 3 %
+    // above 1 in these draws). With non-affine motion Cauchy–Schwarz bounds W2μ by both sums,
+    // |W2μ| ≤ Σ_c |δf||δl| + Σ_p |δF||δu|, and the column is W2μ over the same scale.
     use rand::{Rng, SeedableRng};
     let base = jammed_packing();
     let a = build_record(&base);
@@ -743,7 +749,7 @@ fn normalised_micro_work_of_affine_and_non_affine_increments() {
         let affine = base.deformed(&f);
         let b = later(&a, &affine);
         let norm = increment(&a, &b).w2_micro_norm.unwrap();
-        assert!(norm > 0.0 && norm <= 1.0, "affine: {norm}");
+        assert!(norm > 0.0 && norm < 1.05, "affine: {norm}");
         let mut moved = affine.clone();
         let mut du = Vec::with_capacity(moved.positions.len());
         for x in &mut moved.positions {
@@ -761,7 +767,9 @@ fn normalised_micro_work_of_affine_and_non_affine_increments() {
             "with non-affine motion: {w:?}"
         );
         assert_eq!(row.w2_micro, Some(w.w2));
-        assert_eq!(row.w2_micro_norm, Some(w.w2 / w.contact_scale_j));
+        let v = 0.5 * (a.volume_m3() + b.volume_m3());
+        let scale = jam::criteria::second_order_work::nicot_darve_scale_j(&a, &b, v).unwrap();
+        assert_eq!(row.w2_micro_norm, Some(w.w2 / scale));
     }
 }
 
@@ -790,4 +798,93 @@ fn love_weber_stress_of_one_frictional_contact_by_hand() {
     assert!(rel(r.q, -1990.0 / 2.0) < 1e-9);
     // |f_t| = 0.2 < μ f_n = 0.5: not sliding.
     assert_eq!(r.sliding_fraction, 0.0);
+}
+
+/// A jamming compression stage of six records whose k = 1 network is absent for the first two
+/// and that of `row` afterwards; the percolation detectors' rows for it, by id.
+fn percolation_detectors(row: &SeriesRow) -> Vec<(String, bool)> {
+    use jam::criteria::detect::{detect_run, split_stages, DetectConfig};
+    let cfg = DetectConfig {
+        percolation_k: vec![1.0],
+        ..DetectConfig::default()
+    };
+    let rows: Vec<SeriesRow> = (0..6)
+        .map(|i| {
+            let mut r = jam::criteria::testing::quiet_row(0, "compress", i, i as f64, 0.6);
+            r.percolation = row.percolation.clone();
+            if i < 2 {
+                r.percolation[0].index = [0.0; 3];
+                r.percolation[0].wraps = [false; 3];
+            }
+            r
+        })
+        .collect();
+    detect_run(&split_stages(&rows).unwrap(), &cfg)
+        .into_iter()
+        .filter(|t| t.detector.starts_with("percolation"))
+        .map(|t| (t.detector, t.fired))
+        .collect()
+}
+
+#[test]
+fn a_cluster_spanning_the_cell_without_wrapping_percolates_by_extent_only() {
+    // Eight spheres r along z at spacing a = 1.8 r, each shifted by 0.3 r in x from the one
+    // before (centre distance 1.825 r < 2r: seven equal contacts), in a cube of side 8a =
+    // 14.4 r. Along z the chain spans 7a + 2r = 14.6 r ≥ L, so ξ_z / L ≥ 1; but the last
+    // sphere and the image of the first are 2.1 r apart in x (distance 2.77 r > 2r): the
+    // cluster does not close on itself across the boundary, it does not wrap.
+    let r = 0.5e-3;
+    let a = 1.8 * r;
+    let side = 8.0 * a;
+    let positions = (0..8)
+        .map(|k| {
+            Vector::new(
+                0.3 * side + 0.3 * r * k as f64,
+                0.5 * side,
+                (k as f64 + 0.5) * a,
+            )
+        })
+        .collect();
+    let rec = build_record(&Config::new(
+        Matrix::identity() * side,
+        positions,
+        vec![r; 8],
+    ));
+    assert_eq!(rec.contacts.len(), 7);
+    let open = row(&rec, &[1.0]);
+    let p = &open.percolation[0];
+    assert_eq!(p.index[2], 1.0);
+    assert_eq!(p.wraps, [false; 3]);
+    assert!(
+        rel(p.index[0], (2.1 * r + 2.0 * r) / side) < 1e-9,
+        "{}",
+        p.index[0]
+    );
+    let fired = percolation_detectors(&open);
+    assert_eq!(
+        fired,
+        [
+            ("percolation_k1".to_string(), false),
+            ("percolation_k1_fragile".to_string(), true),
+            ("percolation_k1_wrap".to_string(), false),
+            ("percolation_k1_wrap_fragile".to_string(), false),
+        ]
+    );
+    // Closed into the ring of `chain` (along x, through the boundary): it wraps, and both
+    // fragile rules fire.
+    let ring = row(&build_record(&chain(r, |_| 0.5 * side)), &[1.0]);
+    assert_eq!(ring.percolation[0].wraps, [true, false, false]);
+    let fired = percolation_detectors(&ring);
+    assert_eq!(
+        fired,
+        [
+            ("percolation_k1".to_string(), false),
+            ("percolation_k1_fragile".to_string(), true),
+            ("percolation_k1_wrap".to_string(), false),
+            ("percolation_k1_wrap_fragile".to_string(), true),
+        ]
+    );
+    // The simple cubic lattice wraps in all three directions: all four rules fire.
+    let lattice = row(&build_record(&simple_cubic(4, A, R_SC)), &[1.0]);
+    assert!(percolation_detectors(&lattice).iter().all(|(_, f)| *f));
 }

@@ -389,18 +389,26 @@ fn yield_stress_fires_where_the_later_of_q_and_p_crosses() {
 
 #[test]
 fn second_order_work_is_placed_at_increment_midpoints() {
-    // w2_micro_norm of the increment ending at record i, as a linear function of the
-    // increment's midpoint m_i: crosses w_tol exactly at φ* = 0.6504.
+    // W2 of the increment ending at record i, a linear function of the increment's midpoint
+    // m_i, unjamming (a stressed, static compression): turns negative for good at φ* = 0.6504,
+    // the zero interpolated between midpoints.
     let phi_star = 0.6504;
     let mut rows = compression(0.63, 0.67, 41);
+    for (i, r) in rows.iter_mut().enumerate() {
+        r.p = 1e4 + 100.0 * i as f64;
+        (r.sigma_xx, r.sigma_yy, r.sigma_zz) = (r.p, r.p, r.p);
+        r.e_pot = 1.0;
+        r.energy_ratio = Some(1e-6);
+    }
     for i in 1..rows.len() {
         let m = 0.5 * (rows[i - 1].phi + rows[i].phi);
-        rows[i].w2_micro_norm = Some(0.05 + 3.0 * (m - phi_star));
-        rows[i].w2_macro_norm = Some(0.05 + 3.0 * (m - phi_star));
+        rows[i].w2_micro = Some(3.0 * (phi_star - m));
+        rows[i].w2_macro = Some(3.0 * (phi_star - m));
     }
     let t = run(&rows, &DetectConfig::default());
     for id in ["w2_micro", "w2_macro"] {
         let w = one(&t, 0, id);
+        assert_eq!(w.direction, Direction::Unjamming);
         assert!(w.fired, "{id}");
         assert!(
             (w.value.unwrap() - phi_star).abs() < 1e-12,
@@ -441,14 +449,21 @@ fn percolation_all_directions_and_fragile_fire_at_their_records() {
     for (i, r) in rows.iter_mut().enumerate() {
         let p = &mut r.percolation[1]; // k = 1.5
         p.wraps = [i >= 6, i >= 8, i >= 10];
+        // By extent the cluster reaches the cell two records before it wraps.
+        p.index = [4, 6, 8].map(|j| if i >= j { 1.0 } else { 0.5 });
     }
     let t = run(&rows, &DetectConfig::default());
     let strict = one(&t, 0, "percolation_k1p5");
     let fragile = one(&t, 0, "percolation_k1p5_fragile");
     assert!(strict.fired && fragile.fired);
-    assert!((strict.value.unwrap() - 0.610).abs() < 1e-12);
-    assert!((fragile.value.unwrap() - 0.606).abs() < 1e-12);
-    assert_eq!(strict.step, Some(1000));
+    assert!((strict.value.unwrap() - 0.608).abs() < 1e-12);
+    assert!((fragile.value.unwrap() - 0.604).abs() < 1e-12);
+    assert_eq!(strict.step, Some(800));
+    let wrap = one(&t, 0, "percolation_k1p5_wrap");
+    let wrap_fragile = one(&t, 0, "percolation_k1p5_wrap_fragile");
+    assert!((wrap.value.unwrap() - 0.610).abs() < 1e-12);
+    assert!((wrap_fragile.value.unwrap() - 0.606).abs() < 1e-12);
+    assert_eq!(wrap.step, Some(1000));
     assert!(!one(&t, 0, "percolation_k2p2").fired);
 }
 
@@ -521,6 +536,9 @@ fn each_stage_kind_gets_its_detectors_one_row_each() {
         "percolation_k1p5_fragile",
         "percolation_k2p2",
         "percolation_k2p2_fragile",
+        "percolation_k1_wrap",
+        "percolation_k1p5_wrap_fragile",
+        "percolation_k2p2_wrap",
         "w2_micro",
         "w2_macro",
     ];

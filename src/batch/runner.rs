@@ -325,7 +325,9 @@ impl<'a> Runner<'a> {
         let cfg = DetectConfig {
             p_tol_pa: d.p_tol_pa,
             q_tol_pa: d.q_tol_pa,
-            w_tol: d.w_tol,
+            w2_hold: d.w2_hold,
+            w2_hold_cycles: d.w2_hold_cycles,
+            w2_noise: d.w2_noise,
             w2_vanish_frac: d.w2_vanish_frac,
             persist: d.persist.max(1) as usize,
             percolation_k: d.percolation_k.clone(),
@@ -387,7 +389,6 @@ impl<'a> Runner<'a> {
             start_cell: *self.engine.cell(),
             omega_rad_per_s: omega,
         };
-        let mut watch = JamWatch::new(self.run.detect.p_tol_pa, self.run.detect.persist);
         let stop = stage.stop.clone().map(|s| s.any).unwrap_or_default();
         let mut reach_sign: Vec<Option<f64>> = vec![None; stop.len()];
         let needs_energy = stop.iter().any(|a| match a {
@@ -411,6 +412,7 @@ impl<'a> Runner<'a> {
             .is_some_and(|b| is_stress(&b.quantity));
         self.engine.set_elastic_sums_every_step(stress_each_step);
         let rule = RecordSpacing::new(self.run.record, stage.kind);
+        let mut watch = JamWatch::new(&self.run.detect, &rule);
         let mut prev: Option<(Record, SeriesRow)> = None;
         // The record before `prev`, whose memory the next record reuses.
         let mut spare: Option<Record> = None;
@@ -443,7 +445,7 @@ impl<'a> Runner<'a> {
                 let (rec, row) = self.record(stage, &clock, last, spare.take())?;
                 last_coord = coord;
                 last_record_step = steps_stage;
-                watch.push(row.p);
+                watch.push(&row);
                 let row_hits = self.row_atoms(&stop, &mut reach_sign, &row, &watch);
                 if let Some((old, _)) = prev.replace((rec, row)) {
                     spare = Some(old);
@@ -751,43 +753,73 @@ impl<'a> Runner<'a> {
     }
 }
 
-/// The stress reference as a stop condition: `jammed` once p has stayed at or above `p_tol`
-/// for `persist` consecutive records of the stage, `unjammed` once it has stayed below. (The
-/// `stress` detector reports the crossing itself; a stage that starts jammed is jammed at
-/// once.)
+/// The `jammed` / `unjammed` stop conditions. The condition is met where the stress
+/// reference holds: `persist` consecutive records jammed (`p ≥ p_tol` with a static network,
+/// `energy_ratio < 1`, so a gas whose collisions carry p above `p_tol` is not jammed) or
+/// stress-free (`p < p_tol`). The stage then runs on by a margin, so that every detector that
+/// can still fire gets its own held run: `2 × persist` records, or `w2_hold` of the stage
+/// coordinate (`w2_hold_cycles` in cycles) for the W2 sign rule, whichever is longer.
 struct JamWatch {
     p_tol_pa: f64,
     persist: u32,
+    margin: u32,
     above: u32,
     below: u32,
+    seen: u32,
+    jammed_at: Option<u32>,
+    unjammed_at: Option<u32>,
 }
 
 impl JamWatch {
-    fn new(p_tol_pa: f64, persist: u32) -> JamWatch {
+    fn new(detect: &program::DetectSpec, spacing: &RecordSpacing) -> JamWatch {
+        let persist = detect.persist.max(1);
+        let hold = match spacing.measure {
+            Measure::Phi | Measure::StageStrain => Some(detect.w2_hold),
+            Measure::Cycle => Some(detect.w2_hold_cycles),
+            Measure::Time | Measure::Steps => None,
+        };
+        let hold_records = hold
+            .filter(|_| spacing.spacing > 0.0)
+            .map_or(0, |h| (h / spacing.spacing).ceil().min(1e6) as u32);
         JamWatch {
-            p_tol_pa,
-            persist: persist.max(1),
+            p_tol_pa: detect.p_tol_pa,
+            persist,
+            margin: (2 * persist).max(hold_records),
             above: 0,
             below: 0,
+            seen: 0,
+            jammed_at: None,
+            unjammed_at: None,
         }
     }
 
-    fn push(&mut self, p_pa: f64) {
-        if p_pa >= self.p_tol_pa {
+    fn push(&mut self, row: &SeriesRow) {
+        self.seen += 1;
+        if crate::criteria::detect::is_jammed(row, self.p_tol_pa) {
             self.above += 1;
-            self.below = 0;
         } else {
-            self.below += 1;
             self.above = 0;
+        }
+        if row.p < self.p_tol_pa {
+            self.below += 1;
+        } else {
+            self.below = 0;
+        }
+        if self.above >= self.persist {
+            self.jammed_at.get_or_insert(self.seen);
+        }
+        if self.below >= self.persist {
+            self.unjammed_at.get_or_insert(self.seen);
         }
     }
 
     fn jammed(&self) -> bool {
-        self.above >= self.persist
+        self.jammed_at.is_some_and(|k| self.seen - k >= self.margin)
     }
 
     fn unjammed(&self) -> bool {
-        self.below >= self.persist
+        self.unjammed_at
+            .is_some_and(|k| self.seen - k >= self.margin)
     }
 }
 

@@ -11,7 +11,9 @@ use super::inertial::{inertial_number, scaled_density_kg_per_m3, strain_rate_per
 use super::order::bond_order_q6;
 use super::percolation::{contact_force_norms, percolation};
 use super::rattlers::rattlers;
-use super::second_order_work::{macro_second_order_work, micro_second_order_work};
+use super::second_order_work::{
+    macro_second_order_work, micro_second_order_work, nicot_darve_scale_j, normalised,
+};
 use super::series::SeriesRow;
 use super::stress_strain::{strains, stress_columns};
 use super::unbalanced::unbalanced_force;
@@ -243,10 +245,11 @@ pub fn compute_row(
         let micro = micro_second_order_work(prev_rec, rec)?;
         let volume = 0.5 * (prev_rec.volume_m3() + rec.volume_m3());
         let macro_ = macro_second_order_work(prev_row, &row, volume);
+        let scale = nicot_darve_scale_j(prev_rec, rec, volume);
         row.w2_micro = Some(micro.w2);
-        row.w2_micro_norm = micro.norm;
+        row.w2_micro_norm = normalised(micro.w2, scale);
         row.w2_macro = Some(macro_.w2);
-        row.w2_macro_norm = macro_.norm;
+        row.w2_macro_norm = normalised(macro_.w2, scale);
     }
     Ok(row)
 }

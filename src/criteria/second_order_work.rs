@@ -16,12 +16,12 @@
 //! positions with the same U at both ends, so `δl` is never polluted by a wrap. A pair out of
 //! contact at one end has zero force there.
 //!
-//! Normaliser (criteria spec, `w2_micro_norm`): `W2μ / Σ_c |δf^c||δl^c|`, the contacts only.
-//! Until paper5 (Dec 2026) the particle sum `Σ_p |δF^p||δu^p|` was added to the denominator
-//! (to keep the value in [−1, 1]); it was removed to follow the contract. The spec's
-//! "in [−1, 1]" holds only when the particle term vanishes (an affine increment); the value is
-//! not clamped, and `docs/outputs.md` documents that correction of the spec. (In the quick runs
-//! the particle sum was 0.06–0.8 of the contact sum: `docs/reproduction.md`.)
+//! Normaliser (criteria spec, `w2_micro_norm`, `w2_macro_norm`): the normalised second-order
+//! work of Nicot and Darve, `W2 / (V |δσ| |δε|)`, with `|δσ|`, `|δε|` the Frobenius norms of the
+//! increments of the contact stress tensor and of the cell strain tensor
+//! ([`nicot_darve_scale_j`]). When `W2 = V δσ:δε` (an affine increment) it is the cosine of the
+//! angle between δσ and δε. The contact sum `Σ_c |δf^c||δl^c|` is kept as a diagnostic only: it
+//! adds up incoherently when contacts rearrange and is not a normaliser.
 
 use super::error::CriteriaError;
 use crate::criteria::series::SeriesRow;
@@ -33,13 +33,8 @@ use crate::math::{Image, Vector};
 pub struct MicroWork {
     /// `W2μ = − Σ_c δf^c · δl^c + Σ_p δF^p · δu^p` (J), paper Eq. 2: both terms.
     pub w2: f64,
-    /// `W2μ / Σ_c |δf^c||δl^c|`, the criteria spec's `w2_micro_norm`: the contact sum alone in
-    /// the denominator; `None` when no contact force or branch changed (denominator 0).
-    /// Not bounded by 1 in general: the particle term `Σ_p δF^p · δu^p` is in the numerator
-    /// but not the denominator, so `|norm|` may exceed 1 (it is ≤ 1 when the particle term
-    /// vanishes, e.g. an affine increment). Not clamped.
-    pub norm: Option<f64>,
-    /// `Σ_c |δf^c||δl^c|` (J), over the union of both records' contacts: the normaliser.
+    /// `Σ_c |δf^c||δl^c|` (J), over the union of both records' contacts (a diagnostic:
+    /// with the particle sum it bounds `|w2|`).
     pub contact_scale_j: f64,
     /// `Σ_p |δF^p||δu^p|` (J): the particle sum's Cauchy–Schwarz bound, so that
     /// `|w2| ≤ contact_scale_j + particle_scale_j` always. Reported, not used by `norm`.
@@ -158,10 +153,35 @@ pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, Crit
     }
     Ok(MicroWork {
         w2,
-        norm: (contact_scale > 0.0).then(|| w2 / contact_scale),
         contact_scale_j: contact_scale,
         particle_scale_j: particle_scale,
     })
+}
+
+/// The Nicot–Darve scale `V |δσ| |δε|` (J) of the increment a → b: `V` the given volume (the
+/// mean of both ends), `δσ` the increment of the contact stress tensor, `δε` that of the cell
+/// strain (compression positive): `−ln F_ii` on the diagonal and `−(F_ij + F_ji)/2` off it,
+/// `F = H_b H_a⁻¹`; Frobenius norms. `None` when the cell matrix of a is singular.
+pub fn nicot_darve_scale_j(a: &Record, b: &Record, volume_m3: f64) -> Option<f64> {
+    let f = b.cell * a.cell.try_inverse()?;
+    let mut strain = crate::math::Matrix::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            strain[(i, j)] = if i == j {
+                -f[(i, i)].ln()
+            } else {
+                -0.5 * (f[(i, j)] + f[(j, i)])
+            };
+        }
+    }
+    let ds = b.stress_contact - a.stress_contact;
+    let scale = volume_m3 * ds.norm() * strain.norm();
+    scale.is_finite().then_some(scale)
+}
+
+/// `w2 / scale`, `None` when the scale is 0 or unknown (nothing changed).
+pub fn normalised(w2: f64, scale_j: Option<f64>) -> Option<f64> {
+    scale_j.filter(|&s| s > 0.0).map(|s| w2 / s)
 }
 
 /// Macro second-order work of one increment.
@@ -169,8 +189,6 @@ pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, Crit
 pub struct MacroWork {
     /// `W2 = (dε_v dp + dε_q dq) V` (J), paper Eq. 1.
     pub w2: f64,
-    /// `W2 / ((|dε_v||dp| + |dε_q||dq|) V)`, in [−1, 1]; `None` when nothing changed.
-    pub norm: Option<f64>,
 }
 
 /// Macro second-order work between two rows of the same stage, `V` the cell volume over the
@@ -179,11 +197,8 @@ pub struct MacroWork {
 pub fn macro_second_order_work(a: &SeriesRow, b: &SeriesRow, volume_m3: f64) -> MacroWork {
     let (dev, dp) = (b.eps_v - a.eps_v, b.p - a.p);
     let (deq, dq) = (b.eps_q - a.eps_q, b.q - a.q);
-    let w2 = (dev * dp + deq * dq) * volume_m3;
-    let scale = (dev.abs() * dp.abs() + deq.abs() * dq.abs()) * volume_m3;
     MacroWork {
-        w2,
-        norm: (scale > 0.0).then(|| w2 / scale),
+        w2: (dev * dp + deq * dq) * volume_m3,
     }
 }
 
@@ -217,14 +232,14 @@ mod tests {
     }
 
     #[test]
-    fn two_contacts_by_hand_with_the_contact_sum_as_normaliser() {
+    fn two_contacts_by_hand_with_both_terms_and_their_bounds() {
         // Increment set by hand (the function takes forces and positions as given):
         //  contact (0,1): sphere 0 moves +10 µm along x, so δl¹ = (−1e-5, 0, 0) m, and
         //                 δf¹ = (2, 0, 0) N: −δf¹·δl¹ = 2e-5 J, |δf¹||δl¹| = 2e-5 J;
         //  contact (1,2): sphere 2 moves (−10, 20, 0) µm, δl² = (−1e-5, 2e-5, 0) m, and
         //                 δf² = (0, −3, 0) N: −δf²·δl² = 6e-5 J, |δf²||δl²| = 3√5·1e-5 J;
         //  particle 1:    δF = (0, 0.5, 0) N, δu = (0, 4e-6, 0) m: δF·δu = 2e-6 J.
-        // W2μ = 8.2e-5 J (Eq. 2, both terms); normaliser (2 + 3√5)·1e-5 J, contacts only.
+        // W2μ = 8.2e-5 J (Eq. 2, both terms); contact sum (2 + 3√5)·1e-5 J.
         let a = chain_of_three();
         let mut b = a.clone();
         b.positions[0] += Vector::new(1e-5, 0.0, 0.0);
@@ -238,36 +253,52 @@ mod tests {
         assert!(rel(w.w2, 8.2e-5) < 1e-9, "W2μ = {}", w.w2);
         assert!(rel(w.contact_scale_j, contacts) < 1e-9);
         assert!(rel(w.particle_scale_j, 2e-6) < 1e-9);
-        // 8.2 / 8.7082 = 0.94164 (the old normaliser, with the particle sum, gave 0.92050).
-        let norm = w.norm.unwrap();
-        assert!(rel(norm, 8.2e-5 / contacts) < 1e-9, "{norm}");
-        assert!((norm - 0.94164).abs() < 1e-5, "{norm}");
 
         // A particle term larger than the contact sum: δF·δu = 1e-4 J on particle 1 gives
-        // W2μ = 1.8e-4 J and norm = 1.8 / 0.87082 = 2.0670, above 1 and not clamped.
+        // W2μ = 1.8e-4 J.
         let mut c = b.clone();
         c.contact_force[1] = a.contact_force[1] + Vector::new(0.0, 25.0, 0.0);
         let w = micro_second_order_work(&a, &c).unwrap();
         assert!(rel(w.w2, 1.8e-4) < 1e-9, "W2μ = {}", w.w2);
-        let norm = w.norm.unwrap();
-        assert!(rel(norm, 1.8e-4 / contacts) < 1e-9 && norm > 2.0, "{norm}");
         // Cauchy–Schwarz still bounds W2μ by both sums together.
         assert!(w.w2.abs() <= w.contact_scale_j + w.particle_scale_j);
     }
 
     #[test]
-    fn only_particle_terms_change_gives_no_normalised_value() {
+    fn only_particle_terms_change_gives_their_work() {
         // Contacts, forces and positions identical at both ends; only a particle's force
-        // resultant and non-affine displacement change: δF·δu = 1.5 N · 2e-6 m = 3e-6 J. The
-        // contact sum is 0, so the normalised value is None (not ±∞, not 0); W2μ is kept.
+        // resultant and non-affine displacement change: δF·δu = 1.5 N · 2e-6 m = 3e-6 J, and
+        // the contact sum is 0.
         let a = chain_of_three();
         let mut b = a.clone();
         b.contact_force[2] += Vector::new(1.5, 0.0, 0.0);
         b.nonaffine_displacement[2] += Vector::new(2e-6, 0.0, 0.0);
         let w = micro_second_order_work(&a, &b).unwrap();
         assert_eq!(w.contact_scale_j, 0.0);
-        assert_eq!(w.norm, None);
         assert!(rel(w.w2, 3e-6) < 1e-9, "W2μ = {}", w.w2);
         assert!(rel(w.particle_scale_j, 3e-6) < 1e-9);
+    }
+
+    #[test]
+    fn nicot_darve_scale_by_hand() {
+        // Cell 1 cm → x shortened by 1e-4 (F_xx = 1 − 1e-4) and sheared by F_xz = 2e-4:
+        // δε = diag(−ln(1 − 1e-4), 0, 0) with δε_xz = δε_zx = −1e-4, |δε|² = 1.0001e-8 + 2e-8.
+        // δσ = diag(30, 0, 0) Pa with δσ_xz = δσ_zx = 20 Pa: |δσ|² = 900 + 800.
+        let a = chain_of_three();
+        let mut b = a.clone();
+        let mut f = Matrix::identity();
+        f[(0, 0)] = 1.0 - 1e-4;
+        f[(0, 2)] = 2e-4;
+        b.cell = f * a.cell;
+        b.stress_contact[(0, 0)] += 30.0;
+        b.stress_contact[(0, 2)] += 20.0;
+        b.stress_contact[(2, 0)] += 20.0;
+        let exx = -(1.0f64 - 1e-4).ln();
+        let expected = 1e-6 * (1700.0f64).sqrt() * (exx * exx + 2e-8).sqrt();
+        let got = nicot_darve_scale_j(&a, &b, 1e-6).unwrap();
+        assert!(rel(got, expected) < 1e-9, "{got} vs {expected}");
+        assert_eq!(normalised(1.0, Some(0.0)), None);
+        assert_eq!(normalised(1.0, None), None);
+        assert_eq!(normalised(1.0, Some(4.0)), Some(0.25));
     }
 }

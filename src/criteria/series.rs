@@ -64,7 +64,7 @@ pub struct SeriesRow {
     pub w2_micro: Option<f64>,
     pub w2_micro_norm: Option<f64>,
     pub w2_macro: Option<f64>,
-    /// `w2_macro / Σ|dε||dσ| V`, the form the `w2_macro` detector uses (an extension column).
+    /// `w2_macro / (V |δσ| |δε|)`, normalised as `w2_micro_norm` (Nicot–Darve).
     pub w2_macro_norm: Option<f64>,
     pub inertial_number: Option<f64>,
     pub unbalanced_force: Option<f64>,

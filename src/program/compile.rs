@@ -9,7 +9,7 @@
 //! `density_scale = 1`; `compress`/`decompress` rate 1/s; `consolidate` rate cap 1/s, stop when
 //! |p − P| ≤ 1 % P and `energy_ratio < 1e-6`; `relax` stop `energy_ratio < 1e-8 or
 //! coord_cr < 0.05`, max 2e6 steps; lateral servos capped at 1/s; `record every 1000 steps`;
-//! detect `p_tol = q_tol = 1 kPa`, `w_tol = 0.05`, `persist = 3`, `percolation = [1, 1.5, 2.2]`.
+//! detect `p_tol = q_tol = 1 kPa`, `w2_hold = 0.1 %`, `w2_hold_cycles = 0.05`, `w2_noise = 0.1`, `persist = 3`, `percolation = [1, 1.5, 2.2]`.
 
 use super::stage::{self, *};
 use super::sweep::{expand, Overrides};
@@ -121,11 +121,15 @@ const MATERIAL_KEYS: &[&str] = &[
 const DETECT_KEYS: &[&str] = &[
     "p_tol",
     "q_tol",
-    "w_tol",
+    "w2_hold",
+    "w2_hold_cycles",
+    "w2_noise",
     "w2_vanish",
     "persist",
     "percolation",
 ];
+/// A detect key that was replaced by `w2_hold` and `w2_noise`: an error that says so.
+const RETIRED_W_TOL: &str = "w_tol";
 const SET_KEYS: &[&str] = &["friction", "kn", "ks", "damping"];
 
 /// What a numeric key accepts.
@@ -1570,25 +1574,60 @@ impl Compiler {
         let Some(b) = block else {
             return Some(d);
         };
-        self.unknown_keys(b, DETECT_KEYS, "detect");
+        let known: Vec<&str> = DETECT_KEYS.iter().copied().chain([RETIRED_W_TOL]).collect();
+        self.unknown_keys(b, &known, "detect");
         if let Some(v) = self.key_value(env, block, "p_tol") {
             d.p_tol_pa = self.positive(env, "p_tol", &v, STRESS)?;
         }
         if let Some(v) = self.key_value(env, block, "q_tol") {
             d.q_tol_pa = self.positive(env, "q_tol", &v, STRESS)?;
         }
-        if let Some(v) = self.key_value(env, block, "w_tol") {
-            let (x, _, sv) = self.number_of(env, "w_tol", &v, DIMLESS)?;
-            if !(x > 0.0 && x < 1.0) {
+        if let Some(e) = b.entries.iter().find(|e| e.key.name == RETIRED_W_TOL) {
+            self.err_main(
+                e.key.span,
+                "'w_tol' is retired: the W2 detectors now use the sign of W2, held over \
+                 'w2_hold' of the stage coordinate, with 'w2_noise' setting which increments count",
+            );
+            self.hint("write for example 'w2_hold = 0.1 %' and 'w2_noise = 0.1' (or drop the line for the defaults)");
+        }
+        if let Some(v) = self.key_value(env, block, "w2_hold") {
+            let (x, _, sv) = self.number_of(env, "w2_hold", &v, DIMLESS)?;
+            if !(x > 0.0 && x < 0.1) {
                 self.range_err(
-                    "w_tol",
+                    "w2_hold",
                     &sv,
                     x,
-                    "between 0 and 1 (it bounds a normalised work in [-1, 1])",
+                    "above 0 and below 10 % (an extent of phi or strain, such as '0.1 %')",
                 );
                 return None;
             }
-            d.w_tol = x;
+            d.w2_hold = x;
+        }
+        if let Some(v) = self.key_value(env, block, "w2_hold_cycles") {
+            let (x, _, sv) = self.number_of(env, "w2_hold_cycles", &v, DIMLESS)?;
+            if !(x > 0.0 && x <= 1.0) {
+                self.range_err(
+                    "w2_hold_cycles",
+                    &sv,
+                    x,
+                    "above 0 and at most 1 (a fraction of a load cycle)",
+                );
+                return None;
+            }
+            d.w2_hold_cycles = x;
+        }
+        if let Some(v) = self.key_value(env, block, "w2_noise") {
+            let (x, _, sv) = self.number_of(env, "w2_noise", &v, DIMLESS)?;
+            if !(0.0..1.0).contains(&x) {
+                self.range_err(
+                    "w2_noise",
+                    &sv,
+                    x,
+                    "at least 0 and below 1 (a fraction of the stage's median stress increment)",
+                );
+                return None;
+            }
+            d.w2_noise = x;
         }
         if let Some(v) = self.key_value(env, block, "w2_vanish") {
             let (x, _, sv) = self.number_of(env, "w2_vanish", &v, DIMLESS)?;

@@ -228,8 +228,16 @@ pub struct DetectSpec {
     pub p_tol_pa: f64,
     /// Deviatoric stress threshold of the shear detectors (Pa); default 1 kPa.
     pub q_tol_pa: f64,
-    /// Threshold of the normalised second-order work; default 0.05.
-    pub w_tol: f64,
+    /// Extent of φ or strain (a fraction) a W2 sign must hold, `w2_hold`; default 1e-3.
+    #[serde(default = "default_w2_hold")]
+    pub w2_hold: f64,
+    /// The same in cyclic stages, in cycles, `w2_hold_cycles`; default 0.05.
+    #[serde(default = "default_w2_hold_cycles")]
+    pub w2_hold_cycles: f64,
+    /// Increments with `|δσ|` below this × the stage's median count neither way in the W2
+    /// sign rule, `w2_noise`; default 0.1.
+    #[serde(default = "default_w2_noise")]
+    pub w2_noise: f64,
     /// Fraction of its stage maximum below which `|W2| / |Δε|²` counts as vanished (the
     /// `w2_*_vanish` detectors); default 1e-3.
     #[serde(default = "default_w2_vanish_frac")]
@@ -245,7 +253,9 @@ impl Default for DetectSpec {
         DetectSpec {
             p_tol_pa: 1000.0,
             q_tol_pa: 1000.0,
-            w_tol: 0.05,
+            w2_hold: default_w2_hold(),
+            w2_hold_cycles: default_w2_hold_cycles(),
+            w2_noise: default_w2_noise(),
             w2_vanish_frac: default_w2_vanish_frac(),
             persist: 3,
             percolation_k: vec![1.0, 1.5, 2.2],
@@ -257,6 +267,21 @@ impl Default for DetectSpec {
 /// existed reads as).
 fn default_w2_vanish_frac() -> f64 {
     1e-3
+}
+
+/// The default `w2_hold` of [`DetectSpec`].
+fn default_w2_hold() -> f64 {
+    crate::criteria::detect::second_order_work::DEFAULT_HOLD
+}
+
+/// The default `w2_hold_cycles` of [`DetectSpec`].
+fn default_w2_hold_cycles() -> f64 {
+    crate::criteria::detect::second_order_work::DEFAULT_HOLD_CYCLES
+}
+
+/// The default `w2_noise` of [`DetectSpec`].
+fn default_w2_noise() -> f64 {
+    crate::criteria::detect::second_order_work::DEFAULT_NOISE
 }
 
 /// FNV-1a, 64 bits, of `text`, as 16 lowercase hex digits.

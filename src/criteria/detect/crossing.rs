@@ -1,7 +1,9 @@
 //! The held-crossing machinery every threshold detector shares (criteria spec, "Detectors").
 //!
 //! A crossing counts only when the detector's condition, false at one record, becomes true and
-//! stays true for `persist` consecutive records (the first record of the held run included). The
+//! stays true for `persist` consecutive records (the first record of the held run included), or
+//! stays true to the last record of the stage (a stage that stops a record or two after the
+//! crossing, such as one that ends on `p < 1 Pa` with `p_tol = 10 Pa`). The
 //! reported point is the first record of the held run, linearly interpolated between it and the
 //! record before it. More than one held crossing in a stage: the first is reported and flagged
 //! ambiguous.
@@ -21,13 +23,15 @@ pub struct HeldCrossing {
 }
 
 /// Every start of a held run in `holds`: an index `i ≥ 1` with `holds[i − 1] == false` and
-/// `holds[i..i + persist]` all true. A condition already true at the first record is not a
+/// `holds[i..i + persist]` all true, or `holds[i..]` all true when fewer than `persist` records
+/// are left (held until the stage ends). A condition already true at the first record is not a
 /// crossing (nothing was crossed). `persist` 0 is read as 1.
 pub fn held_run_starts(holds: &[bool], persist: usize) -> Vec<usize> {
     let persist = persist.max(1);
     (1..holds.len())
         .filter(|&i| {
-            !holds[i - 1] && i + persist <= holds.len() && holds[i..i + persist].iter().all(|&h| h)
+            let end = (i + persist).min(holds.len());
+            !holds[i - 1] && holds[i..end].iter().all(|&h| h)
         })
         .collect()
 }
@@ -44,7 +48,8 @@ pub fn first_held_crossing(holds: &[bool], persist: usize) -> Option<HeldCrossin
 /// The held-crossing rule applied record by record, for decisions taken during a run (the
 /// `jammed` / `unjammed` stop conditions): it says, at the record that completes the first held
 /// run, that the crossing has happened — the same crossing [`first_held_crossing`] finds
-/// afterwards in the whole sequence.
+/// afterwards in the whole sequence, except a run still short of `persist` records when the
+/// sequence ends (which the watch cannot know to be the end).
 #[derive(Clone, Debug)]
 pub struct HeldWatch {
     persist: usize,
@@ -154,10 +159,14 @@ mod tests {
     }
 
     #[test]
-    fn true_from_the_start_or_too_short_at_the_end_is_no_crossing() {
+    fn true_from_the_start_is_no_crossing_and_held_to_the_end_is_one() {
         assert_eq!(first_held_crossing(&[true, true, true], 1), None);
-        assert_eq!(first_held_crossing(&[false, false, true, true], 3), None);
         assert_eq!(first_held_crossing(&[], 3), None);
+        // Two records left in the stage, both past the threshold: held until the stage ends.
+        let c = first_held_crossing(&[false, false, true, true], 3).unwrap();
+        assert_eq!((c.index, c.ambiguous), (2, false));
+        // A blip broken before the end is still no crossing.
+        assert_eq!(first_held_crossing(&[false, true, false, false], 3), None);
     }
 
     #[test]
@@ -174,7 +183,10 @@ mod tests {
             for persist in 1..4 {
                 let mut w = HeldWatch::new(persist);
                 let fired_at: Vec<bool> = holds.iter().map(|&h| w.push(h)).collect();
-                let offline = first_held_crossing(holds, persist).map(|c| c.index);
+                // Offline, without the runs held only because the sequence ends there.
+                let offline = held_run_starts(holds, persist)
+                    .into_iter()
+                    .find(|&i| i + persist <= holds.len());
                 assert_eq!(w.crossing_index(), offline, "{holds:?} persist {persist}");
                 // It says so at the record completing the held run, not before.
                 let first_true = fired_at.iter().position(|&f| f);

@@ -9,7 +9,7 @@
 //!
 //! | detector | stage kinds |
 //! | --- | --- |
-//! | `stress`, `coord_cr_6`, `coord_star_6`, `coord_mech_iso`, `coord_mech_thornton_iso`, `nonrattler_0.83`, `epot_zero`, `percolation_k{K}`, `percolation_k{K}_fragile`, `w2_micro`, `w2_macro`, `w2_micro_vanish`, `w2_macro_vanish` | every kind (the vanishing rules fire in unjamming stages only) |
+//! | `stress`, `coord_cr_6`, `coord_star_6`, `coord_mech_iso`, `coord_mech_thornton_iso`, `nonrattler_0.83`, `epot_zero`, `percolation_k{K}` (and `_fragile`, `_wrap`, `_wrap_fragile`), `w2_micro`, `w2_macro`, `w2_micro_vanish`, `w2_macro_vanish` | every kind (the vanishing rules fire in unjamming stages only) |
 //! | `q_peak`, `q_max`, `yield_stress` | `triaxial`, `shear` |
 //! | `energy_ratio` | `decompress` |
 //! | `pressure_fit` | `compress`, `decompress`, `consolidate` |
@@ -42,8 +42,14 @@ pub struct DetectConfig {
     pub p_tol_pa: f64,
     /// Deviatoric stress threshold of the shear detectors, `q_tol` (Pa).
     pub q_tol_pa: f64,
-    /// Threshold of the normalised second-order work, `w_tol` (default 0.05, paper §3).
-    pub w_tol: f64,
+    /// Extent of the stage coordinate over which a W2 sign must hold, `w2_hold`, in φ and
+    /// strain stages (a φ, or a strain as a fraction: 0.1 % is 1e-3).
+    pub w2_hold: f64,
+    /// The same extent in cyclic stages, in cycles (`w2_hold = … cycles`).
+    pub w2_hold_cycles: f64,
+    /// Increments whose `|δσ|` is below this multiple of the stage's median `|δσ|` count
+    /// neither way in the W2 sign rule, `w2_noise`.
+    pub w2_noise: f64,
     /// Fraction of its running stage maximum below which `|W2| / |Δε|²` counts as vanished,
     /// `w2_vanish` (default 1e-3; the `w2_*_vanish` detectors, an extension of the spec).
     pub w2_vanish_frac: f64,
@@ -66,13 +72,15 @@ pub struct PressureScale {
 }
 
 impl Default for DetectConfig {
-    /// The spec's example `detect` block: 1 kPa, 1 kPa, 0.05, 3 records, k = 1.0, 1.5, 2.2;
-    /// `w2_vanish` = 1e-3.
+    /// The spec's example `detect` block: 1 kPa, 1 kPa, 3 records, k = 1.0, 1.5, 2.2; the
+    /// W2 defaults of [`second_order_work`]; `w2_vanish` = 1e-3.
     fn default() -> Self {
         DetectConfig {
             p_tol_pa: 1e3,
             q_tol_pa: 1e3,
-            w_tol: 0.05,
+            w2_hold: second_order_work::DEFAULT_HOLD,
+            w2_hold_cycles: second_order_work::DEFAULT_HOLD_CYCLES,
+            w2_noise: second_order_work::DEFAULT_NOISE,
             w2_vanish_frac: 1e-3,
             persist: 3,
             percolation_k: vec![1.0, 1.5, 2.2],
@@ -93,12 +101,13 @@ impl DetectConfig {
         };
         positive("p_tol", self.p_tol_pa)?;
         positive("q_tol", self.q_tol_pa)?;
-        positive("w_tol", self.w_tol)?;
-        if self.w_tol >= 1.0 {
+        positive("w2_hold", self.w2_hold)?;
+        positive("w2_hold (cycles)", self.w2_hold_cycles)?;
+        if !(self.w2_noise >= 0.0 && self.w2_noise < 1.0) {
             return Err(format!(
-                "detect: w_tol = {} must be below 1 (w2_macro_norm lies in [-1, 1], and so does \
-                 w2_micro_norm whenever its particle term vanishes)",
-                self.w_tol
+                "detect: w2_noise must be at least 0 and below 1 (a fraction of the stage's \
+                 median |δσ|), got {}",
+                self.w2_noise
             ));
         }
         if !(self.w2_vanish_frac > 0.0 && self.w2_vanish_frac < 1.0) {
@@ -250,13 +259,31 @@ impl Direction {
         }
     }
 
-    /// The direction of a stage from its first record; an empty stage counts as jamming.
-    pub fn of_stage(rows: &[SeriesRow], p_tol_pa: f64) -> Direction {
-        match rows.first() {
-            Some(r) if r.p >= p_tol_pa => Direction::Unjamming,
-            _ => Direction::Jamming,
+    /// The direction of a stage from its first `persist` records (criteria spec): it starts
+    /// jammed, and looks for unjamming, when each of them is [`is_jammed`]; otherwise (a
+    /// stress-free start, or a flowing gas whose collisions carry a contact pressure above
+    /// `p_tol`) it looks for jamming. An empty stage counts as jamming.
+    pub fn of_stage(rows: &[SeriesRow], p_tol_pa: f64, persist: usize) -> Direction {
+        let first = &rows[..rows.len().min(persist.max(1))];
+        if !first.is_empty() && first.iter().all(|r| is_jammed(r, p_tol_pa)) {
+            Direction::Unjamming
+        } else {
+            Direction::Jamming
         }
     }
+}
+
+/// A jammed record: `p ≥ p_tol` and a static network, `energy_ratio < 1` (criteria spec). A
+/// record without an energy ratio (`e_pot = 0`, which real records have only when nothing
+/// touches, so never with `p ≥ p_tol`) is judged on p alone.
+pub fn is_jammed(row: &SeriesRow, p_tol_pa: f64) -> bool {
+    row.p >= p_tol_pa && !is_dynamic(row)
+}
+
+/// A flowing record: its kinetic energy exceeds its elastic energy (`energy_ratio > 1`). A
+/// crossing of `p_tol` at such a record is a gas's collisional pressure, not a transition.
+pub fn is_dynamic(row: &SeriesRow) -> bool {
+    row.energy_ratio.is_some_and(|e| e > 1.0)
 }
 
 impl fmt::Display for Direction {
@@ -350,8 +377,7 @@ pub fn detectors_for(kind: StageKind, cfg: &DetectConfig) -> Vec<String> {
     }
     ids.push(epot::ID.into());
     for &k in &cfg.percolation_k {
-        ids.push(percolation::id(k, false));
-        ids.push(percolation::id(k, true));
+        ids.extend(percolation::Rule::ALL.map(|r| percolation::rule_id(k, r)));
     }
     ids.push(second_order_work::ID_MICRO.into());
     ids.push(second_order_work::ID_MACRO.into());
@@ -390,8 +416,9 @@ pub fn detect_run(stages: &[StageSeries], cfg: &DetectConfig) -> Vec<Transition>
         }
         out.push(epot::detect(&view, cfg));
         for &k in &cfg.percolation_k {
-            out.push(percolation::detect(&view, k, false, cfg));
-            out.push(percolation::detect(&view, k, true, cfg));
+            for rule in percolation::Rule::ALL {
+                out.push(percolation::detect(&view, k, rule, cfg));
+            }
         }
         out.extend(second_order_work::detect(&view, cfg));
         out.extend(second_order_work_vanish::detect(&view, cfg));
@@ -469,7 +496,7 @@ impl<'a> StageView<'a> {
     pub fn new(stage: &'a StageSeries<'a>, cfg: &DetectConfig) -> StageView<'a> {
         StageView {
             stage,
-            direction: Direction::of_stage(stage.rows, cfg.p_tol_pa),
+            direction: Direction::of_stage(stage.rows, cfg.p_tol_pa, cfg.persist),
             coords: stage
                 .rows
                 .iter()

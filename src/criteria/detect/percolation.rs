@@ -1,14 +1,19 @@
-//! Strong-force-network percolation detectors (paper §2.6):
-//! - `percolation_k{K}`: the largest strong cluster (`|f| ≥ k ⟨|f|⟩`) wraps the periodic cell in
-//!   all three directions (jamming) / stops wrapping in some direction (unjamming),
-//! - `percolation_k{K}_fragile`: it wraps in at least one direction (Table 3's "fragile") /
-//!   stops wrapping in every direction.
+//! Strong-force-network percolation detectors (paper §2.6), on the largest strong cluster
+//! (`|f| ≥ k ⟨|f|⟩`):
+//! - `percolation_k{K}`: the paper's rule, by extent: the indices `perc_k{K}_{x,y,z}` =
+//!   `min(1, ξ_i / L_i)` reach 1 in all three directions (jamming) / fall below 1 in some
+//!   direction (unjamming),
+//! - `percolation_k{K}_fragile`: the index reaches 1 in at least one direction (Table 3's
+//!   "fragile", GIII k = 2.2) / falls below 1 in every direction,
+//! - `percolation_k{K}_wrap`, `percolation_k{K}_wrap_fragile`: the same two rules on the
+//!   topological wrap flags `perc_k{K}_wrap_{x,y,z}`, stricter: a cluster as long as the cell
+//!   need not close on itself across the periodic boundary.
 //!
 //! `K` is written with `p` for the decimal point, as the series columns are: `percolation_k1`,
-//! `percolation_k1p5`, `percolation_k2p2_fragile`.
+//! `percolation_k1p5`, `percolation_k2p2_fragile`, `percolation_k1_wrap`.
 //!
-//! Owns: those rules and the `k` label. The wrap flags are booleans, so nothing is
-//! interpolated: the reported point is the first record of the held run itself.
+//! Owns: those rules and the `k` label. The index is clamped at 1 and the flags are booleans,
+//! so nothing is interpolated: the reported point is the first record of the held run itself.
 
 use super::crossing::first_held_crossing;
 use super::{DetectConfig, Direction, StageView, Transition};
@@ -20,30 +25,85 @@ pub fn k_label(k: f64) -> String {
     format!("{k}").replace('.', "p").replace('-', "m")
 }
 
-/// Detector id for one `k`: `percolation_k{K}` or `percolation_k{K}_fragile`.
-pub fn id(k: f64, fragile: bool) -> String {
-    if fragile {
-        format!("percolation_k{}_fragile", k_label(k))
-    } else {
-        format!("percolation_k{}", k_label(k))
+/// Which percolation rule: by extent (the paper's) or by wrapping, in all directions or in
+/// one (fragile).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rule {
+    /// At least one direction instead of all three.
+    pub fragile: bool,
+    /// The topological wrap flags instead of the extent indices.
+    pub wrap: bool,
+}
+
+impl Rule {
+    /// The four rules, in the order the detectors report them.
+    pub const ALL: [Rule; 4] = [
+        Rule {
+            fragile: false,
+            wrap: false,
+        },
+        Rule {
+            fragile: true,
+            wrap: false,
+        },
+        Rule {
+            fragile: false,
+            wrap: true,
+        },
+        Rule {
+            fragile: true,
+            wrap: true,
+        },
+    ];
+}
+
+/// Detector id for one `k` and rule: `percolation_k{K}`, `…_fragile`, `…_wrap`,
+/// `…_wrap_fragile`.
+pub fn rule_id(k: f64, rule: Rule) -> String {
+    let mut id = format!("percolation_k{}", k_label(k));
+    if rule.wrap {
+        id.push_str("_wrap");
     }
+    if rule.fragile {
+        id.push_str("_fragile");
+    }
+    id
 }
 
-/// The wrap flags of the row's network for `k`, if the row has it.
-fn wraps(row: &SeriesRow, k: f64) -> Option<[bool; 3]> {
-    row.percolation.iter().find(|p| p.k == k).map(|p| p.wraps)
+/// Detector id of the extent rules: `percolation_k{K}` or `percolation_k{K}_fragile`.
+pub fn id(k: f64, fragile: bool) -> String {
+    rule_id(
+        k,
+        Rule {
+            fragile,
+            wrap: false,
+        },
+    )
 }
 
-/// The percolation detector for one `k`, strict (all three directions) or fragile (any).
-/// A row without the network of this `k` counts as not past the threshold.
-pub fn detect(view: &StageView, k: f64, fragile: bool, cfg: &DetectConfig) -> Transition {
-    let id = id(k, fragile);
+/// Whether the row's network for `k` spans the cell along x, y, z under `rule`; `None`
+/// without that network.
+fn spans(row: &SeriesRow, k: f64, rule: Rule) -> Option<[bool; 3]> {
+    // NOTE: the index is min(1, ξ/L), exactly 1 once the extent reaches the cell; the margin
+    // only absorbs rounding in ξ/L.
+    let p = row.percolation.iter().find(|p| p.k == k)?;
+    Some(if rule.wrap {
+        p.wraps
+    } else {
+        p.index.map(|x| x >= 1.0 - 1e-12)
+    })
+}
+
+/// The percolation detector for one `k` and rule. A row without the network of this `k`
+/// counts as not past the threshold.
+pub fn detect(view: &StageView, k: f64, rule: Rule, cfg: &DetectConfig) -> Transition {
+    let id = rule_id(k, rule);
     let holds: Vec<bool> = view
         .rows()
         .iter()
         .map(|r| {
-            wraps(r, k).is_some_and(|w| {
-                let percolates = if fragile {
+            spans(r, k, rule).is_some_and(|w| {
+                let percolates = if rule.fragile {
                     w.iter().any(|&b| b)
                 } else {
                     w.iter().all(|&b| b)
@@ -71,5 +131,15 @@ mod tests {
         assert_eq!(k_label(1.5), "1p5");
         assert_eq!(k_label(2.2), "2p2");
         assert_eq!(id(2.2, true), "percolation_k2p2_fragile");
+        let ids: Vec<String> = Rule::ALL.iter().map(|&r| rule_id(1.0, r)).collect();
+        assert_eq!(
+            ids,
+            [
+                "percolation_k1",
+                "percolation_k1_fragile",
+                "percolation_k1_wrap",
+                "percolation_k1_wrap_fragile"
+            ]
+        );
     }
 }

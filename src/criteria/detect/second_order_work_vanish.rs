@@ -7,7 +7,7 @@
 //! - `w2_macro_vanish`: the same rule on the macro form `W2`.
 //!
 //! Why a second rule: in an isotropic decompression W2μ does not change sign at unjamming (the
-//! `w2_micro` rule, which needs `w2_micro_norm < −w_tol`, never fires there); it *vanishes*:
+//! `w2_micro` sign rule, which needs W2μ < 0, never fires there); it *vanishes*:
 //! W2μ = Σ_c δf^c·δl^c is the work of the contact-force increments, and once the contacts
 //! open it is the noise of a few transient contacts, orders of magnitude below its jammed value.
 //!
@@ -227,12 +227,19 @@ mod tests {
     }
 
     #[test]
-    fn a_vanishing_shorter_than_persist_or_a_larger_fraction_changes_the_answer() {
+    fn a_vanishing_held_to_the_stage_end_or_a_larger_fraction_changes_the_answer() {
         let rows = decompression(2e5);
-        // Only two vanished records at the end of the stage: not held for persist = 3.
+        // Only two vanished records, at the end of the stage: fewer than persist = 3, but held
+        // until the stage ends, so they count; broken by a record that has not vanished, not.
         let short = &rows[..43];
         let cfg = DetectConfig::default();
-        assert!(run(short, &cfg).iter().all(|t| !t.fired));
+        assert!(run(short, &cfg)
+            .iter()
+            .all(|t| t.fired && t.step == Some(4100)));
+        let mut broken = rows[..44].to_vec();
+        broken[43].w2_micro = rows[40].w2_micro;
+        broken[43].w2_macro = rows[40].w2_macro;
+        assert!(run(&broken, &cfg).iter().all(|t| !t.fired));
         // A drop to 0.5 of the maximum (a real stiffness loss, not a vanishing) with
         // w2_vanish_frac = 1e-3 does not fire; with 0.6 it does, at the same increment.
         let mut halved = rows.clone();

@@ -50,13 +50,15 @@ fn g1_run(stress: f64, cr: f64, w2: Option<f64>) -> Vec<Transition> {
         t(2, Compress, Jamming, "stress", Some(0.70)),
         t(2, Compress, Jamming, "coord_cr_6", Some(0.70)),
         t(3, Decompress, Unjamming, "stress", Some(stress)),
-        t(3, Decompress, Unjamming, "coord_cr_6", Some(cr)),
+        // The C^r = 6 column compares C* (the text's criterion); C^r is shown run by run.
+        t(3, Decompress, Unjamming, "coord_star_6", Some(cr)),
+        t(3, Decompress, Unjamming, "coord_cr_6", Some(cr - 0.01)),
         // GI's W2 column reads the vanishing rule; a sign-rule value must not reach it.
         t(3, Decompress, Unjamming, "w2_micro_vanish", w2),
         t(3, Decompress, Unjamming, "w2_micro", Some(0.5)),
         t(3, Decompress, Unjamming, "percolation_k2p2", None),
         t(4, Decompress, Jamming, "stress", None),
-        t(4, Decompress, Jamming, "coord_cr_6", Some(0.1)),
+        t(4, Decompress, Jamming, "coord_star_6", Some(0.1)),
     ]
 }
 
@@ -98,7 +100,8 @@ fn table3_means_spreads_groups_and_stages() {
     let g5 = "g5_static_liquefaction";
     let ts = vec![
         t(5, Triaxial, Unjamming, "stress", Some(1.9)),
-        t(5, Triaxial, Unjamming, "q_peak", Some(1.5)),
+        t(5, Triaxial, Unjamming, "q_max", Some(1.5)),
+        t(5, Triaxial, Unjamming, "q_peak", Some(1.4)),
         t(5, Triaxial, Unjamming, "w2_micro", Some(0.05)),
         t(
             5,
@@ -126,7 +129,7 @@ fn table3_means_spreads_groups_and_stages() {
     let cr = gi.cells[0].stats.unwrap();
     assert!(
         (cr.mean - 0.651).abs() < 1e-12,
-        "C^r of stage 3, not 2 or 4: {}",
+        "C* of stage 3, not 2 or 4: {}",
         cr.mean
     );
     let w2 = gi.cells[2].stats.unwrap();
@@ -145,9 +148,9 @@ fn table3_means_spreads_groups_and_stages() {
     assert_eq!(table.rows[2].cells[7].stats.unwrap().mean, 7.0);
     assert_eq!(table.rows[2].cells[7].paper, Some(7.135));
 
-    // GV: the stress–strain column is the q peak; k = 2.2 only as fragile.
+    // GV: the stress–strain column is the largest q; k = 2.2 only as fragile.
     let gv = &table.rows[3];
-    assert_eq!(gv.cells[7].detector, "q_peak");
+    assert_eq!(gv.cells[7].detector, "q_max");
     assert_eq!(gv.cells[7].stats.unwrap().mean, 1.5);
     assert!(gv.cells[3].stats.is_none());
     assert_eq!(gv.cells[3].fragile.unwrap().mean, 0.4);
@@ -163,8 +166,13 @@ fn table3_means_spreads_groups_and_stages() {
         "{md}"
     );
     assert!(md.contains("-1.4500"), "{md}");
-    // ... and liquefies (stress reference) 0.4 % after it, in the extra "stress" column.
+    // ... and liquefies (stress reference) 0.4 % after it, in the extra "stress" column; its
+    // first held decrease of q comes 0.1 % before the maximum.
     assert!(md.contains("| +0.4000 |"), "{md}");
+    assert!(md.contains("| -0.1000 |"), "{md}");
+    // C^r itself, run by run, beside the C* column: 0.01 below.
+    assert!(md.contains("| C^r = 6 (C^r) |"), "{md}");
+    assert!(md.contains("| -0.0120 |"), "{md}");
     // The sign rule of GI seed 1 (0.5) is shown run by run in the extra "W2μ sign" column.
     assert!(md.contains("| W2μ sign | W2μ vanish |"), "{md}");
     assert!(md.contains("| -0.1500 |"), "{md}");
@@ -181,7 +189,7 @@ fn table3_means_spreads_groups_and_stages() {
         "{csv}"
     );
     assert!(
-        csv.contains("GV,ε_a %,\"stress–strain\",q_peak,1.718,1.5,0,1.5,1.5,1,1"),
+        csv.contains("GV,ε_a %,\"stress–strain\",q_max,1.718,1.5,0,1.5,1.5,1,1"),
         "{csv}"
     );
 

@@ -23,6 +23,7 @@ pub mod series;
 pub mod summary;
 pub mod table3;
 pub mod transitions;
+pub mod w2_correlation;
 
 pub use error::OutputError;
 

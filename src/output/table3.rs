@@ -15,8 +15,10 @@
 //! Owns: the Table 3 layout (Markdown and CSV) and the paper's values. May not touch: the
 //! detectors (every value is read from the runs' `transitions.parquet`).
 
-use super::layout::{MANIFEST, TRANSITIONS};
+use super::layout::{MANIFEST, SERIES, TRANSITIONS};
+use super::series::read_series;
 use super::transitions::read_transitions;
+use super::w2_correlation::{constant_volume_correlation, W2Correlation};
 use super::OutputError;
 use crate::criteria::detect::{Direction, StageKind, Transition};
 use std::fmt::Write as _;
@@ -35,9 +37,11 @@ pub struct Table3Column {
 /// Table 3's columns in the paper's order (the "suitable k" column split into k = 1.5 and
 /// k = 1.0).
 pub const COLUMNS: [Table3Column; 8] = [
+    // NOTE: the header says C^r, the text it summarises uses C* (§5.1, Fig. 9; §5.6 "the C* = 6
+    // criterion"); C^r counts the rattlers and cannot reach 6 at φ_J. C^r is shown beside.
     Table3Column {
         heading: "C^r = 6",
-        detector: "coord_cr_6",
+        detector: "coord_star_6",
     },
     Table3Column {
         heading: "Z_m = Z_iso",
@@ -69,18 +73,20 @@ pub const COLUMNS: [Table3Column; 8] = [
     },
 ];
 
-/// Detectors shown beside Table 3's columns in the run-by-run part: the text's C* = 6 (Table 3
-/// uses C^r), both rules of the micro second-order work (sign change and vanishing; one of
-/// them is also the W2 column), the macro second-order work, the stress reference (for GV,
-/// where the reference is the q peak, this is the liquefaction point), and the maximum of q
-/// (`q_max`, beside GV's reference `q_peak`, the first held decrease of q).
-pub const EXTRA_RUN_COLUMNS: [(&str, &str); 6] = [
-    ("C* = 6", "coord_star_6"),
+/// Detectors shown beside Table 3's columns in the run-by-run part: C^r = 6 itself (the
+/// column compares C*), both rules of the micro second-order work (sign change and vanishing;
+/// one of them is also the W2 column), the macro second-order work, the stress reference (for
+/// GV, where the reference is the maximum of q, this is the liquefaction point), the first
+/// held decrease of q (`q_peak`, beside GV's reference `q_max`), and the wrap form of k = 1.
+pub const EXTRA_RUN_COLUMNS: [(&str, &str); 8] = [
+    ("C^r = 6 (C^r)", "coord_cr_6"),
     ("W2μ sign", "w2_micro"),
     ("W2μ vanish", "w2_micro_vanish"),
     ("W2 macro", "w2_macro"),
     ("stress", "stress"),
     ("q max", "q_max"),
+    ("q peak", "q_peak"),
+    ("k = 1.0 wrap", "percolation_k1_wrap"),
 ];
 
 /// The detector standing in for k = 2.2 when the full network does not percolate but it wraps
@@ -209,10 +215,12 @@ impl Group {
 }
 
 /// The detector of a group's reference (its stress–strain column): the stress reference ("nil
-/// stress") for GI–GIV, the peak of q for static liquefaction (GV).
+/// stress") for GI–GIV; for static liquefaction (GV) the largest q before the collapse
+/// (`q_max`: q "increases at the initial state and then starts to decrease when ε_a exceeds
+/// 1.718 %", §5.5), with the first held decrease of q (`q_peak`) shown beside it.
 pub fn reference_detector(group: Group) -> &'static str {
     match group {
-        Group::GV => "q_peak",
+        Group::GV => "q_max",
         _ => "stress",
     }
 }
@@ -229,12 +237,15 @@ pub fn w2_detector(group: Group) -> &'static str {
     }
 }
 
-/// The detector that fills a column for a group (the stress–strain column of GV is `q_peak`;
-/// the W2 column of GI, GII is `w2_micro_vanish`, see [`w2_detector`]).
+/// The detector that fills a column for a group (the stress–strain column of GV is `q_max`;
+/// the W2 column of GI, GII is `w2_micro_vanish`, see [`w2_detector`]; GIII's k = 2.2 entry is
+/// the paper's "fragile" percolation, the network spanning z only, so its detector is
+/// [`FRAGILE_K2P2`]).
 pub fn column_detector(group: Group, column: usize) -> &'static str {
     match COLUMNS[column].detector {
         "stress" => reference_detector(group),
         "w2_micro" => w2_detector(group),
+        "percolation_k2p2" if group == Group::GIII => FRAGILE_K2P2,
         d => d,
     }
 }
@@ -353,6 +364,10 @@ pub struct Row {
 pub struct Table3 {
     /// Rows in the paper's order.
     pub rows: Vec<Row>,
+    /// For the runs of the constant-volume groups (GIII, GIV, GV), in the order read: the run,
+    /// its group and the correlation of `w2_micro` with `V dq dε_q` over its stage (`None`:
+    /// not at constant volume, or too few increments). Empty from [`Table3::from_runs`].
+    pub w2_correlations: Vec<(String, Group, Option<W2Correlation>)>,
 }
 
 impl Table3 {
@@ -369,7 +384,7 @@ impl Table3 {
                 .map(|c| {
                     let detector = column_detector(group, c);
                     let values: Vec<f64> = mine.iter().filter_map(|r| r.value(detector)).collect();
-                    let fragile = if detector == "percolation_k2p2" {
+                    let fragile = if COLUMNS[c].detector == "percolation_k2p2" {
                         let v: Vec<f64> =
                             mine.iter().filter_map(|r| r.value(FRAGILE_K2P2)).collect();
                         cell_stats(&v)
@@ -390,7 +405,10 @@ impl Table3 {
                 cells,
             });
         }
-        Table3 { rows }
+        Table3 {
+            rows,
+            w2_correlations: Vec::new(),
+        }
     }
 
     /// Reads every run under `dir` (a results folder of experiments, or one experiment
@@ -398,6 +416,7 @@ impl Table3 {
     /// `transitions.parquet` (failed or unfinished) are left out; an unreadable one is an error.
     pub fn read(dir: &Path) -> Result<Table3, OutputError> {
         let mut runs = Vec::new();
+        let mut correlations = Vec::new();
         let mut experiments: Vec<PathBuf> = Vec::new();
         if group_prefix(dir).is_some() {
             experiments.push(dir.to_path_buf());
@@ -421,7 +440,7 @@ impl Table3 {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            let mut found: Vec<(String, Vec<Transition>)> = Vec::new();
+            let mut found: Vec<(String, PathBuf, Vec<Transition>)> = Vec::new();
             for run in sorted_dirs(&exp)? {
                 let t = run.join(TRANSITIONS);
                 if !t.is_file() || !run.join(MANIFEST).is_file() {
@@ -431,15 +450,15 @@ impl Table3 {
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                found.push((id, read_transitions(&t)?));
+                found.push((id, run.clone(), read_transitions(&t)?));
             }
             let amplitudes: Vec<f64> = {
-                let mut a: Vec<f64> = found.iter().filter_map(|(id, _)| q_cyc_pa(id)).collect();
+                let mut a: Vec<f64> = found.iter().filter_map(|(id, ..)| q_cyc_pa(id)).collect();
                 a.sort_by(|x, y| y.total_cmp(x));
                 a.dedup();
                 a
             };
-            for (id, transitions) in found {
+            for (id, run_dir, transitions) in found {
                 let group = match prefix {
                     1 => Group::GI,
                     2 => Group::GII,
@@ -458,6 +477,14 @@ impl Table3 {
                     _ => Group::GV,
                 };
                 if let Some(ts) = group_stage(group, &transitions) {
+                    let series = run_dir.join(SERIES);
+                    if !matches!(group, Group::GI | Group::GII) && series.is_file() {
+                        let rows = read_series(&series)?;
+                        let c = ts
+                            .first()
+                            .and_then(|t| constant_volume_correlation(&rows, t.stage));
+                        correlations.push((format!("{exp_name}/{id}"), group, c));
+                    }
                     runs.push(GroupRun {
                         group,
                         run: format!("{exp_name}/{id}"),
@@ -466,7 +493,10 @@ impl Table3 {
                 }
             }
         }
-        Ok(Table3::from_runs(&runs))
+        Ok(Table3 {
+            w2_correlations: correlations,
+            ..Table3::from_runs(&runs)
+        })
     }
 
     /// The table as Markdown: for each group a row of the paper's values and a row of ours
@@ -488,7 +518,7 @@ impl Table3 {
             let _ = write!(s, "| {label} | paper |");
             for cell in &row.cells {
                 let p = match (cell.paper, cell.detector.as_str()) {
-                    (Some(v), "percolation_k2p2") if row.group == Group::GIII => {
+                    (Some(v), FRAGILE_K2P2) if row.group == Group::GIII => {
                         format!("{} (fragile)", fmt_paper(v))
                     }
                     (Some(v), _) => fmt_paper(v),
@@ -504,8 +534,11 @@ impl Table3 {
         }
         s.push_str(
             "\nValues: mean ± sample standard deviation over the runs where the detector fired, \
-             (fired/runs); `–`: fired in no run. The stress–strain column is the stress \
-             reference (GV: the peak of q). The W2μ = 0 column is `w2_micro_vanish` (W2μ \
+             (fired/runs); `–`: fired in no run. The C^r = 6 column compares C* (the text's \
+             criterion, §5.1, §5.6; C^r is shown run by run). The k = 2.2 column is the \
+             fragile detector (spanning one direction) for GIII. The stress–strain column is \
+             the stress reference (GV: the largest q before the collapse, `q_max`; the first \
+             held decrease of q, `q_peak`, is shown run by run). The W2μ = 0 column is `w2_micro_vanish` (W2μ \
              vanishes) for GI and GII, `w2_micro` (the sign rule: W2μ turns positive in GIII's \
              shear jamming, negative in GIV's and GV's unjamming) for GIII–GV.\n",
         );
@@ -553,7 +586,28 @@ impl Table3 {
                 s.push('\n');
             }
         }
+        self.correlations_markdown(&mut s);
         s
+    }
+
+    /// The section on the constant-volume stages: the correlation of W2μ with `V dq dε_q`.
+    fn correlations_markdown(&self, s: &mut String) {
+        if self.w2_correlations.is_empty() {
+            return;
+        }
+        s.push_str(
+            "\n### Constant-volume stages: W2μ against V dq dε_q\n\nAt constant volume Eq. 1 \
+             is exactly `W2 = V dq dε_q`; Pearson's r of `w2_micro` with it over the stage's \
+             increments checks that the micro and macro forms evolve alike.\n\n| run | group | \
+             r | increments |\n|---|---|---|---|\n",
+        );
+        for (run, group, c) in &self.w2_correlations {
+            let (r, n) = match c {
+                Some(c) => (format!("{:.4}", c.r), c.increments.to_string()),
+                None => ("– (not at constant volume)".into(), "–".into()),
+            };
+            let _ = writeln!(s, "| {run} | {} | {r} | {n} |", group.label());
+        }
     }
 
     /// The table as CSV, one line per group and column: `group, unit, column, detector,
@@ -583,7 +637,7 @@ impl Table3 {
                     );
                 };
                 line(&cell.detector, cell.stats, cell.paper);
-                if cell.detector == "percolation_k2p2" {
+                if COLUMNS[c].detector == "percolation_k2p2" && cell.detector != FRAGILE_K2P2 {
                     let paper = if row.group == Group::GIII {
                         cell.paper
                     } else {
@@ -726,8 +780,11 @@ mod tests {
         assert_eq!(Group::GV.paper()[2], Some(0.0285)); // W2μ far too early
         assert_eq!(Group::GIV2.paper()[5], Some(7.136)); // k = 1.0
         assert_eq!(Group::GII.paper()[0], None);
-        assert_eq!(reference_detector(Group::GV), "q_peak");
-        assert_eq!(column_detector(Group::GV, 7), "q_peak");
+        assert_eq!(reference_detector(Group::GV), "q_max");
+        assert_eq!(column_detector(Group::GV, 7), "q_max");
+        assert_eq!(column_detector(Group::GI, 0), "coord_star_6");
+        assert_eq!(column_detector(Group::GIII, 3), FRAGILE_K2P2);
+        assert_eq!(column_detector(Group::GV, 3), "percolation_k2p2");
         assert_eq!(column_detector(Group::GI, 7), "stress");
         assert_eq!(column_detector(Group::GI, 2), "w2_micro_vanish");
         assert_eq!(column_detector(Group::GII, 2), "w2_micro_vanish");

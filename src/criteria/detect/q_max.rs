@@ -1,4 +1,4 @@
-//! The maximum-deviator detector `q_max` (a project extension beside the spec's `q_peak`): in a
+//! The maximum-deviator detector `q_max`, GV's reference in Table 3 (criteria spec): in a
 //! shearing stage, where the shear stress is largest, provided that it later falls below half of
 //! that maximum — a peak followed by a collapse, as in static liquefaction (GV, paper §5.5,
 //! peak at ε_a = 1.718 %). It is the "peak deviator stress" of an undrained test as it is read
@@ -7,7 +7,7 @@
 //! Why beside `q_peak`: the spec's `q_peak` is the *first* held decrease of q. On a smooth curve
 //! the two coincide; on a small sample's curve, whose q after its first yield runs along a noisy
 //! plateau before it collapses, `q_peak` fires at the start of the plateau and `q_max` at its
-//! top (docs/reproduction.md, "GV: the first decrease and the maximum of q").
+//! top (docs/reproduction.md, "What agrees, and each remaining difference").
 //!
 //! Placement: the vertex of the parabola through the largest record and its two neighbours, in
 //! the stage coordinate, clamped to their interval (for a parabolic peak, the vertex exactly);

@@ -320,7 +320,8 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
     figures::render(&run, None).unwrap();
     for stem in EXPECTED {
         let (w, h, pixels) = decode_png(&run.join("figures").join(format!("{stem}.png")));
-        assert_eq!((w, h), (1200, 900), "{stem}");
+        // 1200 wide; 900 high with a legend strip of up to three rows, taller with more.
+        assert!(w == 1200 && (900..1400).contains(&h), "{stem}: {w} × {h}");
         let non_white = pixels.iter().filter(|p| p.iter().any(|&c| c < 230)).count();
         let share = non_white as f64 / pixels.len() as f64;
         // Axes, ticks, text and 3-px curves cover a few per cent of a 1200×900 figure; a blank
@@ -329,14 +330,14 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
             (0.01..0.5).contains(&share),
             "{stem}: non-white share {share}"
         );
-        // The curves themselves: pixels of the first three curve colours left of the legend
-        // column (x < 830 px). A 3-px line across the plot covers ~2000 px; markers, axes and
+        // The curves themselves: pixels of the first three curve colours above the legend
+        // strip (y < 760 px). A 3-px line across the plot covers ~2000 px; markers, axes and
         // text use other colours, so a figure whose data were not drawn has none.
         const CURVE_COLOURS: [[u8; 3]; 3] = [[0, 114, 178], [213, 94, 0], [0, 158, 115]];
         let curve_pixels = pixels
             .iter()
             .enumerate()
-            .filter(|(i, p)| (*i as u32 % w) < 830 && CURVE_COLOURS.contains(p))
+            .filter(|(i, p)| (*i as u32 / w) < 760 && CURVE_COLOURS.contains(p))
             .count();
         // The title is text drawn with the embedded font: dark pixels in the top 45 rows.
         let title_ink = pixels
@@ -356,7 +357,10 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
 /// comma.
 fn legend_has(svg: &str, detector: &str, where_: &str) -> bool {
     let lines: Vec<&str> = svg.lines().map(str::trim).collect();
-    lines.contains(&format!("{detector}, {where_}").as_str())
+    let entry = format!("{detector}, {where_}");
+    lines
+        .iter()
+        .any(|l| *l == entry || l.starts_with(&format!("{entry} (")))
         || lines
             .windows(4)
             .any(|w| w[0] == format!("{detector},") && w.iter().any(|l| l.starts_with(where_)))
@@ -374,28 +378,31 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     for text in [
         "solid fraction φ",
         "mean stress p (kPa)",
-        "stage 0: compress",
-        "stage 1: decompress",
+        "stage 1: compress",
+        "stage 2: decompress",
     ] {
         assert!(p_phi.contains(text), "p_phi.svg lacks `{text}`");
     }
     for (detector, where_) in [
-        ("stress", "stage 0: φ = 0.6400"),
-        ("stress", "stage 1: φ = 0.6350"),
-        ("w2_micro", "stage 0: φ = 0.6425"),
-        ("coord_cr_6", "stage 0: φ = 0.6401"),
-        ("percolation_k1", "stage 0: φ = 0.6395"),
+        ("stress", "stage 1: φ = 0.6400"),
+        ("stress", "stage 2: φ = 0.6350"),
+        ("w2_micro", "stage 1: φ = 0.6425"),
+        ("coord_cr_6", "stage 1: φ = 0.6401"),
+        ("percolation_k1", "stage 1: φ = 0.6395"),
     ] {
         assert!(
             legend_has(&p_phi, detector, where_),
             "p_phi.svg lacks the legend entry `{detector}, {where_}`"
         );
-        // The tag beside the line.
-        assert!(
-            p_phi.contains(&format!("{detector} (s")),
-            "p_phi.svg lacks the tag of {detector}"
-        );
     }
+    // Each line is numbered above the data, 1 to 5 in order of φ, and the legend repeats the
+    // numbers: every number is a text of its own twice.
+    let texts: Vec<&str> = p_phi.lines().map(str::trim).collect();
+    for tag in ["1", "2", "3", "4", "5"] {
+        let n = texts.iter().filter(|t| **t == tag).count();
+        assert!(n >= 2, "p_phi.svg has the tag `{tag}` {n} times");
+    }
+    assert!(!texts.contains(&"6"), "only five transitions on p–φ");
     // The not-fired energy_ratio row and the triaxial q_peak (another coordinate) are not on p–φ.
     assert!(!p_phi.contains("energy_ratio, stage"));
     assert!(!p_phi.contains("q_peak"));
@@ -403,12 +410,12 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     for text in [
         "axial strain of the stage ε_a (%)",
         "q, p (kPa)",
-        "q, stage 2",
-        "p, stage 2",
+        "q, stage 3",
+        "p, stage 3",
     ] {
         assert!(q.contains(text), "q_eps_a.svg lacks `{text}`");
     }
-    assert!(legend_has(&q, "q_peak", "stage 2: ε_a = 2.0000 %"));
+    assert!(legend_has(&q, "q_peak", "stage 3: ε_a = 2.0000 %"));
     assert!(
         svg("energy_ratio_phi").contains("10⁻⁶"),
         "log axis has decade labels"
@@ -435,7 +442,18 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
             "{stem}"
         );
     }
-    assert!(svg("coordination_phi").contains("Z_iso, stage 1: decompress"));
+    // Coloured by quantity, dashed by stage: a grouped legend, one entry each.
+    let coordination: Vec<String> = svg("coordination_phi")
+        .lines()
+        .map(|l| l.trim().to_string())
+        .collect();
+    for entry in ["Z_iso", "C^r", "stage 1: compress", "stage 2: decompress"] {
+        assert!(
+            coordination.iter().any(|l| l == entry),
+            "coordination lacks `{entry}`"
+        );
+    }
+    assert!(!coordination.iter().any(|l| l.starts_with("Z_iso, stage")));
 }
 
 #[test]
@@ -449,7 +467,7 @@ fn p_phi_curve_is_the_pressure_in_kpa_at_the_column_phi() {
         .unwrap()
         .unwrap();
     let compress = &fig.panels[0].curves[0];
-    assert_eq!(compress.label, "stage 0: compress");
+    assert_eq!(compress.label, "stage 1: compress");
     let pts: Vec<(f64, f64)> = compress.segments.concat();
     assert_eq!(pts.len(), N);
     // Last compression record: φ = 0.70, p = K (0.70 − 0.64) = 60 kPa.
@@ -726,7 +744,7 @@ fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
     let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
     assert!(q_cycle.contains("cycle N = ωt/2π"));
     assert!(
-        legend_has(&q_cycle, "stress", "stage 1: N = 3.2500") && q_cycle.contains("(ambiguous)"),
+        legend_has(&q_cycle, "stress", "stage 2: N = 3.2500") && q_cycle.contains("(ambiguous)"),
         "fired row drawn, flagged"
     );
     assert!(

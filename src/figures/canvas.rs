@@ -1,6 +1,8 @@
-//! Drawing: a figure is a stack of panels, each a 2-D line chart with its legend to the right,
-//! drawn the same way onto a PNG (1200 px wide, text ≥ 18 px) and an SVG. This file knows
-//! plotters and pixels; it knows nothing of which physical quantity a curve is.
+//! Drawing: a figure is a stack of panels, each a 2-D line chart with its legend in a strip
+//! below it (two columns across the full width), drawn the same way onto a PNG (1200 px wide,
+//! text ≥ 18 px) and an SVG. Transitions are numbered tags in a strip above the data, tied to
+//! their lines by a short leader and listed by number in the legend. This file knows plotters and
+//! pixels; it knows nothing of which physical quantity a curve is.
 
 use std::path::{Path, PathBuf};
 
@@ -12,10 +14,19 @@ use super::FigureError;
 
 /// Width of every figure (px).
 pub const WIDTH_PX: u32 = 1200;
-/// Height of one panel (px); a figure of one panel is 1200 × 900.
+/// Height of a one-panel figure's chart (px), without its legend strip; with a legend of up to
+/// three rows the figure is 1200 × 900.
 pub const PANEL_HEIGHT_PX: u32 = 900;
-/// Width of the legend column at the right of each panel (px).
-const LEGEND_WIDTH_PX: u32 = 400;
+/// Chart height of each panel of a figure with more than one panel (px).
+const STACKED_CHART_PX: u32 = 450;
+/// Columns of the legend strip.
+const LEGEND_COLUMNS: u32 = 2;
+/// Left margin of the legend strip (px).
+const LEGEND_LEFT_PX: u32 = 24;
+/// Room above and below the legend rows (px).
+const LEGEND_PAD_PX: u32 = 12;
+/// Height of the strip above the data that holds the transition tags (px).
+const TAG_STRIP_PX: u32 = 34;
 /// plotters' text size is the line height: the em (the CSS font size its SVG writes) is the
 /// size / 1.24, and its ab_glyph PNG text is slightly larger still.
 const LINE_PER_EM: f64 = 1.24;
@@ -51,11 +62,12 @@ impl Curve {
     }
 }
 
-/// A detected transition: a labelled vertical line at `x`.
+/// A detected transition: a dashed vertical line at `x`, numbered above the data (numbers
+/// ascending with x) and listed by number in the legend.
 #[derive(Clone, Debug)]
 pub struct Marker {
-    /// Short tag written next to the line, in the plot.
-    pub tag: String,
+    /// The detector's name.
+    pub detector: String,
     /// Legend text (detector, stage, value).
     pub label: String,
     /// Position on the x axis.
@@ -64,17 +76,54 @@ pub struct Marker {
     pub colour: RGBColor,
 }
 
+/// A point on a curve worth naming (a transition on a stress path): a filled dot with a
+/// numbered tag, listed in the legend.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Legend text.
+    pub label: String,
+    /// Position (x, y) in axis units.
+    pub at: (f64, f64),
+    /// Dot colour.
+    pub colour: RGBColor,
+}
+
 /// How an axis maps values.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Scale {
     /// Linear.
+    #[default]
     Linear,
     /// Decades; values ≤ 0 are left out.
     Log10,
 }
 
-/// One chart.
+/// How a legend entry's swatch is drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Swatch {
+    /// A solid line.
+    Line,
+    /// A dashed line.
+    Dashed,
+    /// A filled dot.
+    Dot,
+    /// A numbered transition tag.
+    Tag(String),
+}
+
+/// One legend entry: a swatch in a colour and its text.
 #[derive(Clone, Debug)]
+pub struct LegendEntry {
+    /// Swatch colour.
+    pub colour: RGBColor,
+    /// Swatch kind.
+    pub swatch: Swatch,
+    /// Text.
+    pub label: String,
+}
+
+/// One chart.
+#[derive(Clone, Debug, Default)]
 pub struct Panel {
     /// Title above the chart.
     pub title: String,
@@ -86,6 +135,8 @@ pub struct Panel {
     pub curves: Vec<Curve>,
     /// The detected transitions.
     pub markers: Vec<Marker>,
+    /// Named points on the curves.
+    pub points: Vec<Point>,
     /// Draw the line y = 0.
     pub zero_line: bool,
     /// x mapping.
@@ -94,6 +145,54 @@ pub struct Panel {
     pub y_scale: Scale,
     /// Fixed y range; `None` fits the data.
     pub y_range: Option<(f64, f64)>,
+    /// The curve part of the legend when it is grouped (one entry per colour and one per line
+    /// style, instead of one per curve); `None` lists every curve.
+    pub legend: Option<Vec<LegendEntry>>,
+}
+
+impl Panel {
+    /// The markers in order of x, numbered from 1 in that order (their tags).
+    fn numbered_markers(&self) -> Vec<(String, &Marker)> {
+        let mut ms: Vec<&Marker> = self.markers.iter().collect();
+        ms.sort_by(|a, b| a.x.total_cmp(&b.x));
+        ms.into_iter()
+            .enumerate()
+            .map(|(i, m)| ((i + 1).to_string(), m))
+            .collect()
+    }
+
+    /// Every legend entry: curves (or the grouped entries), points, numbered transitions.
+    pub fn legend_entries(&self) -> Vec<LegendEntry> {
+        let curves = self.legend.clone().unwrap_or_else(|| {
+            self.curves
+                .iter()
+                .filter(|c| !c.is_empty())
+                .map(|c| LegendEntry {
+                    colour: c.colour,
+                    swatch: if c.dashed {
+                        Swatch::Dashed
+                    } else {
+                        Swatch::Line
+                    },
+                    label: c.label.clone(),
+                })
+                .collect()
+        });
+        let points = self.points.iter().map(|p| LegendEntry {
+            colour: p.colour,
+            swatch: Swatch::Dot,
+            label: p.label.clone(),
+        });
+        let markers = self
+            .numbered_markers()
+            .into_iter()
+            .map(|(tag, m)| LegendEntry {
+                colour: m.colour,
+                swatch: Swatch::Tag(tag),
+                label: m.label.clone(),
+            });
+        curves.into_iter().chain(points).chain(markers).collect()
+    }
 }
 
 /// A figure: written as `<stem>.png` and `<stem>.svg`.
@@ -105,16 +204,82 @@ pub struct Figure {
     pub panels: Vec<Panel>,
 }
 
+/// The legend text's font.
+fn legend_font() -> FontDesc<'static> {
+    (FAMILY, TEXT_PX).into_font()
+}
+
+/// Width of the text of one legend column (px).
+fn legend_text_px() -> u32 {
+    (WIDTH_PX - 2 * LEGEND_LEFT_PX) / LEGEND_COLUMNS - 60
+}
+
+/// One legend entry and its text wrapped to the column.
+type LaidOut = (LegendEntry, Vec<String>);
+
+/// The legend's entries laid out in columns, filled top to bottom, left to right.
+fn legend_columns(panel: &Panel) -> Vec<Vec<LaidOut>> {
+    let font = legend_font();
+    let width = |t: &str| font.box_size(t).map_or(0, |(w, _)| w);
+    let wrapped: Vec<LaidOut> = panel
+        .legend_entries()
+        .into_iter()
+        .map(|e| {
+            let lines = wrap_to_width(&e.label, width, legend_text_px());
+            (e, lines)
+        })
+        .collect();
+    let total: usize = wrapped.iter().map(|(_, l)| l.len()).sum();
+    let per_column = total.div_ceil(LEGEND_COLUMNS as usize);
+    let mut columns = vec![Vec::new()];
+    let mut lines_in_column = 0;
+    for entry in wrapped {
+        if lines_in_column >= per_column && columns.len() < LEGEND_COLUMNS as usize {
+            columns.push(Vec::new());
+            lines_in_column = 0;
+        }
+        lines_in_column += entry.1.len();
+        columns.last_mut().expect("never empty").push(entry);
+    }
+    columns
+}
+
+/// Height of a panel's legend strip (px): its longest column.
+fn legend_height_px(panel: &Panel) -> u32 {
+    let rows = legend_columns(panel)
+        .iter()
+        .map(|c| c.iter().map(|(_, l)| l.len()).sum::<usize>())
+        .max()
+        .unwrap_or(0) as u32;
+    if rows == 0 {
+        0
+    } else {
+        rows * LEGEND_ROW_PX as u32 + 2 * LEGEND_PAD_PX
+    }
+}
+
+/// Chart height of a one-panel figure: a legend of three rows fills it to 1200 × 900.
+const SINGLE_CHART_PX: u32 = PANEL_HEIGHT_PX - 3 * LEGEND_ROW_PX as u32 - 2 * LEGEND_PAD_PX;
+
 impl Figure {
-    /// Pixel size (width, height): one [`PANEL_HEIGHT_PX`] per panel up to two, then 450 px each.
-    pub fn size_px(&self) -> (u32, u32) {
-        let n = self.panels.len().max(1) as u32;
-        let height = if n == 1 {
-            PANEL_HEIGHT_PX
+    /// The height of each panel (px): its chart, then its legend strip.
+    fn panel_heights(&self) -> Vec<u32> {
+        let chart = if self.panels.len() > 1 {
+            STACKED_CHART_PX
         } else {
-            (450 * n).max(PANEL_HEIGHT_PX)
+            SINGLE_CHART_PX
         };
-        (WIDTH_PX, height)
+        self.panels
+            .iter()
+            .map(|p| chart + legend_height_px(p))
+            .collect()
+    }
+
+    /// Pixel size (width, height): 1200 wide; each panel's chart (900 px with its legend for
+    /// one panel with a short legend, 450 px each when stacked) plus its legend's rows.
+    pub fn size_px(&self) -> (u32, u32) {
+        let height: u32 = self.panel_heights().iter().sum();
+        (WIDTH_PX, height.max(PANEL_HEIGHT_PX))
     }
 
     /// Writes the PNG and the SVG into `dir`, returning their paths.
@@ -144,9 +309,13 @@ impl Figure {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let areas = root.split_evenly((self.panels.len().max(1), 1));
-        for (panel, area) in self.panels.iter().zip(areas.iter()) {
-            draw_panel(panel, area).map_err(|e| e.to_string())?;
+        let mut rest = root.clone();
+        for (panel, height) in self.panels.iter().zip(self.panel_heights()) {
+            let (area, below) = rest.split_vertically(height);
+            let (chart, legend) = area.split_vertically(height - legend_height_px(panel));
+            draw_panel(panel, &chart).map_err(|e| e.to_string())?;
+            draw_legend(panel, &legend).map_err(|e| e.to_string())?;
+            rest = below;
         }
         Ok(())
     }
@@ -221,18 +390,17 @@ fn linear_label(v: &f64, span: f64) -> String {
     }
 }
 
-fn draw_panel<DB: DrawingBackend>(
-    panel: &Panel,
-    area: &DrawingArea<DB, Shift>,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (width, _) = area.dim_in_pixel();
-    let (plot_area, legend_area) = area.split_horizontally(width.saturating_sub(LEGEND_WIDTH_PX));
-
-    let map = |scale: Scale, v: f64| match scale {
+/// Maps a value onto an axis of `scale`; `None` where a log axis cannot show it.
+fn map(scale: Scale, v: f64) -> Option<f64> {
+    match scale {
         Scale::Linear => Some(v),
         Scale::Log10 => (v > 0.0).then(|| v.log10()),
-    };
-    let curves: Vec<Vec<Vec<(f64, f64)>>> = panel
+    }
+}
+
+/// The panel's curves mapped onto its axes.
+fn mapped_curves(panel: &Panel) -> Vec<Vec<Vec<(f64, f64)>>> {
+    panel
         .curves
         .iter()
         .map(|c| {
@@ -248,8 +416,19 @@ fn draw_panel<DB: DrawingBackend>(
                 })
                 .collect()
         })
-        .collect();
-    let all_points = || curves.iter().flatten().flatten();
+        .collect()
+}
+
+/// The data ranges (x, y) of a panel: curves, points and markers, padded.
+fn panel_ranges(panel: &Panel, curves: &[Vec<Vec<(f64, f64)>>]) -> ((f64, f64), (f64, f64)) {
+    let all_points = || {
+        curves.iter().flatten().flatten().copied().chain(
+            panel
+                .points
+                .iter()
+                .filter_map(|p| Some((map(panel.x_scale, p.at.0)?, map(panel.y_scale, p.at.1)?))),
+        )
+    };
     let x_range = padded_range(
         all_points()
             .map(|p| p.0)
@@ -265,10 +444,36 @@ fn draw_panel<DB: DrawingBackend>(
         )
         .unwrap_or((0.0, 1.0)),
     };
+    (x_range, y_range)
+}
 
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(&panel.title, (FAMILY, TITLE_PX))
+fn draw_panel<DB: DrawingBackend>(
+    panel: &Panel,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let curves = mapped_curves(panel);
+    let (x_range, y_range) = panel_ranges(panel, &curves);
+    let tag_strip = if panel.markers.is_empty() {
+        0
+    } else {
+        TAG_STRIP_PX
+    };
+    // The title is drawn by hand so that the tag strip lies between it and the data.
+    let title_font = (FAMILY, TITLE_PX).into_font().color(&BLACK);
+    let (title_w, _) = (FAMILY, TITLE_PX)
+        .into_font()
+        .box_size(&panel.title)
+        .unwrap_or((0, 0));
+    let (area_w, _) = area.dim_in_pixel();
+    area.draw(&Text::new(
+        panel.title.clone(),
+        ((area_w as i32 - title_w as i32) / 2, 12),
+        title_font,
+    ))?;
+    let mut chart = ChartBuilder::on(area)
         .margin(16)
+        .margin_top(12 + TITLE_PX as u32 + 12 + tag_strip)
+        .margin_right(32)
         .x_label_area_size(80)
         .y_label_area_size(115)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
@@ -295,108 +500,136 @@ fn draw_panel<DB: DrawingBackend>(
             BLACK.stroke_width(1),
         ))?;
     }
-
     for (curve, segments) in panel.curves.iter().zip(&curves) {
-        let style = curve.colour.stroke_width(3);
-        for seg in segments {
-            // NOTE: a stage held at one point of this plane (a triaxial stage at constant φ and p
-            // on p–φ) would be an invisible zero-length line: draw it as a dot.
-            let one_point = seg.iter().all(|p| *p == seg[0]);
-            if one_point {
-                chart.draw_series(std::iter::once(Circle::new(seg[0], 6, style.filled())))?;
-            } else if curve.dashed {
-                chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 14, 8, style))?;
-            } else {
-                // One path per pair of points: a 3 px polyline through a noisy signal (a
-                // percolation index jumping between 0.2 and 1 from record to record) gets miter
-                // joins that spike far outside the panel; separate segments have no joins.
-                chart.draw_series(
-                    seg.windows(2)
-                        .map(|w| PathElement::new(vec![w[0], w[1]], style)),
-                )?;
-            }
+        draw_curve(&mut chart, curve, segments)?;
+    }
+    draw_markers(panel, &mut chart, y_range, area)?;
+    for p in &panel.points {
+        let (Some(x), Some(y)) = (map(panel.x_scale, p.at.0), map(panel.y_scale, p.at.1)) else {
+            continue;
+        };
+        chart.draw_series([
+            Circle::new((x, y), 9, WHITE.filled()),
+            Circle::new((x, y), 7, p.colour.filled()),
+        ])?;
+    }
+    Ok(())
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn draw_curve<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    curve: &Curve,
+    segments: &[Vec<(f64, f64)>],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let style = curve.colour.stroke_width(3);
+    for seg in segments {
+        // NOTE: a stage held at one point of this plane (a triaxial stage at constant φ and p
+        // on p–φ) would be an invisible zero-length line: draw it as a dot.
+        let one_point = seg.iter().all(|p| *p == seg[0]);
+        if one_point {
+            chart.draw_series(std::iter::once(Circle::new(seg[0], 6, style.filled())))?;
+        } else if curve.dashed {
+            chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 14, 8, style))?;
+        } else {
+            // One path per pair of points: a 3 px polyline through a noisy signal (a
+            // percolation index jumping between 0.2 and 1 from record to record) gets miter
+            // joins that spike far outside the panel; separate segments have no joins.
+            chart.draw_series(
+                seg.windows(2)
+                    .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+            )?;
         }
     }
+    Ok(())
+}
 
-    for (i, m) in panel.markers.iter().enumerate() {
+/// The transitions: dashed vertical lines across the data, and their numbers in the strip above
+/// it, pushed apart left to right so that a cluster (they gather near φ_c) stays readable, each
+/// tied to its line by a thin leader.
+fn draw_markers<DB: DrawingBackend>(
+    panel: &Panel,
+    chart: &mut Chart<'_, DB>,
+    y_range: (f64, f64),
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let base = area.get_base_pixel();
+    let top = chart.plotting_area().get_pixel_range().1.start - base.1;
+    let mut next_free = i32::MIN;
+    for (tag, m) in panel.numbered_markers() {
         let Some(mx) = map(panel.x_scale, m.x) else {
             continue;
         };
-        let style = m.colour.stroke_width(2);
         chart.draw_series(DashedLineSeries::new(
             vec![(mx, y_range.0), (mx, y_range.1)],
             10,
             6,
-            style,
+            m.colour.stroke_width(2),
         ))?;
-        // NOTE: tags are stacked one row each below the top so that transitions at nearly the
-        // same x (they cluster at φ_c) stay readable; the legend gives the numbers.
+        let line_x = chart.backend_coord(&(mx, y_range.1)).0 - base.0;
         let font = (FAMILY, TEXT_PX).into_font().color(&m.colour);
-        let (w, h) = chart
-            .plotting_area()
-            .estimate_text_size(&m.tag, &font)
-            .unwrap_or((0, 0));
-        let top = 6 + LEGEND_ROW_PX * i as i32;
-        // A light backing keeps the tag readable where it crosses the neighbouring lines.
-        let tag = EmptyElement::at((mx, y_range.1))
-            + Rectangle::new(
-                [(4, top - 2), (8 + w as i32, top + h as i32 + 3)],
-                WHITE.mix(0.85).filled(),
-            )
-            + Text::new(m.tag.clone(), (6, top), font);
-        chart.plotting_area().draw(&tag)?;
+        let (w, _) = legend_font().box_size(&tag).unwrap_or((12, 0));
+        let left = (line_x - w as i32 / 2).max(next_free);
+        next_free = left + w as i32 + 10;
+        let text_top = top - TAG_STRIP_PX as i32 + 2;
+        area.draw(&Text::new(tag, (left, text_top), font))?;
+        area.draw(&PathElement::new(
+            vec![(left + w as i32 / 2, top - 6), (line_x, top)],
+            m.colour.stroke_width(1),
+        ))?;
     }
-
-    draw_legend(panel, &legend_area)
+    Ok(())
 }
 
 fn draw_legend<DB: DrawingBackend>(
     panel: &Panel,
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let (_, height) = area.dim_in_pixel();
-    let rows = (height as i32 - 60) / LEGEND_ROW_PX;
-    let text = (FAMILY, TEXT_PX).into_font().color(&BLACK);
-    let mut y = 50;
-    let entries: Vec<(RGBColor, bool, &str)> = panel
-        .curves
-        .iter()
-        .filter(|c| !c.is_empty())
-        .map(|c| (c.colour, c.dashed, c.label.as_str()))
-        .chain(
-            panel
-                .markers
-                .iter()
-                .map(|m| (m.colour, true, m.label.as_str())),
-        )
-        .collect();
-    for (n, (colour, dashed, label)) in entries.iter().enumerate() {
-        if n as i32 == rows - 1 && entries.len() as i32 > rows {
-            area.draw(&Text::new(
-                format!("… {} more", entries.len() - n),
-                (8, y),
-                text.clone(),
-            ))?;
-            break;
-        }
-        let yc = y + (TEXT_PX / LINE_PER_EM) as i32 / 2 + 2;
-        let style = colour.stroke_width(3);
-        if *dashed {
-            area.draw(&PathElement::new(vec![(8, yc), (20, yc)], style))?;
-            area.draw(&PathElement::new(vec![(28, yc), (40, yc)], style))?;
-        } else {
-            area.draw(&PathElement::new(vec![(8, yc), (40, yc)], style))?;
-        }
-        for line in wrap_to_width(
-            label,
-            |t| area.estimate_text_size(t, &text).map_or(0, |(w, _)| w),
-            LEGEND_WIDTH_PX - 60,
-        ) {
-            area.draw(&Text::new(line, (50, y), text.clone()))?;
-            y += LEGEND_ROW_PX;
+    let column_px = ((WIDTH_PX - 2 * LEGEND_LEFT_PX) / LEGEND_COLUMNS) as i32;
+    for (c, column) in legend_columns(panel).iter().enumerate() {
+        let x0 = LEGEND_LEFT_PX as i32 + c as i32 * column_px;
+        let mut y = LEGEND_PAD_PX as i32;
+        for (entry, lines) in column {
+            draw_swatch(area, entry, x0, y)?;
+            for line in lines {
+                area.draw(&Text::new(
+                    line.clone(),
+                    (x0 + 50, y),
+                    legend_font().color(&BLACK),
+                ))?;
+                y += LEGEND_ROW_PX;
+            }
         }
     }
     Ok(())
+}
+
+fn draw_swatch<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entry: &LegendEntry,
+    x0: i32,
+    y: i32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let yc = y + (TEXT_PX / LINE_PER_EM) as i32 / 2 + 2;
+    let style = entry.colour.stroke_width(3);
+    match &entry.swatch {
+        Swatch::Line => area.draw(&PathElement::new(vec![(x0, yc), (x0 + 32, yc)], style)),
+        Swatch::Dashed => {
+            area.draw(&PathElement::new(vec![(x0, yc), (x0 + 12, yc)], style))?;
+            area.draw(&PathElement::new(vec![(x0 + 20, yc), (x0 + 32, yc)], style))
+        }
+        Swatch::Dot => area.draw(&Circle::new((x0 + 16, yc), 7, style.filled())),
+        Swatch::Tag(tag) => area.draw(&Text::new(
+            tag.clone(),
+            (x0 + 4, y),
+            legend_font().color(&entry.colour),
+        )),
+    }
 }
 
 /// Splits `label` into lines no wider than `max_px` (as `width_px` measures them), breaking

@@ -279,6 +279,7 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
             x_scale: scale(view.log_x),
             y_scale: scale(view.log_y),
             y_range: None,
+            ..Default::default()
         });
     }
     (!panels.is_empty()).then(|| Figure {

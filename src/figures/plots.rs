@@ -4,7 +4,7 @@
 
 use plotters::style::RGBColor;
 
-use super::canvas::{Curve, Figure, Marker, Panel, Scale};
+use super::canvas::{Curve, Figure, LegendEntry, Marker, Panel, Scale, Swatch};
 use super::coordinate::Coordinate;
 use super::run::{Run, Stage};
 use super::FigureError;
@@ -107,24 +107,19 @@ fn markers(
     stages: &[&Stage],
     wanted: &dyn Fn(&str) -> bool,
 ) -> Vec<Marker> {
-    let several = stages.len() > 1;
     run.transitions
         .iter()
         .filter(|t| t.coordinate == c && stages.iter().any(|s| s.index == t.stage))
         .filter(|t| COMMON_DETECTORS.contains(&t.detector.as_str()) || wanted(&t.detector))
         .map(|t| {
-            let stage_tag = if several {
-                format!(" (s{})", t.stage)
-            } else {
-                String::new()
-            };
             let unit = if c == Coordinate::EpsAStage { " %" } else { "" };
             Marker {
-                tag: format!("{}{stage_tag}", t.detector),
+                detector: t.detector.clone(),
+                // Stages numbered from 1, as `jam check` numbers them.
                 label: format!(
                     "{}, stage {}: {} = {:.4}{unit}{}",
                     t.detector,
-                    t.stage,
+                    t.stage + 1,
                     c.symbol(),
                     t.value,
                     if t.ambiguous { " (ambiguous)" } else { "" }
@@ -134,6 +129,43 @@ fn markers(
             }
         })
         .collect()
+}
+
+/// Grey of the line-style entries of a grouped legend.
+const STYLE_KEY_GREY: RGBColor = RGBColor(90, 90, 90);
+
+/// A grouped legend for curves coloured by quantity and dashed by stage: one entry per quantity
+/// that has data, then (with more than one stage) one grey entry per stage's line style.
+fn grouped_legend(
+    curves: &[Curve],
+    quantities: &[(&str, RGBColor)],
+    stages: &[&Stage],
+) -> Vec<LegendEntry> {
+    let mut out: Vec<LegendEntry> = quantities
+        .iter()
+        .filter(|(name, _)| {
+            curves
+                .iter()
+                .any(|c| !c.is_empty() && c.label.starts_with(&format!("{name}, ")))
+        })
+        .map(|&(name, colour)| LegendEntry {
+            colour,
+            swatch: Swatch::Line,
+            label: name.to_string(),
+        })
+        .collect();
+    if stages.len() > 1 {
+        out.extend(stages.iter().enumerate().map(|(j, s)| LegendEntry {
+            colour: STYLE_KEY_GREY,
+            swatch: if j % 2 == 1 {
+                Swatch::Dashed
+            } else {
+                Swatch::Line
+            },
+            label: s.label(),
+        }));
+    }
+    out
 }
 
 /// A note that a figure is skipped for want of a column.
@@ -224,6 +256,7 @@ pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
@@ -261,6 +294,7 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
             x_scale: Scale::Linear,
             y_scale: Scale::Log10,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
@@ -296,6 +330,7 @@ pub fn coordination(
         ("coord_mech", "Z_m", RGBColor(0, 158, 115)),
         ("coord_iso", "Z_iso", RGBColor(120, 94, 240)),
     ];
+    let symbols: Vec<(&str, RGBColor)> = quantities.iter().map(|q| (q.1, q.2)).collect();
     let mut curves = Vec::new();
     for (column, symbol, colour) in quantities {
         curves.extend(column_curves(
@@ -324,11 +359,13 @@ pub fn coordination(
             x_label: c.axis_label().to_string(),
             y_label: "coordination number".to_string(),
             markers: markers(run, c, &stages, &wanted),
+            legend: Some(grouped_legend(&curves, &symbols, &stages)),
             curves,
             zero_line: false,
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
@@ -367,6 +404,7 @@ pub fn second_order_work(
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
@@ -424,23 +462,28 @@ pub fn percolation(
             )?);
         }
         let own = format!("percolation_k{k}");
-        let own_fragile = format!("percolation_k{k}_fragile");
-        let wanted = |d: &str| d == own || d == own_fragile;
+        // The extent detector and its variants (`_fragile`, `_wrap`, …) of this k.
+        let wanted = |d: &str| {
+            d.strip_prefix(own.as_str())
+                .is_some_and(|rest| rest.is_empty() || rest.starts_with('_'))
+        };
         let mut markers = markers(run, c, &stages, &wanted);
         if k != "1" {
             // NOTE: percolation_k1 is a common detector; on another k's panel it would mislead.
-            markers.retain(|m| !m.tag.starts_with("percolation_k1 ") && m.tag != "percolation_k1");
+            markers.retain(|m| m.detector != "percolation_k1");
         }
         panels.push(Panel {
             title: format!("Strong network f ≥ {k_text}·f_avg (paper Figs 6, 11, 16, 20, 23)"),
             x_label: c.axis_label().to_string(),
             y_label: "percolation index min(1, ξ_i/L_i)".to_string(),
+            legend: Some(grouped_legend(&curves, &directions, &stages)),
             curves,
             markers,
             zero_line: false,
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: Some((0.0, 1.05)),
+            ..Default::default()
         });
     }
     if panels.iter().all(|p| p.curves.iter().all(Curve::is_empty)) {
@@ -520,6 +563,7 @@ pub fn deviator(
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }

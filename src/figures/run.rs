@@ -22,9 +22,10 @@ pub struct Stage {
 }
 
 impl Stage {
-    /// Legend text: `stage 1: decompress`.
+    /// Legend text: `stage 2: decompress`, numbered from 1 as `jam check` numbers the path's
+    /// stages (the `stage` column counts from 0).
     pub fn label(&self) -> String {
-        format!("stage {}: {}", self.index, self.kind)
+        format!("stage {}: {}", self.index + 1, self.kind)
     }
 }
 

@@ -840,3 +840,48 @@ fn shear_and_unknown_stages_and_a_file_path() {
         report.notes
     );
 }
+
+#[test]
+fn log_p_leaves_out_the_unjammed_records_with_a_note() {
+    let run = temp_dir("log_p").join("run_000");
+    write_run(&run, Omit::default());
+    let options = figures::RenderOptions { log_p: true };
+    let (report, failures) = figures::render_report_with(&run, None, &options).unwrap();
+    assert!(failures.is_empty(), "{failures:?}");
+    let unjammed = rows()
+        .iter()
+        .filter(|r| pressure_pa(r.0, r.2) <= 0.0)
+        .count();
+    assert!(unjammed > 10, "the synthetic run has unjammed records");
+    let note = format!("p_phi: {unjammed} record(s) with p ≤ 0 left out of the log-p axis");
+    assert!(
+        report.notes.iter().any(|n| n.ends_with(&note)),
+        "{:?}",
+        report.notes
+    );
+    let svg = std::fs::read_to_string(run.join("figures/p_phi.svg")).unwrap();
+    assert!(svg.contains("Mean stress p against φ, log p (paper Figs 5, 10)"));
+    // Decade labels on the p axis: 10 kPa and 100 kPa bracket the synthetic 1–65 kPa.
+    assert!(svg.contains("10¹"), "log axis has decade labels");
+    // The default stays linear, without the note.
+    let (linear, _) = figures::render_report(&run, None).unwrap();
+    assert!(!linear.notes.iter().any(|n| n.contains("log-p")));
+    let svg = std::fs::read_to_string(run.join("figures/p_phi.svg")).unwrap();
+    assert!(svg.contains("Mean stress p against φ (paper Figs 5, 10)"));
+    assert!(!svg.contains("10¹"));
+}
+
+#[test]
+fn titles_name_their_paper_figures() {
+    let run_dir = temp_dir("titles").join("run_000");
+    write_cyclic_run(&run_dir);
+    figures::render(&run_dir, None).unwrap();
+    let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
+    assert!(q_cycle.contains("q and p against the cycle count (paper Fig. 19)"));
+    assert!(
+        !q_cycle.contains("Stress–strain"),
+        "no stress–strain title over cycles"
+    );
+    let q_eps = std::fs::read_to_string(run_dir.join("figures/q_eps_a.svg")).unwrap();
+    assert!(q_eps.contains("Stress–strain: q and p (paper Figs 15, 18, 22, 24, 25)"));
+}

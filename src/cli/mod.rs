@@ -48,6 +48,9 @@ enum Command {
         /// Write the figures here instead of `<run>/figures/`.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Draw p on a log axis in p_phi (records with p <= 0 left out, with a note).
+        #[arg(long)]
+        log_p: bool,
     },
     /// Run experiments: every run of each file's sweep, producers of saved samples first, in
     /// parallel; results in DIR/<experiment>/<run id>/.
@@ -193,7 +196,10 @@ pub fn main() -> ExitCode {
             set,
             sweep,
         } => check(&files, json, &set, &sweep, echo),
-        Command::Figures { paths, out } => figures(&paths, out.as_deref(), echo),
+        Command::Figures { paths, out, log_p } => {
+            let options = crate::figures::RenderOptions { log_p };
+            figures(&paths, out.as_deref(), &options, echo)
+        }
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(shell, &mut Cli::command(), "jam", &mut std::io::stdout());
@@ -448,10 +454,15 @@ fn status(dir: &std::path::Path, files: &[PathBuf], set: &[String], sweep: &[Str
 const EXIT_INTERRUPTED: u8 = 130;
 
 /// `jam figures`: draws every run found under the paths; exit 0 iff all were drawn.
-fn figures(paths: &[PathBuf], out: Option<&std::path::Path>, echo: Echo) -> ExitCode {
+fn figures(
+    paths: &[PathBuf],
+    out: Option<&std::path::Path>,
+    options: &crate::figures::RenderOptions,
+    echo: Echo,
+) -> ExitCode {
     let mut ok = true;
     for p in paths {
-        match crate::figures::render(p, out) {
+        match crate::figures::render_with(p, out, options) {
             Ok(files) if echo.quiet => drop(files),
             Ok(files) => println!("{}: {} figure files", p.display(), files.len()),
             Err(e) => {

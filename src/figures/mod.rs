@@ -6,13 +6,21 @@
 //! strain → %) and never writes anywhere but the figures folder. Which figures are drawn, and
 //! which paper figures they correspond to, is in `docs/figures.md` and in [`plots`].
 //!
-//! Per run, into `<run>/figures/` (or `--out`):
-//! - `p_phi`: p (kPa) against φ, one branch per stage (paper Figs 5, 7);
-//! - `energy_ratio_phi`: E_kin/E_pot against φ, log y (Figs 8, 10, 12, 13);
-//! - `coordination_<x>`: C^r, C*, Z_m, Z_iso against each natural coordinate x (Figs 9, 14);
-//! - `w2_micro_<x>`: normalised micro second-order work with its zero line (Figs 9, 14, 17, 21);
+//! Per run, into `<run>/figures/` (or `--out`), named as in `docs/figures.md`:
+//! - `p_phi`: p (kPa) against φ, one branch per stage, linear or log p (paper Figs 5, 10);
+//! - `energy_ratio_phi`: E_kin/E_pot against φ, log y (Figs 7, 12);
+//! - `e_pot_phi`: the potential energy against φ (Figs 8, 13);
+//! - `coordination_<x>`: C^r, C*, Z_m, Z_iso against each natural coordinate x (Figs 9, 14, 17,
+//!   21, 25);
+//! - `w2_micro_<x>`: normalised micro second-order work with its zero line (Figs 9, 14, 17, 18,
+//!   21, 24);
 //! - `percolation_<x>`: percolation indices per k and direction (Figs 6, 11, 16, 20, 23);
-//! - `q_eps_a`, `q_cycle`: deviator stress of triaxial/cyclic stages (Figs 15, 18, 19, 22, 24, 25).
+//! - `q_eps_a` (Figs 15, 18, 22, 24, 25), `q_cycle` (Fig. 19): q and p of triaxial/cyclic stages;
+//! - `q_p`: the stress path q against p of triaxial/cyclic stages;
+//! - `size_distribution`: the sample's grading against the target (Fig. 4).
+//!
+//! An experiment folder of several runs also gets overlays of its runs in `<experiment>/figures/`
+//! ([`overlay`]).
 //!
 //! Fired transitions are drawn as labelled dashed vertical lines on the figures whose
 //! coordinate matches theirs.
@@ -32,6 +40,14 @@ use std::path::{Path, PathBuf};
 
 pub use error::FigureError;
 
+/// How the figures are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderOptions {
+    /// Draw p on a log axis in `p_phi` (`jam figures --log-p`), so that the jamming region is not
+    /// squeezed; records with p ≤ 0 are left out, with a note.
+    pub log_p: bool,
+}
+
 /// What a render produced: the files written and notes on what was skipped.
 #[derive(Clone, Debug, Default)]
 pub struct Report {
@@ -49,7 +65,16 @@ pub struct Report {
 /// `<run>/figures/`, or, with `out_dir`, to `out_dir/<path of the run relative to path>/`.
 /// A run that fails does not stop the others; the error then lists every failed run.
 pub fn render(path: &Path, out_dir: Option<&Path>) -> Result<Vec<PathBuf>, FigureError> {
-    let (report, failures) = render_report(path, out_dir)?;
+    render_with(path, out_dir, &RenderOptions::default())
+}
+
+/// As [`render`], drawn with `options`.
+pub fn render_with(
+    path: &Path,
+    out_dir: Option<&Path>,
+    options: &RenderOptions,
+) -> Result<Vec<PathBuf>, FigureError> {
+    let (report, failures) = render_report_with(path, out_dir, options)?;
     for note in &report.notes {
         eprintln!("note: {note}");
     }
@@ -67,6 +92,16 @@ pub fn render_report(
     path: &Path,
     out_dir: Option<&Path>,
 ) -> Result<(Report, Vec<(PathBuf, FigureError)>), FigureError> {
+    render_report_with(path, out_dir, &RenderOptions::default())
+}
+
+/// As [`render_report`], drawn with `options`.
+#[allow(clippy::type_complexity)]
+pub fn render_report_with(
+    path: &Path,
+    out_dir: Option<&Path>,
+    options: &RenderOptions,
+) -> Result<(Report, Vec<(PathBuf, FigureError)>), FigureError> {
     font::ensure_registered()?;
     let runs = find_runs(path)?;
     let mut report = Report::default();
@@ -76,7 +111,7 @@ pub fn render_report(
             None => run_dir.join("figures"),
             Some(out) => out.join(run_dir.strip_prefix(path).unwrap_or(Path::new(""))),
         };
-        match render_run(&run_dir, &target, &mut report.notes) {
+        match render_run_with(&run_dir, &target, options, &mut report.notes) {
             Ok(files) => report.files.extend(files),
             Err(e) => failures.push((run_dir, e)),
         }
@@ -90,8 +125,18 @@ pub fn render_run(
     target: &Path,
     notes: &mut Vec<String>,
 ) -> Result<Vec<PathBuf>, FigureError> {
+    render_run_with(run_dir, target, &RenderOptions::default(), notes)
+}
+
+/// As [`render_run`], drawn with `options`.
+pub fn render_run_with(
+    run_dir: &Path,
+    target: &Path,
+    options: &RenderOptions,
+    notes: &mut Vec<String>,
+) -> Result<Vec<PathBuf>, FigureError> {
     let run = run::Run::read(run_dir, notes)?;
-    let figures = plots::figures_of(&run, notes)?;
+    let figures = plots::figures_with(&run, options, notes)?;
     std::fs::create_dir_all(target).map_err(|source| FigureError::Io {
         path: target.to_path_buf(),
         source,

@@ -7,7 +7,7 @@ use plotters::style::RGBColor;
 use super::canvas::{Curve, Figure, LegendEntry, Marker, Panel, Scale, Swatch};
 use super::coordinate::Coordinate;
 use super::run::{Run, Stage};
-use super::FigureError;
+use super::{FigureError, RenderOptions};
 
 /// Pa → kPa on stress axes.
 const KPA_PER_PA: f64 = 1e-3;
@@ -48,11 +48,25 @@ pub(crate) fn detector_colour(detector: &str) -> RGBColor {
     }
 }
 
-/// All figures of a run, with notes on what was skipped.
+/// All figures of a run, drawn with the default options, with notes on what was skipped.
 pub fn figures_of(run: &Run, notes: &mut Vec<String>) -> Result<Vec<Figure>, FigureError> {
+    figures_with(run, &RenderOptions::default(), notes)
+}
+
+/// All figures of a run, drawn with `options`, with notes on what was skipped.
+pub fn figures_with(
+    run: &Run,
+    options: &RenderOptions,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Figure>, FigureError> {
     let mut figures = Vec::new();
     let mut push = |f: Option<Figure>| figures.extend(f);
-    push(pressure_phi(run, notes)?);
+    let p_scale = if options.log_p {
+        Scale::Log10
+    } else {
+        Scale::Linear
+    };
+    push(pressure_phi_on(run, p_scale, notes)?);
     push(energy_ratio_phi(run, notes)?);
     for c in coordinates_present(run) {
         push(coordination(run, c, notes)?);
@@ -230,38 +244,68 @@ fn column_curves(
         .collect())
 }
 
-/// (a) Mean stress p (kPa) against φ, each stage its own branch — paper Figs 5, 7.
+/// (a) Mean stress p (kPa) against φ, each stage its own branch — paper Figs 5, 10.
 pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>, FigureError> {
+    pressure_phi_on(run, Scale::Linear, notes)
+}
+
+/// As [`pressure_phi`], with the p axis of `p_scale`: on [`Scale::Log10`] the jamming region is
+/// not squeezed, and the records with p ≤ 0 (unjammed) are left out with a note.
+pub fn pressure_phi_on(
+    run: &Run,
+    p_scale: Scale,
+    notes: &mut Vec<String>,
+) -> Result<Option<Figure>, FigureError> {
     let (Some(phi), Some(p)) = (run.series.numbers("phi")?, run.series.numbers("p")?) else {
         skipped(run, "p_phi", "phi or p", notes);
         return Ok(None);
     };
     let stages: Vec<&Stage> = run.stages.iter().collect();
     let curves = per_stage_curves(&stages, phi, 1.0, p, KPA_PER_PA);
-    if curves.iter().all(Curve::is_empty) {
+    let drawable = |v: f64| p_scale == Scale::Linear || v > 0.0;
+    if !curves
+        .iter()
+        .flat_map(|c| c.segments.iter().flatten())
+        .any(|pt| drawable(pt.1))
+    {
         skipped(run, "p_phi", "p", notes);
         return Ok(None);
     }
+    if p_scale == Scale::Log10 {
+        let left_out = stages
+            .iter()
+            .flat_map(|s| &s.rows)
+            .filter(|&&r| p[r].is_some_and(|v| v <= 0.0))
+            .count();
+        if left_out > 0 {
+            notes.push(format!(
+                "{}: p_phi: {left_out} record(s) with p ≤ 0 left out of the log-p axis",
+                run.dir.display()
+            ));
+        }
+    }
     let phi_stages = run.stages_in(Coordinate::Phi);
     let wanted = |d: &str| matches!(d, "pressure_fit" | "energy_ratio" | "coord_star_6");
+    let log = if p_scale == Scale::Log10 {
+        ", log p"
+    } else {
+        ""
+    };
     Ok(Some(Figure {
         stem: "p_phi".to_string(),
         panels: vec![Panel {
-            title: "Mean stress p against φ (paper Figs 5, 7)".to_string(),
+            title: format!("Mean stress p against φ{log} (paper Figs 5, 10)"),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "mean stress p (kPa)".to_string(),
             curves,
             markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
-            zero_line: false,
-            x_scale: Scale::Linear,
-            y_scale: Scale::Linear,
-            y_range: None,
+            y_scale: p_scale,
             ..Default::default()
         }],
     }))
 }
 
-/// (b) Kinetic-to-potential energy ratio against φ, log y — paper Figs 8, 10, 12, 13.
+/// (b) Kinetic-to-potential energy ratio against φ, log y — paper Figs 7, 12.
 pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>, FigureError> {
     let (Some(phi), Some(ratio)) = (
         run.series.numbers("phi")?,
@@ -285,7 +329,7 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
     Ok(Some(Figure {
         stem: "energy_ratio_phi".to_string(),
         panels: vec![Panel {
-            title: "Energy ratio against φ (paper Figs 8, 10, 12, 13)".to_string(),
+            title: "Energy ratio E_kin/E_pot against φ (paper Figs 7, 12)".to_string(),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "energy ratio E_kin / E_pot".to_string(),
             curves,
@@ -313,7 +357,8 @@ fn x_column<'a>(
     Ok(x)
 }
 
-/// (c) C^r, C*, Z_m and Z_iso against the stages' natural coordinate — paper Figs 9, 14.
+/// (c) C^r, C*, Z_m and Z_iso against the stages' natural coordinate — paper Figs 9, 14, 17,
+/// 21, 25.
 pub fn coordination(
     run: &Run,
     c: Coordinate,
@@ -355,7 +400,7 @@ pub fn coordination(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Coordination numbers (paper Figs 9, 14)".to_string(),
+            title: "Coordination numbers (paper Figs 9, 14, 17, 21, 25)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "coordination number".to_string(),
             markers: markers(run, c, &stages, &wanted),
@@ -371,7 +416,7 @@ pub fn coordination(
 }
 
 /// (d) Normalised micro second-order work against the natural coordinate, with the zero line —
-/// paper Figs 9, 14, 17, 21.
+/// paper Figs 9, 14, 17, 18, 21, 24.
 pub fn second_order_work(
     run: &Run,
     c: Coordinate,
@@ -395,7 +440,7 @@ pub fn second_order_work(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Second-order work (paper Figs 9, 14, 17, 21)".to_string(),
+            title: "Second-order work (paper Figs 9, 14, 17, 18, 21, 24)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "W2_micro / Σ|δf||δl|".to_string(),
             markers: markers(run, c, &stages, &wanted),
@@ -494,8 +539,8 @@ pub fn percolation(
 }
 
 /// (f) Deviator stress q (kPa, solid) and mean stress p (kPa, dashed) of the triaxial and
-/// cyclic stages against ε_a of the stage (%), or of the cyclic stages against the cycle count
-/// — paper Figs 15, 18, 19, 22, 24, 25.
+/// cyclic stages against ε_a of the stage (%) — paper Figs 15, 18, 22, 24, 25 — or of the cyclic
+/// stages against the cycle count — paper Fig. 19.
 pub fn deviator(
     run: &Run,
     c: Coordinate,
@@ -554,7 +599,11 @@ pub fn deviator(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Stress–strain: q and p (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
+            title: match c {
+                Coordinate::Cycle => "q and p against the cycle count (paper Fig. 19)",
+                _ => "Stress–strain: q and p (paper Figs 15, 18, 22, 24, 25)",
+            }
+            .to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "q, p (kPa)".to_string(),
             markers: markers(run, c, &stages, &wanted),

@@ -281,7 +281,7 @@ fn decode_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     (info.width, info.height, pixels)
 }
 
-const EXPECTED: [&str; 9] = [
+const EXPECTED: [&str; 10] = [
     "p_phi",
     "energy_ratio_phi",
     "coordination_phi",
@@ -291,6 +291,7 @@ const EXPECTED: [&str; 9] = [
     "w2_micro_eps_a",
     "percolation_eps_a",
     "q_eps_a",
+    "q_p",
 ];
 
 #[test]
@@ -721,7 +722,8 @@ fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
             "coordination_phi",
             "coordination_cycle",
             "q_eps_a",
-            "q_cycle"
+            "q_cycle",
+            "q_p"
         ]
     );
     // energy_ratio, w2_micro_norm and perc_* are absent: those figures are skipped, each noted.
@@ -829,6 +831,10 @@ fn shear_and_unknown_stages_and_a_file_path() {
         .collect();
     // Simple shear: coordination against γ; no deviator figure (only triaxial/cyclic have one).
     assert_eq!(stems, ["p_phi", "coordination_gamma"]);
+    assert!(
+        !run.join("figures/q_p.png").exists(),
+        "no stress path without a triaxial or cyclic stage"
+    );
     let svg = std::fs::read_to_string(run.join("figures/coordination_gamma.svg")).unwrap();
     assert!(svg.contains("shear strain of the stage γ"));
     assert!(
@@ -884,4 +890,42 @@ fn titles_name_their_paper_figures() {
     );
     let q_eps = std::fs::read_to_string(run_dir.join("figures/q_eps_a.svg")).unwrap();
     assert!(q_eps.contains("Stress–strain: q and p (paper Figs 15, 18, 22, 24, 25)"));
+}
+
+#[test]
+fn stress_path_marks_the_transitions_at_their_records() {
+    let run_dir = temp_dir("q_p").join("run_000");
+    write_run(&run_dir, Omit::default());
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::stress_path::stress_path(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.stem, "q_p");
+    let panel = &fig.panels[0];
+    assert_eq!(panel.x_label, "mean stress p (kPa)");
+    assert_eq!(panel.y_label, "deviator stress q (kPa)");
+    // One path: the triaxial stage, at p = 50 kPa, q from 0 to 30 tanh(10) kPa.
+    assert_eq!(panel.curves.len(), 1);
+    assert_eq!(panel.curves[0].label, "stage 3: triaxial");
+    let pts = panel.curves[0].segments.concat();
+    assert_eq!(pts.len(), N);
+    assert!(pts.iter().all(|p| (p.0 - 50.0).abs() < 1e-9));
+    // q_peak fired at ε_a = 2 % of stage 3: the record at ε_a = 2 %, q = 30 tanh(2) kPa.
+    assert_eq!(panel.points.len(), 1, "only the triaxial transition");
+    let point = &panel.points[0];
+    assert_eq!(point.label, "q_peak, stage 3: ε_a = 2.0000 %");
+    assert!((point.at.0 - 50.0).abs() < 1e-9);
+    assert!(
+        (point.at.1 - 30.0 * 2f64.tanh()).abs() < 1e-9,
+        "{:?}",
+        point.at
+    );
+    // Drawn: PNG and SVG, the point's legend entry in the SVG.
+    figures::render(&run_dir, None).unwrap();
+    let svg = std::fs::read_to_string(run_dir.join("figures/q_p.svg")).unwrap();
+    assert!(svg.contains("q_peak, stage 3: ε_a = 2.0000 %"));
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/q_p.png"));
+    assert_eq!((w, h), (1200, 900));
+    assert!(pixels.contains(&[90, 90, 90]), "the q_peak dot is drawn");
 }

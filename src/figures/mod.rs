@@ -34,6 +34,7 @@ mod error;
 pub mod font;
 pub mod plots;
 pub mod run;
+pub mod stress_path;
 pub mod table;
 
 use std::path::{Path, PathBuf};

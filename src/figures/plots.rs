@@ -10,7 +10,7 @@ use super::run::{Run, Stage};
 use super::{FigureError, RenderOptions};
 
 /// Pa → kPa on stress axes.
-const KPA_PER_PA: f64 = 1e-3;
+pub(crate) const KPA_PER_PA: f64 = 1e-3;
 
 /// Colours of a figure's series, stages or sweep values (a colour-blind-safe ten-colour
 /// cycle: six of Okabe and Ito's "Color Universal Design" colours, without black and yellow,
@@ -75,6 +75,7 @@ pub fn figures_with(
     }
     push(deviator(run, Coordinate::EpsAStage, notes)?);
     push(deviator(run, Coordinate::Cycle, notes)?);
+    push(super::stress_path::stress_path(run, notes)?);
     Ok(figures)
 }
 
@@ -183,7 +184,7 @@ fn grouped_legend(
 }
 
 /// A note that a figure is skipped for want of a column.
-fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
+pub(crate) fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
     notes.push(format!(
         "{}: figure {figure} skipped: column `{column}` missing or empty",
         run.dir.display()
@@ -191,7 +192,7 @@ fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
 }
 
 /// One curve per stage of `y` against `x`.
-fn per_stage_curves(
+pub(crate) fn per_stage_curves(
     stages: &[&Stage],
     x: &[Option<f64>],
     x_scale: f64,

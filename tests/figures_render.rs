@@ -188,6 +188,11 @@ fn write_series(dir: &Path, omit: Omit) {
         ("coord_mech", opt_f64s(coord_mech)),
         ("coord_iso", f64s(vec![6.0; n])),
         ("w2_micro_norm", opt_f64s(w2)),
+        // Elastic energy of the synthetic packing: zero where unjammed, growing with p.
+        (
+            "e_pot",
+            f64s(rows.iter().map(|r| 1e-9 * pressure_pa(r.0, r.2)).collect()),
+        ),
     ];
     if !omit.stage {
         columns.push((
@@ -281,9 +286,10 @@ fn decode_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     (info.width, info.height, pixels)
 }
 
-const EXPECTED: [&str; 10] = [
+const EXPECTED: [&str; 11] = [
     "p_phi",
     "energy_ratio_phi",
+    "e_pot_phi",
     "coordination_phi",
     "w2_micro_phi",
     "percolation_phi",
@@ -596,7 +602,12 @@ fn experiment_folder_with_out_dir_keeps_runs_apart() {
     assert!(out.join("run_a/p_phi.png").is_file() && out.join("run_b/p_phi.svg").is_file());
     assert!(out.join("run_a/percolation_phi.png").is_file());
     assert!(!out.join("run_b/percolation_phi.png").exists());
-    assert_eq!(files.len(), 2 * EXPECTED.len() + 2 * (EXPECTED.len() - 2));
+    // Both runs' figures, and the experiment's two overlays (p–φ, q–ε_a) in `out/figures/`.
+    assert_eq!(
+        files.len(),
+        2 * EXPECTED.len() + 2 * (EXPECTED.len() - 2) + 4
+    );
+    assert!(out.join("figures/overlay_p_phi.png").is_file());
     assert!(files.iter().all(|f| f.starts_with(&out)));
     // Nothing was written next to the runs.
     assert!(!exp.join("run_a/figures").exists());
@@ -928,4 +939,99 @@ fn stress_path_marks_the_transitions_at_their_records() {
     let (w, h, pixels) = decode_png(&run_dir.join("figures/q_p.png"));
     assert_eq!((w, h), (1200, 900));
     assert!(pixels.contains(&[90, 90, 90]), "the q_peak dot is drawn");
+}
+
+#[test]
+fn potential_energy_figure_is_the_e_pot_column_against_phi() {
+    let run_dir = temp_dir("e_pot").join("run_000");
+    write_run(&run_dir, Omit::default());
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::plots::potential_energy_phi(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.stem, "e_pot_phi");
+    let panel = &fig.panels[0];
+    assert_eq!(
+        panel.title,
+        "Potential energy E_pot against φ (paper Figs 8, 13)"
+    );
+    assert_eq!(panel.y_label, "potential energy E_pot (J)");
+    // Last compression record: E_pot = 1e-9 J/Pa × 60 kPa.
+    let last = *panel.curves[0].segments.concat().last().unwrap();
+    assert!((last.0 - 0.70).abs() < 1e-12 && (last.1 - 6e-5).abs() < 1e-15);
+    figures::render(&run_dir, None).unwrap();
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/e_pot_phi.png"));
+    assert!(w == 1200 && h >= 900);
+    assert!(pixels.iter().filter(|p| **p == [0, 114, 178]).count() > 1000);
+    let svg = std::fs::read_to_string(run_dir.join("figures/e_pot_phi.svg")).unwrap();
+    assert!(svg.contains("potential energy E_pot (J)"));
+}
+
+#[test]
+fn an_experiment_folder_gets_overlays_one_curve_per_run() {
+    let exp = temp_dir("overlay").join("friction_sweep");
+    let ids = [
+        "friction=0.25,seed=1",
+        "friction=0.25,seed=2",
+        "friction=0.5,seed=1",
+    ];
+    for id in ids {
+        write_run(&exp.join(id), Omit::default());
+    }
+    let (report, failures) = figures::render_report(&exp, None).unwrap();
+    assert!(failures.is_empty(), "{failures:?}");
+    for stem in ["overlay_p_phi", "overlay_q_eps_a"] {
+        for ext in ["png", "svg"] {
+            let f = exp.join("figures").join(format!("{stem}.{ext}"));
+            assert!(report.files.contains(&f), "{} not written", f.display());
+            assert!(
+                std::fs::metadata(&f).unwrap().len() > 10_000,
+                "{}",
+                f.display()
+            );
+        }
+        let svg = std::fs::read_to_string(exp.join("figures").join(format!("{stem}.svg"))).unwrap();
+        for id in ids {
+            assert!(svg.contains(id), "{stem}: legend lacks {id}");
+        }
+    }
+    // No cyclic stage: no cycle overlay.
+    assert!(!exp.join("figures/overlay_q_cycle.png").exists());
+    // One curve per run on q–ε_a (each run has one triaxial stage), each its own colour, and
+    // one legend entry per run.
+    let mut notes = Vec::new();
+    let runs: Vec<(String, figures::run::Run)> = ids
+        .iter()
+        .map(|id| {
+            let run = figures::run::Run::read(&exp.join(id), &mut notes).unwrap();
+            (id.to_string(), run)
+        })
+        .collect();
+    let overlays = figures::overlay::overlays(&runs).unwrap();
+    let q = overlays
+        .iter()
+        .find(|f| f.stem == "overlay_q_eps_a")
+        .unwrap();
+    let panel = &q.panels[0];
+    assert_eq!(panel.curves.len(), ids.len());
+    let mut colours: Vec<_> = panel.curves.iter().map(|c| c.colour).collect();
+    colours.dedup();
+    assert_eq!(colours.len(), ids.len(), "one colour per run");
+    let legend: Vec<&str> = panel
+        .legend
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|e| e.label.as_str())
+        .collect();
+    assert_eq!(legend, ids);
+    // p–φ: every stage of each run (three each), in the run's colour.
+    let p = overlays.iter().find(|f| f.stem == "overlay_p_phi").unwrap();
+    assert_eq!(p.panels[0].curves.len(), 3 * ids.len());
+    // A single run gets no overlay.
+    let single = temp_dir("overlay_single").join("only");
+    write_run(&single.join("seed=1"), Omit::default());
+    figures::render(&single, None).unwrap();
+    assert!(!single.join("figures").exists());
 }

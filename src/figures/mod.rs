@@ -32,6 +32,7 @@ pub mod coordinate;
 pub mod diagram;
 mod error;
 pub mod font;
+pub mod overlay;
 pub mod plots;
 pub mod run;
 pub mod stress_path;
@@ -107,7 +108,7 @@ pub fn render_report_with(
     let runs = find_runs(path)?;
     let mut report = Report::default();
     let mut failures = Vec::new();
-    for run_dir in runs {
+    for run_dir in runs.clone() {
         let target = match out_dir {
             None => run_dir.join("figures"),
             Some(out) => out.join(run_dir.strip_prefix(path).unwrap_or(Path::new(""))),
@@ -117,7 +118,68 @@ pub fn render_report_with(
             Err(e) => failures.push((run_dir, e)),
         }
     }
+    for (experiment, members) in experiments(path, &runs) {
+        let target = match out_dir {
+            None => experiment.join("figures"),
+            Some(out) => out
+                .join(experiment.strip_prefix(path).unwrap_or(Path::new("")))
+                .join("figures"),
+        };
+        report
+            .files
+            .extend(render_overlays(&members, &target, &mut report.notes)?);
+    }
     Ok((report, failures))
+}
+
+/// The folders under `path` (itself included) that hold two runs or more, with their runs.
+fn experiments(path: &Path, runs: &[PathBuf]) -> Vec<(PathBuf, Vec<PathBuf>)> {
+    let mut groups: std::collections::BTreeMap<PathBuf, Vec<PathBuf>> = Default::default();
+    for run in runs {
+        if let Some(parent) = run.parent().filter(|p| p.starts_with(path)) {
+            groups
+                .entry(parent.to_path_buf())
+                .or_default()
+                .push(run.clone());
+        }
+    }
+    groups.into_iter().filter(|(_, r)| r.len() > 1).collect()
+}
+
+/// Writes the overlays of an experiment's runs (those that read; the others were reported
+/// already) into `target`, labelled by run id (the run folder's name).
+fn render_overlays(
+    runs: &[PathBuf],
+    target: &Path,
+    notes: &mut Vec<String>,
+) -> Result<Vec<PathBuf>, FigureError> {
+    let mut read = Vec::new();
+    for dir in runs {
+        let mut scratch = Vec::new();
+        if let Ok(run) = run::Run::read(dir, &mut scratch) {
+            let id = dir
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            read.push((id, run));
+        }
+    }
+    let figures = overlay::overlays(&read)?;
+    if figures.is_empty() {
+        notes.push(format!(
+            "{}: no overlay: fewer than two runs with data",
+            target.display()
+        ));
+        return Ok(Vec::new());
+    }
+    std::fs::create_dir_all(target).map_err(|source| FigureError::Io {
+        path: target.to_path_buf(),
+        source,
+    })?;
+    let mut files = Vec::new();
+    for f in &figures {
+        files.extend(f.write(target)?);
+    }
+    Ok(files)
 }
 
 /// Draws one run folder's figures into `target` (created if needed).

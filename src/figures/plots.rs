@@ -68,6 +68,7 @@ pub fn figures_with(
     };
     push(pressure_phi_on(run, p_scale, notes)?);
     push(energy_ratio_phi(run, notes)?);
+    push(potential_energy_phi(run, notes)?);
     for c in coordinates_present(run) {
         push(coordination(run, c, notes)?);
         push(second_order_work(run, c, notes)?);
@@ -339,6 +340,38 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
             x_scale: Scale::Linear,
             y_scale: Scale::Log10,
             y_range: None,
+            ..Default::default()
+        }],
+    }))
+}
+
+/// (b′) Potential (elastic) energy E_pot (J) against φ, each stage its own branch — paper Figs
+/// 8, 13, where it drops to zero at unjamming.
+pub fn potential_energy_phi(
+    run: &Run,
+    notes: &mut Vec<String>,
+) -> Result<Option<Figure>, FigureError> {
+    let (Some(phi), Some(e_pot)) = (run.series.numbers("phi")?, run.series.numbers("e_pot")?)
+    else {
+        skipped(run, "e_pot_phi", "phi or e_pot", notes);
+        return Ok(None);
+    };
+    let stages: Vec<&Stage> = run.stages.iter().collect();
+    let curves = per_stage_curves(&stages, phi, 1.0, e_pot, 1.0);
+    if curves.iter().all(Curve::is_empty) {
+        skipped(run, "e_pot_phi", "e_pot", notes);
+        return Ok(None);
+    }
+    let phi_stages = run.stages_in(Coordinate::Phi);
+    let wanted = |d: &str| matches!(d, "epot_zero");
+    Ok(Some(Figure {
+        stem: "e_pot_phi".to_string(),
+        panels: vec![Panel {
+            title: "Potential energy E_pot against φ (paper Figs 8, 13)".to_string(),
+            x_label: Coordinate::Phi.axis_label().to_string(),
+            y_label: "potential energy E_pot (J)".to_string(),
+            curves,
+            markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
             ..Default::default()
         }],
     }))

@@ -1035,3 +1035,87 @@ fn an_experiment_folder_gets_overlays_one_curve_per_run() {
     figures::render(&single, None).unwrap();
     assert!(!single.join("figures").exists());
 }
+
+/// `sample.parquet` of 100 spheres, diameters 0.1–0.3 mm, mass ∝ d³.
+fn write_sample(dir: &Path) {
+    let d_m: Vec<f64> = (0..100).map(|i| 1e-4 + 2e-4 * i as f64 / 99.0).collect();
+    write_parquet(
+        &dir.join("sample.parquet"),
+        vec![
+            (
+                "id",
+                Arc::new(UInt32Array::from((0..100).collect::<Vec<u32>>())),
+            ),
+            ("radius", f64s(d_m.iter().map(|d| d / 2.0).collect())),
+            ("mass", f64s(d_m.iter().map(|d| 1e9 * d.powi(3)).collect())),
+        ],
+    );
+}
+
+#[test]
+fn size_distribution_draws_the_sample_against_the_recorded_target() {
+    let run_dir = temp_dir("psd").join("run_000");
+    write_run(&run_dir, Omit::default());
+    write_sample(&run_dir);
+    std::fs::write(
+        run_dir.join("run.toml"),
+        r#"run_id = "run_000"
+[parameters.sample]
+kind = "generate"
+particles = 100
+[parameters.sample.psd]
+kind = "table"
+path = "toyoura.csv"
+rows = [
+  { diameter_m = 1.0e-4, percent_passing = 0.0 },
+  { diameter_m = 2.0e-4, percent_passing = 40.0 },
+  { diameter_m = 3.0e-4, percent_passing = 100.0 },
+]
+"#,
+    )
+    .unwrap();
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::size_distribution::size_distribution(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    let panel = &fig.panels[0];
+    assert_eq!(
+        panel.title,
+        "Size distribution: sample and target (paper Fig. 4)"
+    );
+    assert_eq!(panel.y_label, "percent passing by mass (%)");
+    assert_eq!(panel.curves.len(), 2, "sample and target");
+    let sample = panel.curves[0].segments.concat();
+    assert_eq!(sample.len(), 100);
+    assert!((sample[0].0 - 0.1).abs() < 1e-12 && (sample[99].0 - 0.3).abs() < 1e-12);
+    assert!((sample[99].1 - 100.0).abs() < 1e-9);
+    assert!(sample.windows(2).all(|w| w[1].1 >= w[0].1), "cumulative");
+    let target = panel.curves[1].segments.concat();
+    assert_eq!(target, vec![(0.1, 0.0), (0.2, 40.0), (0.3, 100.0)]);
+    figures::render(&run_dir, None).unwrap();
+    for ext in ["png", "svg"] {
+        let f = run_dir.join(format!("figures/size_distribution.{ext}"));
+        assert!(
+            std::fs::metadata(&f).unwrap().len() > 10_000,
+            "{}",
+            f.display()
+        );
+    }
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/size_distribution.png"));
+    assert_eq!((w, h), (1200, 900));
+    assert!(pixels.iter().filter(|p| **p == [0, 114, 178]).count() > 1000);
+    // Without run.toml the sample is drawn alone, and the note says so.
+    std::fs::remove_file(run_dir.join("run.toml")).unwrap();
+    let mut notes = Vec::new();
+    let fig = figures::size_distribution::size_distribution(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.panels[0].curves.len(), 1);
+    assert!(
+        notes.iter().any(
+            |n| n.contains("target is not recorded") && n.contains("the sample is drawn alone")
+        ),
+        "{notes:?}"
+    );
+}

@@ -35,6 +35,7 @@ pub mod font;
 pub mod overlay;
 pub mod plots;
 pub mod run;
+pub mod size_distribution;
 pub mod stress_path;
 pub mod table;
 

@@ -77,6 +77,7 @@ pub fn figures_with(
     push(deviator(run, Coordinate::EpsAStage, notes)?);
     push(deviator(run, Coordinate::Cycle, notes)?);
     push(super::stress_path::stress_path(run, notes)?);
+    push(super::size_distribution::size_distribution(run, notes)?);
     Ok(figures)
 }
 

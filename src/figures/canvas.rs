@@ -709,6 +709,36 @@ mod tests {
     }
 
     #[test]
+    fn a_long_legend_keeps_every_entry_and_makes_the_figure_taller() {
+        super::super::font::ensure_registered().unwrap();
+        let marker = |i: usize| Marker {
+            detector: format!("percolation_k1p5_fragile_{i}"),
+            label: format!("percolation_k1p5_fragile_{i}, stage 2: φ = 0.6{i:03} (ambiguous)"),
+            x: 0.6 + 1e-4 * i as f64,
+            colour: BLACK,
+        };
+        let panel = Panel {
+            markers: (0..20).map(marker).collect(),
+            ..Panel::default()
+        };
+        let laid_out: Vec<LaidOut> = legend_columns(&panel).into_iter().flatten().collect();
+        assert_eq!(laid_out.len(), 20, "no entry left out");
+        // Numbered in order of x, 1 to 20.
+        assert_eq!(laid_out[19].0.swatch, Swatch::Tag("20".to_string()));
+        assert_eq!(legend_columns(&panel).len(), 2);
+        let short = Figure {
+            stem: "a".into(),
+            panels: vec![Panel::default()],
+        };
+        let long = Figure {
+            stem: "b".into(),
+            panels: vec![panel],
+        };
+        assert_eq!(short.size_px(), (1200, 900));
+        assert!(long.size_px().1 > 900);
+    }
+
+    #[test]
     fn padded_range_fits_and_pads() {
         assert_eq!(
             padded_range([1.0, 3.0, f64::NAN].into_iter()),

@@ -188,6 +188,11 @@ fn write_series(dir: &Path, omit: Omit) {
         ("coord_mech", opt_f64s(coord_mech)),
         ("coord_iso", f64s(vec![6.0; n])),
         ("w2_micro_norm", opt_f64s(w2)),
+        // Elastic energy of the synthetic packing: zero where unjammed, growing with p.
+        (
+            "e_pot",
+            f64s(rows.iter().map(|r| 1e-9 * pressure_pa(r.0, r.2)).collect()),
+        ),
     ];
     if !omit.stage {
         columns.push((
@@ -281,9 +286,10 @@ fn decode_png(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     (info.width, info.height, pixels)
 }
 
-const EXPECTED: [&str; 9] = [
+const EXPECTED: [&str; 11] = [
     "p_phi",
     "energy_ratio_phi",
+    "e_pot_phi",
     "coordination_phi",
     "w2_micro_phi",
     "percolation_phi",
@@ -291,6 +297,7 @@ const EXPECTED: [&str; 9] = [
     "w2_micro_eps_a",
     "percolation_eps_a",
     "q_eps_a",
+    "q_p",
 ];
 
 #[test]
@@ -320,7 +327,8 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
     figures::render(&run, None).unwrap();
     for stem in EXPECTED {
         let (w, h, pixels) = decode_png(&run.join("figures").join(format!("{stem}.png")));
-        assert_eq!((w, h), (1200, 900), "{stem}");
+        // 1200 wide; 900 high with a legend strip of up to three rows, taller with more.
+        assert!(w == 1200 && (900..1400).contains(&h), "{stem}: {w} × {h}");
         let non_white = pixels.iter().filter(|p| p.iter().any(|&c| c < 230)).count();
         let share = non_white as f64 / pixels.len() as f64;
         // Axes, ticks, text and 3-px curves cover a few per cent of a 1200×900 figure; a blank
@@ -329,14 +337,14 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
             (0.01..0.5).contains(&share),
             "{stem}: non-white share {share}"
         );
-        // The curves themselves: pixels of the first three curve colours left of the legend
-        // column (x < 830 px). A 3-px line across the plot covers ~2000 px; markers, axes and
+        // The curves themselves: pixels of the first three curve colours above the legend
+        // strip (y < 760 px). A 3-px line across the plot covers ~2000 px; markers, axes and
         // text use other colours, so a figure whose data were not drawn has none.
         const CURVE_COLOURS: [[u8; 3]; 3] = [[0, 114, 178], [213, 94, 0], [0, 158, 115]];
         let curve_pixels = pixels
             .iter()
             .enumerate()
-            .filter(|(i, p)| (*i as u32 % w) < 830 && CURVE_COLOURS.contains(p))
+            .filter(|(i, p)| (*i as u32 / w) < 760 && CURVE_COLOURS.contains(p))
             .count();
         // The title is text drawn with the embedded font: dark pixels in the top 45 rows.
         let title_ink = pixels
@@ -356,7 +364,10 @@ fn pngs_have_paper_size_and_carry_the_drawn_curves() {
 /// comma.
 fn legend_has(svg: &str, detector: &str, where_: &str) -> bool {
     let lines: Vec<&str> = svg.lines().map(str::trim).collect();
-    lines.contains(&format!("{detector}, {where_}").as_str())
+    let entry = format!("{detector}, {where_}");
+    lines
+        .iter()
+        .any(|l| *l == entry || l.starts_with(&format!("{entry} (")))
         || lines
             .windows(4)
             .any(|w| w[0] == format!("{detector},") && w.iter().any(|l| l.starts_with(where_)))
@@ -374,28 +385,31 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     for text in [
         "solid fraction φ",
         "mean stress p (kPa)",
-        "stage 0: compress",
-        "stage 1: decompress",
+        "stage 1: compress",
+        "stage 2: decompress",
     ] {
         assert!(p_phi.contains(text), "p_phi.svg lacks `{text}`");
     }
     for (detector, where_) in [
-        ("stress", "stage 0: φ = 0.6400"),
-        ("stress", "stage 1: φ = 0.6350"),
-        ("w2_micro", "stage 0: φ = 0.6425"),
-        ("coord_cr_6", "stage 0: φ = 0.6401"),
-        ("percolation_k1", "stage 0: φ = 0.6395"),
+        ("stress", "stage 1: φ = 0.6400"),
+        ("stress", "stage 2: φ = 0.6350"),
+        ("w2_micro", "stage 1: φ = 0.6425"),
+        ("coord_cr_6", "stage 1: φ = 0.6401"),
+        ("percolation_k1", "stage 1: φ = 0.6395"),
     ] {
         assert!(
             legend_has(&p_phi, detector, where_),
             "p_phi.svg lacks the legend entry `{detector}, {where_}`"
         );
-        // The tag beside the line.
-        assert!(
-            p_phi.contains(&format!("{detector} (s")),
-            "p_phi.svg lacks the tag of {detector}"
-        );
     }
+    // Each line is numbered above the data, 1 to 5 in order of φ, and the legend repeats the
+    // numbers: every number is a text of its own twice.
+    let texts: Vec<&str> = p_phi.lines().map(str::trim).collect();
+    for tag in ["1", "2", "3", "4", "5"] {
+        let n = texts.iter().filter(|t| **t == tag).count();
+        assert!(n >= 2, "p_phi.svg has the tag `{tag}` {n} times");
+    }
+    assert!(!texts.contains(&"6"), "only five transitions on p–φ");
     // The not-fired energy_ratio row and the triaxial q_peak (another coordinate) are not on p–φ.
     assert!(!p_phi.contains("energy_ratio, stage"));
     assert!(!p_phi.contains("q_peak"));
@@ -403,12 +417,12 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
     for text in [
         "axial strain of the stage ε_a (%)",
         "q, p (kPa)",
-        "q, stage 2",
-        "p, stage 2",
+        "q, stage 3",
+        "p, stage 3",
     ] {
         assert!(q.contains(text), "q_eps_a.svg lacks `{text}`");
     }
-    assert!(legend_has(&q, "q_peak", "stage 2: ε_a = 2.0000 %"));
+    assert!(legend_has(&q, "q_peak", "stage 3: ε_a = 2.0000 %"));
     assert!(
         svg("energy_ratio_phi").contains("10⁻⁶"),
         "log axis has decade labels"
@@ -435,7 +449,18 @@ fn svgs_carry_axis_labels_legends_and_transition_labels() {
             "{stem}"
         );
     }
-    assert!(svg("coordination_phi").contains("Z_iso, stage 1: decompress"));
+    // Coloured by quantity, dashed by stage: a grouped legend, one entry each.
+    let coordination: Vec<String> = svg("coordination_phi")
+        .lines()
+        .map(|l| l.trim().to_string())
+        .collect();
+    for entry in ["Z_iso", "C^r", "stage 1: compress", "stage 2: decompress"] {
+        assert!(
+            coordination.iter().any(|l| l == entry),
+            "coordination lacks `{entry}`"
+        );
+    }
+    assert!(!coordination.iter().any(|l| l.starts_with("Z_iso, stage")));
 }
 
 #[test]
@@ -449,7 +474,7 @@ fn p_phi_curve_is_the_pressure_in_kpa_at_the_column_phi() {
         .unwrap()
         .unwrap();
     let compress = &fig.panels[0].curves[0];
-    assert_eq!(compress.label, "stage 0: compress");
+    assert_eq!(compress.label, "stage 1: compress");
     let pts: Vec<(f64, f64)> = compress.segments.concat();
     assert_eq!(pts.len(), N);
     // Last compression record: φ = 0.70, p = K (0.70 − 0.64) = 60 kPa.
@@ -577,7 +602,12 @@ fn experiment_folder_with_out_dir_keeps_runs_apart() {
     assert!(out.join("run_a/p_phi.png").is_file() && out.join("run_b/p_phi.svg").is_file());
     assert!(out.join("run_a/percolation_phi.png").is_file());
     assert!(!out.join("run_b/percolation_phi.png").exists());
-    assert_eq!(files.len(), 2 * EXPECTED.len() + 2 * (EXPECTED.len() - 2));
+    // Both runs' figures, and the experiment's two overlays (p–φ, q–ε_a) in `out/figures/`.
+    assert_eq!(
+        files.len(),
+        2 * EXPECTED.len() + 2 * (EXPECTED.len() - 2) + 4
+    );
+    assert!(out.join("figures/overlay_p_phi.png").is_file());
     assert!(files.iter().all(|f| f.starts_with(&out)));
     // Nothing was written next to the runs.
     assert!(!exp.join("run_a/figures").exists());
@@ -703,7 +733,8 @@ fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
             "coordination_phi",
             "coordination_cycle",
             "q_eps_a",
-            "q_cycle"
+            "q_cycle",
+            "q_p"
         ]
     );
     // energy_ratio, w2_micro_norm and perc_* are absent: those figures are skipped, each noted.
@@ -726,7 +757,7 @@ fn cyclic_stage_gets_q_against_strain_and_cycle_from_a_zstd_table() {
     let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
     assert!(q_cycle.contains("cycle N = ωt/2π"));
     assert!(
-        legend_has(&q_cycle, "stress", "stage 1: N = 3.2500") && q_cycle.contains("(ambiguous)"),
+        legend_has(&q_cycle, "stress", "stage 2: N = 3.2500") && q_cycle.contains("(ambiguous)"),
         "fired row drawn, flagged"
     );
     assert!(
@@ -811,6 +842,10 @@ fn shear_and_unknown_stages_and_a_file_path() {
         .collect();
     // Simple shear: coordination against γ; no deviator figure (only triaxial/cyclic have one).
     assert_eq!(stems, ["p_phi", "coordination_gamma"]);
+    assert!(
+        !run.join("figures/q_p.png").exists(),
+        "no stress path without a triaxial or cyclic stage"
+    );
     let svg = std::fs::read_to_string(run.join("figures/coordination_gamma.svg")).unwrap();
     assert!(svg.contains("shear strain of the stage γ"));
     assert!(
@@ -820,5 +855,267 @@ fn shear_and_unknown_stages_and_a_file_path() {
             .any(|n| n.contains("stage 1 has unknown kind `stir`")),
         "{:?}",
         report.notes
+    );
+}
+
+#[test]
+fn log_p_leaves_out_the_unjammed_records_with_a_note() {
+    let run = temp_dir("log_p").join("run_000");
+    write_run(&run, Omit::default());
+    let options = figures::RenderOptions { log_p: true };
+    let (report, failures) = figures::render_report_with(&run, None, &options).unwrap();
+    assert!(failures.is_empty(), "{failures:?}");
+    let unjammed = rows()
+        .iter()
+        .filter(|r| pressure_pa(r.0, r.2) <= 0.0)
+        .count();
+    assert!(unjammed > 10, "the synthetic run has unjammed records");
+    let note = format!("p_phi: {unjammed} record(s) with p ≤ 0 left out of the log-p axis");
+    assert!(
+        report.notes.iter().any(|n| n.ends_with(&note)),
+        "{:?}",
+        report.notes
+    );
+    let svg = std::fs::read_to_string(run.join("figures/p_phi.svg")).unwrap();
+    assert!(svg.contains("Mean stress p against φ, log p (paper Figs 5, 10)"));
+    // Decade labels on the p axis: 10 kPa and 100 kPa bracket the synthetic 1–65 kPa.
+    assert!(svg.contains("10¹"), "log axis has decade labels");
+    // The default stays linear, without the note.
+    let (linear, _) = figures::render_report(&run, None).unwrap();
+    assert!(!linear.notes.iter().any(|n| n.contains("log-p")));
+    let svg = std::fs::read_to_string(run.join("figures/p_phi.svg")).unwrap();
+    assert!(svg.contains("Mean stress p against φ (paper Figs 5, 10)"));
+    assert!(!svg.contains("10¹"));
+}
+
+#[test]
+fn titles_name_their_paper_figures() {
+    let run_dir = temp_dir("titles").join("run_000");
+    write_cyclic_run(&run_dir);
+    figures::render(&run_dir, None).unwrap();
+    let q_cycle = std::fs::read_to_string(run_dir.join("figures/q_cycle.svg")).unwrap();
+    assert!(q_cycle.contains("q and p against the cycle count (paper Fig. 19)"));
+    assert!(
+        !q_cycle.contains("Stress–strain"),
+        "no stress–strain title over cycles"
+    );
+    let q_eps = std::fs::read_to_string(run_dir.join("figures/q_eps_a.svg")).unwrap();
+    assert!(q_eps.contains("Stress–strain: q and p (paper Figs 15, 18, 22, 24, 25)"));
+}
+
+#[test]
+fn stress_path_marks_the_transitions_at_their_records() {
+    let run_dir = temp_dir("q_p").join("run_000");
+    write_run(&run_dir, Omit::default());
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::stress_path::stress_path(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.stem, "q_p");
+    let panel = &fig.panels[0];
+    assert_eq!(panel.x_label, "mean stress p (kPa)");
+    assert_eq!(panel.y_label, "deviator stress q (kPa)");
+    // One path: the triaxial stage, at p = 50 kPa, q from 0 to 30 tanh(10) kPa.
+    assert_eq!(panel.curves.len(), 1);
+    assert_eq!(panel.curves[0].label, "stage 3: triaxial");
+    let pts = panel.curves[0].segments.concat();
+    assert_eq!(pts.len(), N);
+    assert!(pts.iter().all(|p| (p.0 - 50.0).abs() < 1e-9));
+    // q_peak fired at ε_a = 2 % of stage 3: the record at ε_a = 2 %, q = 30 tanh(2) kPa.
+    assert_eq!(panel.points.len(), 1, "only the triaxial transition");
+    let point = &panel.points[0];
+    assert_eq!(point.label, "q_peak, stage 3: ε_a = 2.0000 %");
+    assert!((point.at.0 - 50.0).abs() < 1e-9);
+    assert!(
+        (point.at.1 - 30.0 * 2f64.tanh()).abs() < 1e-9,
+        "{:?}",
+        point.at
+    );
+    // Drawn: PNG and SVG, the point's legend entry in the SVG.
+    figures::render(&run_dir, None).unwrap();
+    let svg = std::fs::read_to_string(run_dir.join("figures/q_p.svg")).unwrap();
+    assert!(svg.contains("q_peak, stage 3: ε_a = 2.0000 %"));
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/q_p.png"));
+    assert_eq!((w, h), (1200, 900));
+    assert!(pixels.contains(&[90, 90, 90]), "the q_peak dot is drawn");
+}
+
+#[test]
+fn potential_energy_figure_is_the_e_pot_column_against_phi() {
+    let run_dir = temp_dir("e_pot").join("run_000");
+    write_run(&run_dir, Omit::default());
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::plots::potential_energy_phi(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.stem, "e_pot_phi");
+    let panel = &fig.panels[0];
+    assert_eq!(
+        panel.title,
+        "Potential energy E_pot against φ (paper Figs 8, 13)"
+    );
+    assert_eq!(panel.y_label, "potential energy E_pot (J)");
+    // Last compression record: E_pot = 1e-9 J/Pa × 60 kPa.
+    let last = *panel.curves[0].segments.concat().last().unwrap();
+    assert!((last.0 - 0.70).abs() < 1e-12 && (last.1 - 6e-5).abs() < 1e-15);
+    figures::render(&run_dir, None).unwrap();
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/e_pot_phi.png"));
+    assert!(w == 1200 && h >= 900);
+    assert!(pixels.iter().filter(|p| **p == [0, 114, 178]).count() > 1000);
+    let svg = std::fs::read_to_string(run_dir.join("figures/e_pot_phi.svg")).unwrap();
+    assert!(svg.contains("potential energy E_pot (J)"));
+}
+
+#[test]
+fn an_experiment_folder_gets_overlays_one_curve_per_run() {
+    let exp = temp_dir("overlay").join("friction_sweep");
+    let ids = [
+        "friction=0.25,seed=1",
+        "friction=0.25,seed=2",
+        "friction=0.5,seed=1",
+    ];
+    for id in ids {
+        write_run(&exp.join(id), Omit::default());
+    }
+    let (report, failures) = figures::render_report(&exp, None).unwrap();
+    assert!(failures.is_empty(), "{failures:?}");
+    for stem in ["overlay_p_phi", "overlay_q_eps_a"] {
+        for ext in ["png", "svg"] {
+            let f = exp.join("figures").join(format!("{stem}.{ext}"));
+            assert!(report.files.contains(&f), "{} not written", f.display());
+            assert!(
+                std::fs::metadata(&f).unwrap().len() > 10_000,
+                "{}",
+                f.display()
+            );
+        }
+        let svg = std::fs::read_to_string(exp.join("figures").join(format!("{stem}.svg"))).unwrap();
+        for id in ids {
+            assert!(svg.contains(id), "{stem}: legend lacks {id}");
+        }
+    }
+    // No cyclic stage: no cycle overlay.
+    assert!(!exp.join("figures/overlay_q_cycle.png").exists());
+    // One curve per run on q–ε_a (each run has one triaxial stage), each its own colour, and
+    // one legend entry per run.
+    let mut notes = Vec::new();
+    let runs: Vec<(String, figures::run::Run)> = ids
+        .iter()
+        .map(|id| {
+            let run = figures::run::Run::read(&exp.join(id), &mut notes).unwrap();
+            (id.to_string(), run)
+        })
+        .collect();
+    let overlays = figures::overlay::overlays(&runs).unwrap();
+    let q = overlays
+        .iter()
+        .find(|f| f.stem == "overlay_q_eps_a")
+        .unwrap();
+    let panel = &q.panels[0];
+    assert_eq!(panel.curves.len(), ids.len());
+    let mut colours: Vec<_> = panel.curves.iter().map(|c| c.colour).collect();
+    colours.dedup();
+    assert_eq!(colours.len(), ids.len(), "one colour per run");
+    let legend: Vec<&str> = panel
+        .legend
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|e| e.label.as_str())
+        .collect();
+    assert_eq!(legend, ids);
+    // p–φ: every stage of each run (three each), in the run's colour.
+    let p = overlays.iter().find(|f| f.stem == "overlay_p_phi").unwrap();
+    assert_eq!(p.panels[0].curves.len(), 3 * ids.len());
+    // A single run gets no overlay.
+    let single = temp_dir("overlay_single").join("only");
+    write_run(&single.join("seed=1"), Omit::default());
+    figures::render(&single, None).unwrap();
+    assert!(!single.join("figures").exists());
+}
+
+/// `sample.parquet` of 100 spheres, diameters 0.1–0.3 mm, mass ∝ d³.
+fn write_sample(dir: &Path) {
+    let d_m: Vec<f64> = (0..100).map(|i| 1e-4 + 2e-4 * i as f64 / 99.0).collect();
+    write_parquet(
+        &dir.join("sample.parquet"),
+        vec![
+            (
+                "id",
+                Arc::new(UInt32Array::from((0..100).collect::<Vec<u32>>())),
+            ),
+            ("radius", f64s(d_m.iter().map(|d| d / 2.0).collect())),
+            ("mass", f64s(d_m.iter().map(|d| 1e9 * d.powi(3)).collect())),
+        ],
+    );
+}
+
+#[test]
+fn size_distribution_draws_the_sample_against_the_recorded_target() {
+    let run_dir = temp_dir("psd").join("run_000");
+    write_run(&run_dir, Omit::default());
+    write_sample(&run_dir);
+    std::fs::write(
+        run_dir.join("run.toml"),
+        r#"run_id = "run_000"
+[parameters.sample]
+kind = "generate"
+particles = 100
+[parameters.sample.psd]
+kind = "table"
+path = "toyoura.csv"
+rows = [
+  { diameter_m = 1.0e-4, percent_passing = 0.0 },
+  { diameter_m = 2.0e-4, percent_passing = 40.0 },
+  { diameter_m = 3.0e-4, percent_passing = 100.0 },
+]
+"#,
+    )
+    .unwrap();
+    let mut notes = Vec::new();
+    let run = figures::run::Run::read(&run_dir, &mut notes).unwrap();
+    let fig = figures::size_distribution::size_distribution(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    let panel = &fig.panels[0];
+    assert_eq!(
+        panel.title,
+        "Size distribution: sample and target (paper Fig. 4)"
+    );
+    assert_eq!(panel.y_label, "percent passing by mass (%)");
+    assert_eq!(panel.curves.len(), 2, "sample and target");
+    let sample = panel.curves[0].segments.concat();
+    assert_eq!(sample.len(), 100);
+    assert!((sample[0].0 - 0.1).abs() < 1e-12 && (sample[99].0 - 0.3).abs() < 1e-12);
+    assert!((sample[99].1 - 100.0).abs() < 1e-9);
+    assert!(sample.windows(2).all(|w| w[1].1 >= w[0].1), "cumulative");
+    let target = panel.curves[1].segments.concat();
+    assert_eq!(target, vec![(0.1, 0.0), (0.2, 40.0), (0.3, 100.0)]);
+    figures::render(&run_dir, None).unwrap();
+    for ext in ["png", "svg"] {
+        let f = run_dir.join(format!("figures/size_distribution.{ext}"));
+        assert!(
+            std::fs::metadata(&f).unwrap().len() > 10_000,
+            "{}",
+            f.display()
+        );
+    }
+    let (w, h, pixels) = decode_png(&run_dir.join("figures/size_distribution.png"));
+    assert_eq!((w, h), (1200, 900));
+    assert!(pixels.iter().filter(|p| **p == [0, 114, 178]).count() > 1000);
+    // Without run.toml the sample is drawn alone, and the note says so.
+    std::fs::remove_file(run_dir.join("run.toml")).unwrap();
+    let mut notes = Vec::new();
+    let fig = figures::size_distribution::size_distribution(&run, &mut notes)
+        .unwrap()
+        .unwrap();
+    assert_eq!(fig.panels[0].curves.len(), 1);
+    assert!(
+        notes.iter().any(
+            |n| n.contains("target is not recorded") && n.contains("the sample is drawn alone")
+        ),
+        "{notes:?}"
     );
 }

@@ -4,13 +4,13 @@
 
 use plotters::style::RGBColor;
 
-use super::canvas::{Curve, Figure, Marker, Panel, Scale};
+use super::canvas::{Curve, Figure, LegendEntry, Marker, Panel, Scale, Swatch};
 use super::coordinate::Coordinate;
 use super::run::{Run, Stage};
-use super::FigureError;
+use super::{FigureError, RenderOptions};
 
 /// Pa → kPa on stress axes.
-const KPA_PER_PA: f64 = 1e-3;
+pub(crate) const KPA_PER_PA: f64 = 1e-3;
 
 /// Colours of a figure's series, stages or sweep values (a colour-blind-safe ten-colour
 /// cycle: six of Okabe and Ito's "Color Universal Design" colours, without black and yellow,
@@ -48,12 +48,27 @@ pub(crate) fn detector_colour(detector: &str) -> RGBColor {
     }
 }
 
-/// All figures of a run, with notes on what was skipped.
+/// All figures of a run, drawn with the default options, with notes on what was skipped.
 pub fn figures_of(run: &Run, notes: &mut Vec<String>) -> Result<Vec<Figure>, FigureError> {
+    figures_with(run, &RenderOptions::default(), notes)
+}
+
+/// All figures of a run, drawn with `options`, with notes on what was skipped.
+pub fn figures_with(
+    run: &Run,
+    options: &RenderOptions,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Figure>, FigureError> {
     let mut figures = Vec::new();
     let mut push = |f: Option<Figure>| figures.extend(f);
-    push(pressure_phi(run, notes)?);
+    let p_scale = if options.log_p {
+        Scale::Log10
+    } else {
+        Scale::Linear
+    };
+    push(pressure_phi_on(run, p_scale, notes)?);
     push(energy_ratio_phi(run, notes)?);
+    push(potential_energy_phi(run, notes)?);
     for c in coordinates_present(run) {
         push(coordination(run, c, notes)?);
         push(second_order_work(run, c, notes)?);
@@ -61,6 +76,8 @@ pub fn figures_of(run: &Run, notes: &mut Vec<String>) -> Result<Vec<Figure>, Fig
     }
     push(deviator(run, Coordinate::EpsAStage, notes)?);
     push(deviator(run, Coordinate::Cycle, notes)?);
+    push(super::stress_path::stress_path(run, notes)?);
+    push(super::size_distribution::size_distribution(run, notes)?);
     Ok(figures)
 }
 
@@ -107,24 +124,19 @@ fn markers(
     stages: &[&Stage],
     wanted: &dyn Fn(&str) -> bool,
 ) -> Vec<Marker> {
-    let several = stages.len() > 1;
     run.transitions
         .iter()
         .filter(|t| t.coordinate == c && stages.iter().any(|s| s.index == t.stage))
         .filter(|t| COMMON_DETECTORS.contains(&t.detector.as_str()) || wanted(&t.detector))
         .map(|t| {
-            let stage_tag = if several {
-                format!(" (s{})", t.stage)
-            } else {
-                String::new()
-            };
             let unit = if c == Coordinate::EpsAStage { " %" } else { "" };
             Marker {
-                tag: format!("{}{stage_tag}", t.detector),
+                detector: t.detector.clone(),
+                // Stages numbered from 1, as `jam check` numbers them.
                 label: format!(
                     "{}, stage {}: {} = {:.4}{unit}{}",
                     t.detector,
-                    t.stage,
+                    t.stage + 1,
                     c.symbol(),
                     t.value,
                     if t.ambiguous { " (ambiguous)" } else { "" }
@@ -136,8 +148,45 @@ fn markers(
         .collect()
 }
 
+/// Grey of the line-style entries of a grouped legend.
+const STYLE_KEY_GREY: RGBColor = RGBColor(90, 90, 90);
+
+/// A grouped legend for curves coloured by quantity and dashed by stage: one entry per quantity
+/// that has data, then (with more than one stage) one grey entry per stage's line style.
+fn grouped_legend(
+    curves: &[Curve],
+    quantities: &[(&str, RGBColor)],
+    stages: &[&Stage],
+) -> Vec<LegendEntry> {
+    let mut out: Vec<LegendEntry> = quantities
+        .iter()
+        .filter(|(name, _)| {
+            curves
+                .iter()
+                .any(|c| !c.is_empty() && c.label.starts_with(&format!("{name}, ")))
+        })
+        .map(|&(name, colour)| LegendEntry {
+            colour,
+            swatch: Swatch::Line,
+            label: name.to_string(),
+        })
+        .collect();
+    if stages.len() > 1 {
+        out.extend(stages.iter().enumerate().map(|(j, s)| LegendEntry {
+            colour: STYLE_KEY_GREY,
+            swatch: if j % 2 == 1 {
+                Swatch::Dashed
+            } else {
+                Swatch::Line
+            },
+            label: s.label(),
+        }));
+    }
+    out
+}
+
 /// A note that a figure is skipped for want of a column.
-fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
+pub(crate) fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
     notes.push(format!(
         "{}: figure {figure} skipped: column `{column}` missing or empty",
         run.dir.display()
@@ -145,7 +194,7 @@ fn skipped(run: &Run, figure: &str, column: &str, notes: &mut Vec<String>) {
 }
 
 /// One curve per stage of `y` against `x`.
-fn per_stage_curves(
+pub(crate) fn per_stage_curves(
     stages: &[&Stage],
     x: &[Option<f64>],
     x_scale: f64,
@@ -198,37 +247,68 @@ fn column_curves(
         .collect())
 }
 
-/// (a) Mean stress p (kPa) against φ, each stage its own branch — paper Figs 5, 7.
+/// (a) Mean stress p (kPa) against φ, each stage its own branch — paper Figs 5, 10.
 pub fn pressure_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>, FigureError> {
+    pressure_phi_on(run, Scale::Linear, notes)
+}
+
+/// As [`pressure_phi`], with the p axis of `p_scale`: on [`Scale::Log10`] the jamming region is
+/// not squeezed, and the records with p ≤ 0 (unjammed) are left out with a note.
+pub fn pressure_phi_on(
+    run: &Run,
+    p_scale: Scale,
+    notes: &mut Vec<String>,
+) -> Result<Option<Figure>, FigureError> {
     let (Some(phi), Some(p)) = (run.series.numbers("phi")?, run.series.numbers("p")?) else {
         skipped(run, "p_phi", "phi or p", notes);
         return Ok(None);
     };
     let stages: Vec<&Stage> = run.stages.iter().collect();
     let curves = per_stage_curves(&stages, phi, 1.0, p, KPA_PER_PA);
-    if curves.iter().all(Curve::is_empty) {
+    let drawable = |v: f64| p_scale == Scale::Linear || v > 0.0;
+    if !curves
+        .iter()
+        .flat_map(|c| c.segments.iter().flatten())
+        .any(|pt| drawable(pt.1))
+    {
         skipped(run, "p_phi", "p", notes);
         return Ok(None);
     }
+    if p_scale == Scale::Log10 {
+        let left_out = stages
+            .iter()
+            .flat_map(|s| &s.rows)
+            .filter(|&&r| p[r].is_some_and(|v| v <= 0.0))
+            .count();
+        if left_out > 0 {
+            notes.push(format!(
+                "{}: p_phi: {left_out} record(s) with p ≤ 0 left out of the log-p axis",
+                run.dir.display()
+            ));
+        }
+    }
     let phi_stages = run.stages_in(Coordinate::Phi);
     let wanted = |d: &str| matches!(d, "pressure_fit" | "energy_ratio" | "coord_star_6");
+    let log = if p_scale == Scale::Log10 {
+        ", log p"
+    } else {
+        ""
+    };
     Ok(Some(Figure {
         stem: "p_phi".to_string(),
         panels: vec![Panel {
-            title: "Mean stress p against φ (paper Figs 5, 7)".to_string(),
+            title: format!("Mean stress p against φ{log} (paper Figs 5, 10)"),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "mean stress p (kPa)".to_string(),
             curves,
             markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
-            zero_line: false,
-            x_scale: Scale::Linear,
-            y_scale: Scale::Linear,
-            y_range: None,
+            y_scale: p_scale,
+            ..Default::default()
         }],
     }))
 }
 
-/// (b) Kinetic-to-potential energy ratio against φ, log y — paper Figs 8, 10, 12, 13.
+/// (b) Kinetic-to-potential energy ratio against φ, log y — paper Figs 7, 12.
 pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Figure>, FigureError> {
     let (Some(phi), Some(ratio)) = (
         run.series.numbers("phi")?,
@@ -252,7 +332,7 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
     Ok(Some(Figure {
         stem: "energy_ratio_phi".to_string(),
         panels: vec![Panel {
-            title: "Energy ratio against φ (paper Figs 8, 10, 12, 13)".to_string(),
+            title: "Energy ratio E_kin/E_pot against φ (paper Figs 7, 12)".to_string(),
             x_label: Coordinate::Phi.axis_label().to_string(),
             y_label: "energy ratio E_kin / E_pot".to_string(),
             curves,
@@ -261,6 +341,39 @@ pub fn energy_ratio_phi(run: &Run, notes: &mut Vec<String>) -> Result<Option<Fig
             x_scale: Scale::Linear,
             y_scale: Scale::Log10,
             y_range: None,
+            ..Default::default()
+        }],
+    }))
+}
+
+/// (b′) Potential (elastic) energy E_pot (J) against φ, each stage its own branch — paper Figs
+/// 8, 13, where it drops to zero at unjamming.
+pub fn potential_energy_phi(
+    run: &Run,
+    notes: &mut Vec<String>,
+) -> Result<Option<Figure>, FigureError> {
+    let (Some(phi), Some(e_pot)) = (run.series.numbers("phi")?, run.series.numbers("e_pot")?)
+    else {
+        skipped(run, "e_pot_phi", "phi or e_pot", notes);
+        return Ok(None);
+    };
+    let stages: Vec<&Stage> = run.stages.iter().collect();
+    let curves = per_stage_curves(&stages, phi, 1.0, e_pot, 1.0);
+    if curves.iter().all(Curve::is_empty) {
+        skipped(run, "e_pot_phi", "e_pot", notes);
+        return Ok(None);
+    }
+    let phi_stages = run.stages_in(Coordinate::Phi);
+    let wanted = |d: &str| matches!(d, "epot_zero");
+    Ok(Some(Figure {
+        stem: "e_pot_phi".to_string(),
+        panels: vec![Panel {
+            title: "Potential energy E_pot against φ (paper Figs 8, 13)".to_string(),
+            x_label: Coordinate::Phi.axis_label().to_string(),
+            y_label: "potential energy E_pot (J)".to_string(),
+            curves,
+            markers: markers(run, Coordinate::Phi, &phi_stages, &wanted),
+            ..Default::default()
         }],
     }))
 }
@@ -279,7 +392,8 @@ fn x_column<'a>(
     Ok(x)
 }
 
-/// (c) C^r, C*, Z_m and Z_iso against the stages' natural coordinate — paper Figs 9, 14.
+/// (c) C^r, C*, Z_m and Z_iso against the stages' natural coordinate — paper Figs 9, 14, 17,
+/// 21, 25.
 pub fn coordination(
     run: &Run,
     c: Coordinate,
@@ -296,6 +410,7 @@ pub fn coordination(
         ("coord_mech", "Z_m", RGBColor(0, 158, 115)),
         ("coord_iso", "Z_iso", RGBColor(120, 94, 240)),
     ];
+    let symbols: Vec<(&str, RGBColor)> = quantities.iter().map(|q| (q.1, q.2)).collect();
     let mut curves = Vec::new();
     for (column, symbol, colour) in quantities {
         curves.extend(column_curves(
@@ -320,21 +435,23 @@ pub fn coordination(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Coordination numbers (paper Figs 9, 14)".to_string(),
+            title: "Coordination numbers (paper Figs 9, 14, 17, 21, 25)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "coordination number".to_string(),
             markers: markers(run, c, &stages, &wanted),
+            legend: Some(grouped_legend(&curves, &symbols, &stages)),
             curves,
             zero_line: false,
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
 
 /// (d) Normalised micro second-order work against the natural coordinate, with the zero line —
-/// paper Figs 9, 14, 17, 21.
+/// paper Figs 9, 14, 17, 18, 21, 24.
 pub fn second_order_work(
     run: &Run,
     c: Coordinate,
@@ -358,7 +475,7 @@ pub fn second_order_work(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Second-order work (paper Figs 9, 14, 17, 21)".to_string(),
+            title: "Second-order work (paper Figs 9, 14, 17, 18, 21, 24)".to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "W2_micro / Σ|δf||δl|".to_string(),
             markers: markers(run, c, &stages, &wanted),
@@ -367,6 +484,7 @@ pub fn second_order_work(
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }
@@ -424,23 +542,28 @@ pub fn percolation(
             )?);
         }
         let own = format!("percolation_k{k}");
-        let own_fragile = format!("percolation_k{k}_fragile");
-        let wanted = |d: &str| d == own || d == own_fragile;
+        // The extent detector and its variants (`_fragile`, `_wrap`, …) of this k.
+        let wanted = |d: &str| {
+            d.strip_prefix(own.as_str())
+                .is_some_and(|rest| rest.is_empty() || rest.starts_with('_'))
+        };
         let mut markers = markers(run, c, &stages, &wanted);
         if k != "1" {
             // NOTE: percolation_k1 is a common detector; on another k's panel it would mislead.
-            markers.retain(|m| !m.tag.starts_with("percolation_k1 ") && m.tag != "percolation_k1");
+            markers.retain(|m| m.detector != "percolation_k1");
         }
         panels.push(Panel {
             title: format!("Strong network f ≥ {k_text}·f_avg (paper Figs 6, 11, 16, 20, 23)"),
             x_label: c.axis_label().to_string(),
             y_label: "percolation index min(1, ξ_i/L_i)".to_string(),
+            legend: Some(grouped_legend(&curves, &directions, &stages)),
             curves,
             markers,
             zero_line: false,
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: Some((0.0, 1.05)),
+            ..Default::default()
         });
     }
     if panels.iter().all(|p| p.curves.iter().all(Curve::is_empty)) {
@@ -451,8 +574,8 @@ pub fn percolation(
 }
 
 /// (f) Deviator stress q (kPa, solid) and mean stress p (kPa, dashed) of the triaxial and
-/// cyclic stages against ε_a of the stage (%), or of the cyclic stages against the cycle count
-/// — paper Figs 15, 18, 19, 22, 24, 25.
+/// cyclic stages against ε_a of the stage (%) — paper Figs 15, 18, 22, 24, 25 — or of the cyclic
+/// stages against the cycle count — paper Fig. 19.
 pub fn deviator(
     run: &Run,
     c: Coordinate,
@@ -511,7 +634,11 @@ pub fn deviator(
     Ok(Some(Figure {
         stem,
         panels: vec![Panel {
-            title: "Stress–strain: q and p (paper Figs 15, 18, 19, 22, 24, 25)".to_string(),
+            title: match c {
+                Coordinate::Cycle => "q and p against the cycle count (paper Fig. 19)",
+                _ => "Stress–strain: q and p (paper Figs 15, 18, 22, 24, 25)",
+            }
+            .to_string(),
             x_label: c.axis_label().to_string(),
             y_label: "q, p (kPa)".to_string(),
             markers: markers(run, c, &stages, &wanted),
@@ -520,6 +647,7 @@ pub fn deviator(
             x_scale: Scale::Linear,
             y_scale: Scale::Linear,
             y_range: None,
+            ..Default::default()
         }],
     }))
 }

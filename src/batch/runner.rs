@@ -14,6 +14,7 @@ use crate::criteria::series::SeriesRow;
 use crate::criteria::stress_strain::strains;
 use crate::engine::record::Record;
 use crate::engine::sample::{self, Packing};
+use crate::engine::stability::LARGE_OVERLAP_RATIO;
 use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
 use crate::output::layout::RunFolder;
@@ -429,6 +430,7 @@ impl<'a> Runner<'a> {
             .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
+        let mut overlap_max = 0.0f64;
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
@@ -485,6 +487,7 @@ impl<'a> Runner<'a> {
             // The step's second half kick is done in the next step's first pass, unless a
             // record or an energy check settles the engine before it (the same numbers).
             self.engine.advance().map_err(engine_err)?;
+            overlap_max = overlap_max.max(self.engine.max_overlap_ratio());
             let steps_now = self.engine.step_count() - clock.start_step;
             if steps_now.is_multiple_of(STOP_CHECK_STEPS) && self.hooks.stop.load(Ordering::Relaxed)
             {
@@ -506,6 +509,7 @@ impl<'a> Runner<'a> {
         }
         // (A stage stops after a record, which settles; this keeps it so if that changes.)
         self.engine.settle().map_err(engine_err)?;
+        self.warn_large_overlap(index, stage, overlap_max);
         self.log.line(&format!(
             "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
             stage.kind.name(),
@@ -516,6 +520,25 @@ impl<'a> Runner<'a> {
             self.engine.step_count() - clock.start_step
         ));
         Ok(())
+    }
+
+    /// The stage's warning, once, when its largest overlap passed
+    /// [`LARGE_OVERLAP_RATIO`]: a steady state, but a stress high for `k_n`.
+    fn warn_large_overlap(&mut self, index: u32, stage: &Stage, overlap_max: f64) {
+        if overlap_max <= LARGE_OVERLAP_RATIO {
+            return;
+        }
+        let w = format!(
+            "stage {index} ({}) reached an overlap of {:.2} % of the smaller radius (above {} %): \
+             the stress is high for kn = {:e} N/m, far from the rigid-grain limit; stiffen kn if \
+             that limit is meant (the series column overlap_max has the values)",
+            stage.kind.name(),
+            100.0 * overlap_max,
+            100.0 * LARGE_OVERLAP_RATIO,
+            self.engine.material().kn_n_per_m
+        );
+        self.log.line(&format!("WARNING: {w}"));
+        self.warnings.push(w);
     }
 
     /// Sends the run's state to the progress display: the first stop atom with a target value
@@ -1124,10 +1147,13 @@ fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
                 .map_err(engine_err)?;
             e.set_damping(params.damping).map_err(engine_err)?;
             e.reset_strain_origin();
+            e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
             return Ok(e);
         }
     };
-    Engine::new(&packing, material, params).map_err(engine_err)
+    let mut e = Engine::new(&packing, material, params).map_err(engine_err)?;
+    e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
+    Ok(e)
 }
 
 /// The experiment name of a `.jam` file in the results layout: its file stem.

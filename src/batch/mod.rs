@@ -12,6 +12,7 @@ pub mod plan_file;
 pub mod progress;
 pub mod runner;
 pub mod running;
+pub mod settle;
 pub mod slurm;
 pub mod status;
 

@@ -7,6 +7,7 @@
 
 use super::log::RunLog;
 use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
+use super::settle::{is_settle_quantity, SettleWatch};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -394,7 +395,7 @@ impl<'a> Runner<'a> {
         let needs_energy = stop.iter().any(|a| match a {
             StopAtom::Settled { .. } => true,
             StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
-                matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot")
+                is_settle_quantity(quantity)
             }
             _ => false,
         });
@@ -431,6 +432,7 @@ impl<'a> Runner<'a> {
         let mut fired: Option<String> = None;
         let mut first = true;
         let mut overlap_max = 0.0f64;
+        let mut settle = SettleWatch::of(&stop);
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
@@ -462,6 +464,12 @@ impl<'a> Runner<'a> {
             let check_energy = needs_energy && steps_stage.is_multiple_of(16);
             if check_energy {
                 self.engine.settle().map_err(engine_err)?;
+                if let Some(v) = settle
+                    .quantity()
+                    .and_then(|q| self.quantity(q, &clock, true))
+                {
+                    settle.push(v);
+                }
             }
             if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
                 fired = Some(hit);
@@ -470,13 +478,19 @@ impl<'a> Runner<'a> {
             if let Some(b) = &stage.max_bound {
                 let v = self.quantity(&b.quantity, &clock, false).unwrap_or(0.0);
                 if v.abs() > b.value || steps_stage >= b.max_steps {
-                    let w = format!(
+                    let reached = settle.reached().map_or(String::new(), |r| format!("; {r}"));
+                    let w =
+                        format!(
                         "stage {index} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
-                         stop condition; its transitions may be incomplete",
+                         stop condition ({}); it reached phi = {:.5}, p = {:.4e} Pa{reached}; \
+                         its transitions may be incomplete",
                         stage.kind.name(),
                         b.quantity,
                         v,
-                        steps_stage
+                        steps_stage,
+                        stop.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(" or "),
+                        self.engine.solid_fraction(),
+                        self.engine.stress_contact_pa().trace() / 3.0,
                     );
                     self.log.line(&format!("WARNING: {w}"));
                     self.warnings.push(w);
@@ -500,7 +514,7 @@ impl<'a> Runner<'a> {
                 && last_progress.elapsed().as_secs_f64() >= UPDATE_INTERVAL_S
             {
                 last_progress = Instant::now();
-                self.report_progress(index, stage, &clock, &stop, &stop_start);
+                self.report_progress(index, stage, &clock, &stop, &stop_start, &settle);
             }
             if last_log.elapsed().as_secs_f64() > 5.0 {
                 last_log = Instant::now();
@@ -550,6 +564,7 @@ impl<'a> Runner<'a> {
         clock: &StageClock,
         stop: &[StopAtom],
         stop_start: &[Option<f64>],
+        settle: &SettleWatch,
     ) {
         let mut stop_text = String::new();
         let mut stop_fraction = None;
@@ -564,6 +579,18 @@ impl<'a> Runner<'a> {
             stop_text = format!("{q} {} → {}", show(q, v), show(q, target));
             stop_fraction = start.and_then(|s| fraction_towards(s, v, target));
             break;
+        }
+        // A settling stop shows its own way, in decades (with the stress of `consolidate`).
+        if let Some((text, fraction)) = settle.progress() {
+            stop_text = if stop_text.is_empty() {
+                text
+            } else {
+                format!("{stop_text}, {text}")
+            };
+            stop_fraction = match (stop_fraction, fraction) {
+                (Some(a), Some(b)) => Some(f64::min(a, b)),
+                (a, b) => b.or(a),
+            };
         }
         let steps = self.engine.step_count() - self.steps_at_start;
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
@@ -697,7 +724,7 @@ impl<'a> Runner<'a> {
                     value,
                     abs,
                 } if is_cheap(quantity) => {
-                    let energy = matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot");
+                    let energy = is_settle_quantity(quantity);
                     if energy && !check_energy {
                         continue;
                     }
@@ -711,12 +738,12 @@ impl<'a> Runner<'a> {
                 StopAtom::Settled {
                     p_target_pa,
                     rel_tol,
-                    energy_ratio_below,
+                    unbalanced_force_below,
                 } if check_energy => {
                     let p = self.engine.stress_contact_pa().trace() / 3.0;
-                    let ratio = self.quantity("energy_ratio", clock, true);
+                    let ratio = self.quantity("unbalanced_force", clock, true);
                     if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
-                        && ratio.is_some_and(|r| r < *energy_ratio_below)
+                        && ratio.is_some_and(|r| r < *unbalanced_force_below)
                     {
                         return Some(atom.to_string());
                     }
@@ -761,6 +788,7 @@ impl<'a> Runner<'a> {
             "coord_cr" => 2.0 * e.n_contacts() as f64 / e.n_particles() as f64,
             "e_kin" if energy => e.kinetic_energy_j(),
             "e_pot" if energy => e.potential_energy_j(),
+            "unbalanced_force" if energy => e.unbalanced_force_ratio()?,
             "energy_ratio" if energy => {
                 let pot = e.potential_energy_j();
                 if pot > 0.0 {
@@ -873,6 +901,7 @@ fn is_cheap(name: &str) -> bool {
                 | "e_kin"
                 | "e_pot"
                 | "energy_ratio"
+                | "unbalanced_force"
         )
 }
 

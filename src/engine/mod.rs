@@ -12,6 +12,7 @@
 //! what reads velocities). See `docs/engine.md` for the laws and conventions.
 
 mod adjust;
+mod balance;
 pub mod cell;
 pub mod checkpoint;
 pub mod contact;

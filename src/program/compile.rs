@@ -7,7 +7,7 @@
 //! Defaults (documented in `docs/language.md`): sample `density = 2650 kg/m^3`, `seed = 1`;
 //! material `ks = kn`, `friction = 0`, `damping = local 0.1`, `timestep = auto 0.2`,
 //! `density_scale = 1`; `compress`/`decompress` rate 1/s; `consolidate` rate cap 1/s, stop when
-//! |p − P| ≤ 1 % P and `energy_ratio < 1e-6`; `relax` stop `energy_ratio < 1e-8 or
+//! |p − P| ≤ 1 % P and `unbalanced_force < 1e-3`; `relax` stop `unbalanced_force < 1e-4 or
 //! coord_cr < 0.05`, max 2e6 steps; lateral servos capped at 1/s; `record every 1000 steps`;
 //! detect `p_tol = q_tol = 1 kPa`, `w_tol = 0.05`, `persist = 3`, `percolation = [1, 1.5, 2.2]`.
 
@@ -33,6 +33,14 @@ const GENERIC_MAX_EPS_V: f64 = 3.0 * 0.747_214_401_830_221; // 3 ln(0.74/0.35)
 const MAX_STEPS: u64 = 100_000_000;
 /// Default bound of `relax`, in steps.
 const RELAX_MAX_STEPS: f64 = 2.0e6;
+/// `relax`'s default static state: the unbalanced-force ratio `⟨|F^p|⟩/⟨|f^c|⟩` of the
+/// load-bearing network below this (rattlers carry no force; see `docs/engine.md`,
+/// "Settling"). A vibration of energy `E_k` about equilibrium leaves resultants of order
+/// `sqrt(E_k / E_el)` of the contact forces: 1e-4 matches `energy_ratio < 1e-8`.
+const RELAX_UNBALANCED_FORCE: f64 = 1e-4;
+/// `consolidate`'s static state, as [`RELAX_UNBALANCED_FORCE`]: 1e-3 matches
+/// `energy_ratio < 1e-6`.
+const CONSOLIDATE_UNBALANCED_FORCE: f64 = 1e-3;
 /// Most runs one experiment may expand to.
 const MAX_RUNS: usize = 100_000;
 /// Depth of `sample from "…jam"` chains accepted.
@@ -1872,9 +1880,9 @@ impl Compiler {
                     None => StopCondition {
                         any: vec![
                             stage::StopAtom::Compare {
-                                quantity: "energy_ratio".into(),
+                                quantity: "unbalanced_force".into(),
                                 op: Compare::Less,
-                                value: 1e-8,
+                                value: RELAX_UNBALANCED_FORCE,
                                 abs: false,
                             },
                             stage::StopAtom::Compare {
@@ -1926,7 +1934,7 @@ impl Compiler {
                     any: vec![stage::StopAtom::Settled {
                         p_target_pa: p,
                         rel_tol: 0.01,
-                        energy_ratio_below: 1e-6,
+                        unbalanced_force_below: CONSOLIDATE_UNBALANCED_FORCE,
                     }],
                 });
                 stage.max_bound = Some(MaxBound {

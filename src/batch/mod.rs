@@ -5,6 +5,7 @@
 //! failure isolation. May not touch: physics or file formats ([`runner`] drives the engine,
 //! [`crate::output`] writes the files).
 
+pub mod calibrate;
 pub mod collect;
 pub mod estimate;
 pub mod log;

@@ -1124,7 +1124,7 @@ fn engine_psd(p: &program::Psd) -> sample::psd::Psd {
 }
 
 /// Builds the run's engine: a generated sample, a LAMMPS file, or a producer's save.
-fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
+pub(super) fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
     let m = &run.material;
     let material = engine::Material {
         kn_n_per_m: m.kn_n_per_m,

@@ -447,6 +447,7 @@ fn run(
     if dry_run {
         let estimates = crate::batch::estimate::plan_estimates(&planned);
         let (mut known, mut bounded) = (0.0, 0.0);
+        let mut calibrations = std::collections::HashMap::new();
         for (r, est) in planned.iter().zip(&estimates) {
             let dep = r
                 .run
@@ -458,7 +459,13 @@ fn run(
                 Some(e) => {
                     known += e.known_particle_steps;
                     bounded += e.bounded_particle_steps;
-                    e.describe()
+                    let wall = crate::batch::calibrate::wall_time_text(
+                        &planned,
+                        &r.run,
+                        e,
+                        &mut calibrations,
+                    );
+                    format!("{}{wall}", e.describe())
                 }
                 None => "particle-steps unknown (sample size read at run time)".into(),
             };

@@ -189,6 +189,7 @@ impl Engine {
             }
         }
         let cell = Cell::new(packing.cell)?;
+        stability::check_input(packing)?;
         let h_inv = cell.inverse();
         let mut p = Particles::default();
         for k in 0..n {

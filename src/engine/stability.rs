@@ -133,6 +133,25 @@ pub fn check(
     })
 }
 
+/// Refuses an input state (a packing read or handed in) with two particles overlapping beyond
+/// [`RUNAWAY_OVERLAP_RATIO`] of the smaller radius, or coincident: an error of the input,
+/// naming both particles, before any step could report it as an instability.
+pub fn check_input(packing: &super::sample::Packing) -> Result<(), EngineError> {
+    let Some((i, j, ratio)) = super::sample::overlap::deepest_overlap(packing) else {
+        return Ok(());
+    };
+    if ratio <= RUNAWAY_OVERLAP_RATIO {
+        return Ok(());
+    }
+    Err(EngineError::InvalidInput(format!(
+        "particles {i} and {j} of the input state overlap by {:.1} % of the smaller radius \
+         (200 % and more: the same centre), beyond the {} % any contact law models; move them \
+         apart or remove one",
+        100.0 * ratio,
+        100.0 * RUNAWAY_OVERLAP_RATIO
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,6 +175,35 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("NaN"));
+    }
+
+    #[test]
+    fn an_input_state_with_coincident_particles_is_refused_naming_both() {
+        use crate::engine::sample::Packing;
+        use crate::engine::{Engine, EngineParams, Material};
+        use crate::math::{Matrix, Vector};
+        let c = Vector::new(0.005, 0.005, 0.005);
+        let packing = |second: Vector| Packing {
+            cell: Matrix::identity() * 0.01,
+            positions: vec![Vector::new(0.002, 0.002, 0.002), c, second],
+            radii: vec![0.0005; 3],
+            density_kg_per_m3: vec![2650.0; 3],
+            velocities: None,
+        };
+        let m = Material {
+            kn_n_per_m: 1e5,
+            ks_n_per_m: 1e5,
+            friction: 0.0,
+        };
+        let e = Engine::new(&packing(c), m, EngineParams::default()).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("particles 1 and 2") && msg.contains("200.0 %"),
+            "{msg}"
+        );
+        // 0.9 mm apart: a 20 % overlap, dense but possible.
+        let apart = c + Vector::new(0.0009, 0.0, 0.0);
+        assert!(Engine::new(&packing(apart), m, EngineParams::default()).is_ok());
     }
 
     #[test]

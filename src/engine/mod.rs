@@ -189,7 +189,6 @@ impl Engine {
             }
         }
         let cell = Cell::new(packing.cell)?;
-        stability::check_input(packing)?;
         let h_inv = cell.inverse();
         let mut p = Particles::default();
         for k in 0..n {
@@ -257,6 +256,8 @@ impl Engine {
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
+        // After the cell's size check of the build: a cell too small has overlapping images.
+        stability::check_input(packing)?;
         e.reorder_particles();
         e.compute_contact_forces();
         // Forces at t = 0 for the first half kick (a zero-length kick).
@@ -304,8 +305,10 @@ impl Engine {
     }
 
     /// The checks after a step ([`stability`]): non-finite numbers and the overlap every step,
-    /// the energy's growth at the end of each window (the velocities of a pending kick are
-    /// those of the half step, close enough for a factor of a thousand).
+    /// the kinetic energy's growth at the end of each window (the velocities of a pending kick
+    /// are those of the half step, close enough for a factor of a thousand). NOTE: the elastic
+    /// energy is left out so that the check never forms the elastic sums a pass left to their
+    /// reads; an unstable integration grows both.
     fn check_stability(&mut self, finite: bool) -> Result<(), EngineError> {
         stability::check(
             finite,
@@ -320,8 +323,7 @@ impl Engine {
         let e_kin_j: f64 = (0..p.len()).map(|k| kinetic_energy_of(p, k)).sum();
         let r_min_m = p.r.iter().copied().fold(f64::INFINITY, f64::min);
         let floor_j = stability::energy_floor_j(p.len(), self.material.kn_n_per_m, r_min_m);
-        let energy_j = e_kin_j + self.potential_energy_j();
-        self.energy_window.check(energy_j, floor_j, self.step)
+        self.energy_window.check(e_kin_j, floor_j, self.step)
     }
 
     /// Makes the overlap check strict: a step whose largest `δ / min(r_i, r_j)` passes

@@ -1,7 +1,7 @@
 //! Instability checks after each step: what tells a runaway from a real, dense state.
 //!
 //! A run is stopped when a position, velocity or force is NaN or infinite, when the energy
-//! `E_k + E_el` grows by orders of magnitude within a short window, or when an overlap passes
+//! kinetic energy `E_k` grows by orders of magnitude within a short window, or when an overlap passes
 //! a large fraction of a radius, beyond what the linear spring models. A large but steady
 //! overlap is not a runaway: the stage warns once (the runner, [`LARGE_OVERLAP_RATIO`]) and
 //! the series records `overlap_max`. A user limit (`material { max_overlap = … }`) makes the
@@ -27,7 +27,7 @@ pub const LARGE_OVERLAP_RATIO: f64 = 0.05;
 /// Steps between two energy checks (the window).
 pub const ENERGY_WINDOW_STEPS: u64 = 100;
 
-/// Growth of `E_k + E_el` over one window that marks a runaway. An integration that is
+/// Growth of `E_k` over one window that marks a runaway. An integration that is
 /// unstable multiplies the energy by a factor of order `(ω Δt)²` per step; a dissipative
 /// packing driven at a quasi-static rate cannot gain a thousand times its energy in a hundred
 /// steps (a few contact periods) once above [`energy_floor_j`].
@@ -84,7 +84,7 @@ impl EnergyWindow {
         }
         Err(EngineError::Unstable {
             cause: format!(
-                "runaway energy: E_k + E_el grew from {e0:.3e} J at step {start_step} to \
+                "runaway energy: the kinetic energy grew from {e0:.3e} J at step {start_step} to \
                  {energy_j:.3e} J at step {step}"
             ),
             fix: "reduce the time step (auto 0.1 or less) or the strain rate".into(),

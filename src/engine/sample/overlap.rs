@@ -27,14 +27,27 @@ pub fn max_overlap_m(packing: &Packing) -> f64 {
 
 /// The pair `(i, j, δ / min(r_i, r_j))` with the largest relative overlap, over all pairs and
 /// periodic images, by a cell list: O(N); `None` if no two spheres overlap. Coincident centres
-/// give a ratio of at least 2.
+/// give a ratio of at least 2. `None` also for a cell narrower than four largest diameters
+/// (the engine refuses it with its own message; its images would make the search unbounded).
 pub fn deepest_overlap(packing: &Packing) -> Option<(usize, usize, f64)> {
     let r_max = packing.radii.iter().cloned().fold(0.0, f64::max);
+    let h = &packing.cell;
+    let (a, b, c) = (h.column(0), h.column(1), h.column(2));
+    let volume = a.dot(&b.cross(&c)).abs();
+    let narrowest = [b.cross(&c), c.cross(&a), a.cross(&b)]
+        .iter()
+        .map(|n| volume / n.norm())
+        .fold(f64::INFINITY, f64::min);
+    if !(r_max.is_finite() && narrowest.is_finite() && narrowest >= 8.0 * r_max) {
+        return None;
+    }
     let mut worst: Option<(usize, usize, f64)> = None;
+    // At least 2 r_max (every overlap); at most 50³ cells, however small the spheres.
+    let cutoff = f64::max(2.0 * r_max, narrowest / 50.0);
     for_each_pair_within(
         &packing.cell,
         &packing.positions,
-        2.0 * r_max,
+        cutoff,
         |i, j, _img, l| {
             let (ri, rj) = (packing.radii[i], packing.radii[j]);
             let ratio = (ri + rj - l.norm()) / ri.min(rj);

@@ -27,7 +27,6 @@ fn compression_to_1_mpa_runs_records_overlap_and_unjams_at_phi_j() {
         force: false,
         jobs: 1,
         echo: false,
-        wait: false,
     };
     let mut phi_j = Vec::new();
     for (run, outcome) in execute_plan(&planned, &opts) {

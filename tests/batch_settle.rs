@@ -48,7 +48,6 @@ fn run_warned(file: &str) -> Vec<(String, Vec<StageLine>, Vec<String>)> {
         force: false,
         jobs: 1,
         echo: false,
-        wait: false,
     };
     let mut runs = Vec::new();
     for (r, outcome) in execute_plan(&planned, &opts) {

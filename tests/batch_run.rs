@@ -28,7 +28,6 @@ const NULLABLE: &[&str] = &[
     "inertial_number",
     "unbalanced_force",
     "order_q6",
-    "overlap_max",
 ];
 
 fn results_dir(name: &str) -> PathBuf {

@@ -533,6 +533,5 @@ pub fn quiet_row(
         inertial_number: None,
         unbalanced_force: None,
         order_q6: None,
-        overlap_max: None,
     }
 }

@@ -36,8 +36,6 @@ impl Engine {
             });
         }
         self.material = m;
-        // A new stiffness scales the elastic energy: the runaway window starts again.
-        self.energy_window = super::stability::EnergyWindow::default();
         Ok(())
     }
 

@@ -424,8 +424,6 @@ impl Engine {
             reach_ladder: true,
             elastic_sums_every_step: true,
             elastic_sums_left: None,
-            overlap_limit: super::stability::OverlapLimit::default(),
-            energy_window: super::stability::EnergyWindow::default(),
         })
     }
 }

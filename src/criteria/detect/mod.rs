@@ -259,13 +259,14 @@ impl Direction {
         }
     }
 
-    /// The direction of a stage from its first `persist` records (criteria spec): it starts
-    /// jammed, and looks for unjamming, when each of them is [`is_jammed`]; otherwise (a
+    /// The direction of a stage from the state it starts in, its first record: it starts
+    /// jammed, and looks for unjamming, when that record [`is_jammed`]; otherwise (a
     /// stress-free start, or a flowing gas whose collisions carry a contact pressure above
-    /// `p_tol`) it looks for jamming. An empty stage counts as jamming.
-    pub fn of_stage(rows: &[SeriesRow], p_tol_pa: f64, persist: usize) -> Direction {
-        let first = &rows[..rows.len().min(persist.max(1))];
-        if !first.is_empty() && first.iter().all(|r| is_jammed(r, p_tol_pa)) {
+    /// `p_tol`) it looks for jamming. An empty stage counts as jamming. (Not over the first
+    /// `persist` records: a decompression that starts at 200 kPa and unjams within its first
+    /// 0.001 in φ is still a stage that starts jammed.)
+    pub fn of_stage(rows: &[SeriesRow], p_tol_pa: f64) -> Direction {
+        if rows.first().is_some_and(|r| is_jammed(r, p_tol_pa)) {
             Direction::Unjamming
         } else {
             Direction::Jamming
@@ -496,7 +497,7 @@ impl<'a> StageView<'a> {
     pub fn new(stage: &'a StageSeries<'a>, cfg: &DetectConfig) -> StageView<'a> {
         StageView {
             stage,
-            direction: Direction::of_stage(stage.rows, cfg.p_tol_pa, cfg.persist),
+            direction: Direction::of_stage(stage.rows, cfg.p_tol_pa),
             coords: stage
                 .rows
                 .iter()

@@ -1675,6 +1675,27 @@ impl Compiler {
         Some(rule)
     }
 
+    /// A dimensionless `detect` key: `Some(None)` when it is not set, `Some(Some(x))` when `ok`
+    /// accepts its value, `None` (after a range error saying `expect`) when not.
+    fn detect_number(
+        &mut self,
+        env: &Env,
+        block: Option<&ast::Block>,
+        key: &str,
+        ok: impl Fn(f64) -> bool,
+        expect: &str,
+    ) -> Option<Option<f64>> {
+        let Some(v) = self.key_value(env, block, key) else {
+            return Some(None);
+        };
+        let (x, _, sv) = self.number_of(env, key, &v, DIMLESS)?;
+        if !ok(x) {
+            self.range_err(key, &sv, x, expect);
+            return None;
+        }
+        Some(Some(x))
+    }
+
     fn detect(&mut self, env: &Env, block: Option<&ast::Block>) -> Option<DetectSpec> {
         let mut d = DetectSpec::default();
         let Some(b) = block else {
@@ -1696,56 +1717,40 @@ impl Compiler {
             );
             self.hint("write for example 'w2_hold = 0.1 %' and 'w2_noise = 0.1' (or drop the line for the defaults)");
         }
-        if let Some(v) = self.key_value(env, block, "w2_hold") {
-            let (x, _, sv) = self.number_of(env, "w2_hold", &v, DIMLESS)?;
-            if !(x > 0.0 && x < 0.1) {
-                self.range_err(
-                    "w2_hold",
-                    &sv,
-                    x,
-                    "above 0 and below 10 % (an extent of phi or strain, such as '0.1 %')",
-                );
-                return None;
-            }
+        if let Some(x) = self.detect_number(
+            env,
+            block,
+            "w2_hold",
+            |x| x > 0.0 && x < 0.1,
+            "above 0 and below 10 % (an extent of phi or strain, such as '0.1 %')",
+        )? {
             d.w2_hold = x;
         }
-        if let Some(v) = self.key_value(env, block, "w2_hold_cycles") {
-            let (x, _, sv) = self.number_of(env, "w2_hold_cycles", &v, DIMLESS)?;
-            if !(x > 0.0 && x <= 1.0) {
-                self.range_err(
-                    "w2_hold_cycles",
-                    &sv,
-                    x,
-                    "above 0 and at most 1 (a fraction of a load cycle)",
-                );
-                return None;
-            }
+        if let Some(x) = self.detect_number(
+            env,
+            block,
+            "w2_hold_cycles",
+            |x| x > 0.0 && x <= 1.0,
+            "above 0 and at most 1 (a fraction of a load cycle)",
+        )? {
             d.w2_hold_cycles = x;
         }
-        if let Some(v) = self.key_value(env, block, "w2_noise") {
-            let (x, _, sv) = self.number_of(env, "w2_noise", &v, DIMLESS)?;
-            if !(0.0..1.0).contains(&x) {
-                self.range_err(
-                    "w2_noise",
-                    &sv,
-                    x,
-                    "at least 0 and below 1 (a fraction of the stage's median stress increment)",
-                );
-                return None;
-            }
+        if let Some(x) = self.detect_number(
+            env,
+            block,
+            "w2_noise",
+            |x| (0.0..1.0).contains(&x),
+            "at least 0 and below 1 (a fraction of the stage's median stress increment)",
+        )? {
             d.w2_noise = x;
         }
-        if let Some(v) = self.key_value(env, block, "w2_vanish") {
-            let (x, _, sv) = self.number_of(env, "w2_vanish", &v, DIMLESS)?;
-            if !(x > 0.0 && x < 1.0) {
-                self.range_err(
-                    "w2_vanish",
-                    &sv,
-                    x,
-                    "between 0 and 1 (a fraction of the stage maximum of |W2|/|de|^2)",
-                );
-                return None;
-            }
+        if let Some(x) = self.detect_number(
+            env,
+            block,
+            "w2_vanish",
+            |x| x > 0.0 && x < 1.0,
+            "between 0 and 1 (a fraction of the stage maximum of |W2|/|de|^2)",
+        )? {
             d.w2_vanish_frac = x;
         }
         if let Some(v) = self.key_value(env, block, "persist") {

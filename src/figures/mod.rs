@@ -172,15 +172,7 @@ fn render_overlays(
         ));
         return Ok(Vec::new());
     }
-    std::fs::create_dir_all(target).map_err(|source| FigureError::Io {
-        path: target.to_path_buf(),
-        source,
-    })?;
-    let mut files = Vec::new();
-    for f in &figures {
-        files.extend(f.write(target)?);
-    }
-    Ok(files)
+    write_figures(&figures, target)
 }
 
 /// Draws one run folder's figures into `target` (created if needed).
@@ -201,15 +193,7 @@ pub fn render_run_with(
 ) -> Result<Vec<PathBuf>, FigureError> {
     let run = run::Run::read(run_dir, notes)?;
     let figures = plots::figures_with(&run, options, notes)?;
-    std::fs::create_dir_all(target).map_err(|source| FigureError::Io {
-        path: target.to_path_buf(),
-        source,
-    })?;
-    let mut files = Vec::new();
-    for f in &figures {
-        files.extend(f.write(target)?);
-    }
-    Ok(files)
+    write_figures(&figures, target)
 }
 
 /// The run folders under `path` (itself, its children or its grandchildren that hold
@@ -259,4 +243,17 @@ fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     }
     out.sort();
     Ok(out)
+}
+
+/// Writes `figures` into `target` (created if needed); returns the files written.
+fn write_figures(figures: &[canvas::Figure], target: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    std::fs::create_dir_all(target).map_err(|source| FigureError::Io {
+        path: target.to_path_buf(),
+        source,
+    })?;
+    let mut files = Vec::new();
+    for f in figures {
+        files.extend(f.write(target)?);
+    }
+    Ok(files)
 }

@@ -31,13 +31,17 @@ fn dry_run_prints_the_plan_with_particle_steps_and_runs_nothing() {
         "{text}"
     );
     assert!(
-        lines[0].ends_with("in stage 0 that ends on a state)"),
+        lines[0].contains("in stage 0 that ends on a state), ~0.0e0 s wall (+ ≤ "),
         "{text}"
     );
+    // The wall time from 300 calibration steps on the producer's own sample, for all three.
+    for l in &lines[..3] {
+        assert!(l.ends_with("particle-steps/s over 300 steps"), "{text}");
+    }
     for l in &lines[1..3] {
         assert!(l.starts_with("level 1 consumer_"), "{text}");
         assert!(
-            l.ends_with("save \"dense\": ~6.0e5 particle-steps"),
+            l.contains("save \"dense\": ~6.0e5 particle-steps, ~"),
             "{text}"
         );
     }

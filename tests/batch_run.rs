@@ -28,6 +28,7 @@ const NULLABLE: &[&str] = &[
     "inertial_number",
     "unbalanced_force",
     "order_q6",
+    "overlap_max",
 ];
 
 fn results_dir(name: &str) -> PathBuf {

@@ -51,6 +51,7 @@ fn rows(k: &[f64]) -> Vec<SeriesRow> {
                 .collect(),
             unbalanced_force: Some(1e-3),
             order_q6: Some(0.02),
+            overlap_max: Some(0.01),
             ..quiet_row(stage, kind, step, step as f64 * 1e-8, phi)
         });
     };

@@ -92,6 +92,7 @@ fn synthetic(i: u64) -> SeriesRow {
         inertial_number: opt(19, 1e-5 * x),
         unbalanced_force: opt(23, 1e-2 + 1e-6 * x),
         order_q6: opt(29, 0.02 + 1e-7 * x),
+        overlap_max: opt(31, 0.01 + 1e-8 * x),
     }
 }
 
@@ -154,6 +155,7 @@ fn expected_columns() -> Vec<String> {
             "inertial_number",
             "unbalanced_force",
             "order_q6",
+            "overlap_max",
         ]
         .iter()
         .map(|s| s.to_string()),
@@ -309,6 +311,7 @@ fn series_round_trips_every_column_with_units_nulls_and_provenance() {
     check("inertial_number", &|r| r.inertial_number);
     check("unbalanced_force", &|r| r.unbalanced_force);
     check("order_q6", &|r| r.order_q6);
+    check("overlap_max", &|r| r.overlap_max);
     for (n, k) in ["1", "1p5", "2p2"].iter().enumerate() {
         for (a, axis) in ["x", "y", "z"].iter().enumerate() {
             check(&format!("perc_k{k}_{axis}"), &|r| {

@@ -5,6 +5,7 @@
 //! failure isolation. May not touch: physics or file formats ([`runner`] drives the engine,
 //! [`crate::output`] writes the files).
 
+pub mod calibrate;
 pub mod collect;
 pub mod estimate;
 pub mod lock;
@@ -14,6 +15,7 @@ pub mod plan_file;
 pub mod progress;
 pub mod runner;
 pub mod running;
+pub mod settle;
 pub mod slurm;
 pub mod status;
 

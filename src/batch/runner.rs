@@ -7,6 +7,7 @@
 
 use super::log::RunLog;
 use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
+use super::settle::{is_settle_quantity, SettleWatch};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -14,6 +15,7 @@ use crate::criteria::series::SeriesRow;
 use crate::criteria::stress_strain::strains;
 use crate::engine::record::Record;
 use crate::engine::sample::{self, Packing};
+use crate::engine::stability::LARGE_OVERLAP_RATIO;
 use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
@@ -445,7 +447,7 @@ impl<'a> Runner<'a> {
         let needs_energy = stop.iter().any(|a| match a {
             StopAtom::Settled { .. } => true,
             StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
-                matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot")
+                is_settle_quantity(quantity)
             }
             _ => false,
         });
@@ -482,6 +484,8 @@ impl<'a> Runner<'a> {
             .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
+        let mut overlap_max = 0.0f64;
+        let mut settle = SettleWatch::of(&stop);
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
@@ -513,6 +517,12 @@ impl<'a> Runner<'a> {
             let check_energy = needs_energy && steps_stage.is_multiple_of(16);
             if check_energy {
                 self.engine.settle().map_err(engine_err)?;
+                if let Some(v) = settle
+                    .quantity()
+                    .and_then(|q| self.quantity(q, &clock, true))
+                {
+                    settle.push(v);
+                }
             }
             if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
                 fired = Some(hit);
@@ -521,13 +531,19 @@ impl<'a> Runner<'a> {
             if let Some(b) = &stage.max_bound {
                 let v = self.quantity(&b.quantity, &clock, false).unwrap_or(0.0);
                 if v.abs() > b.value || steps_stage >= b.max_steps {
-                    let w = format!(
+                    let reached = settle.reached().map_or(String::new(), |r| format!("; {r}"));
+                    let w =
+                        format!(
                         "stage {index} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
-                         stop condition; its transitions may be incomplete",
+                         stop condition ({}); it reached phi = {:.5}, p = {:.4e} Pa{reached}; \
+                         its transitions may be incomplete",
                         stage.kind.name(),
                         b.quantity,
                         v,
-                        steps_stage
+                        steps_stage,
+                        stop.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(" or "),
+                        self.engine.solid_fraction(),
+                        self.engine.stress_contact_pa().trace() / 3.0,
                     );
                     self.log.line(&format!("WARNING: {w}"));
                     self.warnings.push(w);
@@ -538,6 +554,7 @@ impl<'a> Runner<'a> {
             // The step's second half kick is done in the next step's first pass, unless a
             // record or an energy check settles the engine before it (the same numbers).
             self.engine.advance().map_err(engine_err)?;
+            overlap_max = overlap_max.max(self.engine.max_overlap_ratio());
             let steps_now = self.engine.step_count() - clock.start_step;
             if steps_now.is_multiple_of(STOP_CHECK_STEPS) && self.hooks.stop.load(Ordering::Relaxed)
             {
@@ -550,7 +567,7 @@ impl<'a> Runner<'a> {
                 && last_progress.elapsed().as_secs_f64() >= UPDATE_INTERVAL_S
             {
                 last_progress = Instant::now();
-                self.report_progress(index, stage, &clock, &stop, &stop_start);
+                self.report_progress(index, stage, &clock, &stop, &stop_start, &settle);
             }
             if last_log.elapsed().as_secs_f64() > 5.0 {
                 last_log = Instant::now();
@@ -559,6 +576,7 @@ impl<'a> Runner<'a> {
         }
         // (A stage stops after a record, which settles; this keeps it so if that changes.)
         self.engine.settle().map_err(engine_err)?;
+        self.warn_large_overlap(index, stage, overlap_max);
         self.log.line(&format!(
             "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
             stage.kind.name(),
@@ -571,6 +589,25 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
+    /// The stage's warning, once, when its largest overlap passed
+    /// [`LARGE_OVERLAP_RATIO`]: a steady state, but a stress high for `k_n`.
+    fn warn_large_overlap(&mut self, index: u32, stage: &Stage, overlap_max: f64) {
+        if overlap_max <= LARGE_OVERLAP_RATIO {
+            return;
+        }
+        let w = format!(
+            "stage {index} ({}) reached an overlap of {:.2} % of the smaller radius (above {} %): \
+             the stress is high for kn = {:e} N/m, far from the rigid-grain limit; stiffen kn if \
+             that limit is meant (the series column overlap_max has the values)",
+            stage.kind.name(),
+            100.0 * overlap_max,
+            100.0 * LARGE_OVERLAP_RATIO,
+            self.engine.material().kn_n_per_m
+        );
+        self.log.line(&format!("WARNING: {w}"));
+        self.warnings.push(w);
+    }
+
     /// Sends the run's state to the progress display: the first stop atom with a target value
     /// gives the text (`phi 0.6120 → 0.6300`) and the fraction of the way.
     fn report_progress(
@@ -580,6 +617,7 @@ impl<'a> Runner<'a> {
         clock: &StageClock,
         stop: &[StopAtom],
         stop_start: &[Option<f64>],
+        settle: &SettleWatch,
     ) {
         let mut stop_text = String::new();
         let mut stop_fraction = None;
@@ -594,6 +632,18 @@ impl<'a> Runner<'a> {
             stop_text = format!("{q} {} → {}", show(q, v), show(q, target));
             stop_fraction = start.and_then(|s| fraction_towards(s, v, target));
             break;
+        }
+        // A settling stop shows its own way, in decades (with the stress of `consolidate`).
+        if let Some((text, fraction)) = settle.progress() {
+            stop_text = if stop_text.is_empty() {
+                text
+            } else {
+                format!("{stop_text}, {text}")
+            };
+            stop_fraction = match (stop_fraction, fraction) {
+                (Some(a), Some(b)) => Some(f64::min(a, b)),
+                (a, b) => b.or(a),
+            };
         }
         let steps = self.engine.step_count() - self.steps_at_start;
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
@@ -727,7 +777,7 @@ impl<'a> Runner<'a> {
                     value,
                     abs,
                 } if is_cheap(quantity) => {
-                    let energy = matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot");
+                    let energy = is_settle_quantity(quantity);
                     if energy && !check_energy {
                         continue;
                     }
@@ -741,12 +791,12 @@ impl<'a> Runner<'a> {
                 StopAtom::Settled {
                     p_target_pa,
                     rel_tol,
-                    energy_ratio_below,
+                    unbalanced_force_below,
                 } if check_energy => {
                     let p = self.engine.stress_contact_pa().trace() / 3.0;
-                    let ratio = self.quantity("energy_ratio", clock, true);
+                    let ratio = self.quantity("unbalanced_force", clock, true);
                     if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
-                        && ratio.is_some_and(|r| r < *energy_ratio_below)
+                        && ratio.is_some_and(|r| r < *unbalanced_force_below)
                     {
                         return Some(atom.to_string());
                     }
@@ -791,6 +841,7 @@ impl<'a> Runner<'a> {
             "coord_cr" => 2.0 * e.n_contacts() as f64 / e.n_particles() as f64,
             "e_kin" if energy => e.kinetic_energy_j(),
             "e_pot" if energy => e.potential_energy_j(),
+            "unbalanced_force" if energy => e.unbalanced_force_ratio()?,
             "energy_ratio" if energy => {
                 let pot = e.potential_energy_j();
                 if pot > 0.0 {
@@ -933,6 +984,7 @@ fn is_cheap(name: &str) -> bool {
                 | "e_kin"
                 | "e_pot"
                 | "energy_ratio"
+                | "unbalanced_force"
         )
 }
 
@@ -1155,7 +1207,7 @@ fn engine_psd(p: &program::Psd) -> sample::psd::Psd {
 }
 
 /// Builds the run's engine: a generated sample, a LAMMPS file, or a producer's save.
-fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
+pub(super) fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
     let m = &run.material;
     let material = engine::Material {
         kn_n_per_m: m.kn_n_per_m,
@@ -1211,10 +1263,13 @@ fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
                 .map_err(engine_err)?;
             e.set_damping(params.damping).map_err(engine_err)?;
             e.reset_strain_origin();
+            e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
             return Ok(e);
         }
     };
-    Engine::new(&packing, material, params).map_err(engine_err)
+    let mut e = Engine::new(&packing, material, params).map_err(engine_err)?;
+    e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
+    Ok(e)
 }
 
 /// The experiment name of a `.jam` file in the results layout: its file stem.

@@ -520,6 +520,7 @@ fn run(
         let estimates = crate::batch::estimate::plan_estimates(&planned);
         let sizes = crate::batch::memory::plan_particles(&planned);
         let (mut known, mut bounded) = (0.0, 0.0);
+        let mut calibrations = std::collections::HashMap::new();
         for ((r, est), n) in planned.iter().zip(&estimates).zip(&sizes) {
             let dep = r
                 .run
@@ -531,7 +532,13 @@ fn run(
                 Some(e) => {
                     known += e.known_particle_steps;
                     bounded += e.bounded_particle_steps;
-                    e.describe()
+                    let wall = crate::batch::calibrate::wall_time_text(
+                        &planned,
+                        &r.run,
+                        e,
+                        &mut calibrations,
+                    );
+                    format!("{}{wall}", e.describe())
                 }
                 None => "particle-steps unknown (sample size read at run time)".into(),
             };

@@ -238,6 +238,7 @@ pub fn compute_row(
         inertial_number: inertial_number(rate, ctx.d50_m, rho_s, stress.p, ctx.p_tol_pa),
         unbalanced_force: unbalanced_force(&rec.contact_force, &rec.contacts),
         order_q6: bond_order_q6(&rec.contacts),
+        overlap_max: overlap_max(rec),
     };
 
     if let Some((prev_rec, prev_row)) = prev {
@@ -252,4 +253,15 @@ pub fn compute_row(
         row.w2_macro_norm = normalised(macro_.w2, scale);
     }
     Ok(row)
+}
+
+/// Largest overlap `δ / min(r_i, r_j)` over the record's contacts; `None` with no contact.
+fn overlap_max(rec: &Record) -> Option<f64> {
+    rec.contacts
+        .iter()
+        .map(|c| {
+            let r_min = rec.radii[c.i as usize].min(rec.radii[c.j as usize]);
+            c.overlap_m / r_min
+        })
+        .reduce(f64::max)
 }

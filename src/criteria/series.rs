@@ -69,4 +69,8 @@ pub struct SeriesRow {
     pub inertial_number: Option<f64>,
     pub unbalanced_force: Option<f64>,
     pub order_q6: Option<f64>,
+    /// Largest overlap `δ / min(r_i, r_j)` of the record's contacts (null with no contacts;
+    /// an extension column, see `docs/engine.md`, "Stability guard").
+    #[serde(default)]
+    pub overlap_max: Option<f64>,
 }

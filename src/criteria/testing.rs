@@ -533,5 +533,6 @@ pub fn quiet_row(
         inertial_number: None,
         unbalanced_force: None,
         order_q6: None,
+        overlap_max: None,
     }
 }

@@ -36,6 +36,8 @@ impl Engine {
             });
         }
         self.material = m;
+        // A new stiffness scales the elastic energy: the runaway window starts again.
+        self.energy_window = super::stability::EnergyWindow::default();
         Ok(())
     }
 

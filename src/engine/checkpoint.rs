@@ -424,6 +424,8 @@ impl Engine {
             reach_ladder: true,
             elastic_sums_every_step: true,
             elastic_sums_left: None,
+            overlap_limit: super::stability::OverlapLimit::default(),
+            energy_window: super::stability::EnergyWindow::default(),
         })
     }
 }

@@ -12,6 +12,7 @@
 //! what reads velocities). See `docs/engine.md` for the laws and conventions.
 
 mod adjust;
+mod balance;
 pub mod cell;
 pub mod checkpoint;
 pub mod contact;
@@ -119,6 +120,11 @@ pub struct Engine {
     /// to be formed when read (`sums` holds zeros for them): those sums, once a read has
     /// formed them (`ContactStore::elastic_sums`).
     elastic_sums_left: Option<OnceLock<(Matrix, f64, f64)>>,
+    /// The overlap check ([`stability`]): the runaway bound or the user's `max_overlap`.
+    /// Not state: it changes no number.
+    overlap_limit: stability::OverlapLimit,
+    /// The energy at the start of the current runaway window. Not state.
+    energy_window: stability::EnergyWindow,
 }
 
 /// What a step hands its force pass for the reach ladder besides the build's coordinates
@@ -245,9 +251,13 @@ impl Engine {
             reach_ladder: true,
             elastic_sums_every_step: true,
             elastic_sums_left: None,
+            overlap_limit: stability::OverlapLimit::default(),
+            energy_window: stability::EnergyWindow::default(),
         };
         e.neighbors
             .rebuild(&mut e.particles, &e.cell, &mut e.store)?;
+        // After the cell's size check of the build: a cell too small has overlapping images.
+        stability::check_input(packing)?;
         e.reorder_particles();
         e.compute_contact_forces();
         // Forces at t = 0 for the first half kick (a zero-length kick).
@@ -267,11 +277,7 @@ impl Engine {
     pub fn step(&mut self) -> Result<(), EngineError> {
         let drift_finite = self.advance_phases()?;
         let kick_finite = self.second_half_kick();
-        stability::check(
-            drift_finite && kick_finite,
-            self.sums.max_overlap_ratio,
-            self.step,
-        )
+        self.check_stability(drift_finite && kick_finite)
     }
 
     /// One time step that leaves its second half kick pending, to be done in the same pass as
@@ -286,7 +292,7 @@ impl Engine {
     pub fn advance(&mut self) -> Result<(), EngineError> {
         let finite = self.advance_phases()?;
         self.kick_pending = true;
-        stability::check(finite, self.sums.max_overlap_ratio, self.step)
+        self.check_stability(finite)
     }
 
     /// Does the pending second half kick of [`Engine::advance`], if any.
@@ -295,7 +301,65 @@ impl Engine {
             return Ok(());
         }
         let finite = self.second_half_kick();
-        stability::check(finite, 0.0, self.step)
+        stability::check(finite, 0.0, self.overlap_limit, self.step)
+    }
+
+    /// The checks after a step ([`stability`]): non-finite numbers and the overlap every step,
+    /// the kinetic energy's growth at the end of each window (the velocities of a pending kick
+    /// are those of the half step, close enough for a factor of a thousand). NOTE: the elastic
+    /// energy is left out so that the check never forms the elastic sums a pass left to their
+    /// reads; an unstable integration grows both.
+    fn check_stability(&mut self, finite: bool) -> Result<(), EngineError> {
+        stability::check(
+            finite,
+            self.sums.max_overlap_ratio,
+            self.overlap_limit,
+            self.step,
+        )?;
+        if !self.energy_window.due(self.step) {
+            return Ok(());
+        }
+        let p = &self.particles;
+        let e_kin_j: f64 = (0..p.len()).map(|k| kinetic_energy_of(p, k)).sum();
+        let r_min_m = p.r.iter().copied().fold(f64::INFINITY, f64::min);
+        let floor_j = stability::energy_floor_j(p.len(), self.material.kn_n_per_m, r_min_m);
+        self.energy_window.check(e_kin_j, floor_j, self.step)
+    }
+
+    /// Makes the overlap check strict: a step whose largest `δ / min(r_i, r_j)` passes
+    /// `ratio` stops the run (`material { max_overlap = … }`); `None`: the runaway bound
+    /// [`stability::RUNAWAY_OVERLAP_RATIO`].
+    pub fn set_overlap_limit(&mut self, ratio: Option<f64>) -> Result<(), EngineError> {
+        self.overlap_limit = match ratio {
+            None => stability::OverlapLimit::default(),
+            Some(r) if r.is_finite() && r > 0.0 && r <= stability::RUNAWAY_OVERLAP_RATIO => {
+                stability::OverlapLimit {
+                    ratio: r,
+                    user: true,
+                }
+            }
+            Some(r) => {
+                return Err(EngineError::InvalidInput(format!(
+                    "max_overlap must be in (0, {} %], got {} %",
+                    100.0 * stability::RUNAWAY_OVERLAP_RATIO,
+                    100.0 * r
+                )))
+            }
+        };
+        Ok(())
+    }
+
+    /// Test hook: sets the time step without the up-front check, so that a test can drive
+    /// the run into the instability the guard of [`stability`] must catch.
+    #[doc(hidden)]
+    pub fn set_time_step_unchecked(&mut self, dt_s: f64) {
+        self.settle_before_change();
+        self.dt_s = dt_s;
+    }
+
+    /// The largest overlap `δ / min(r_i, r_j)` of the last force pass.
+    pub fn max_overlap_ratio(&self) -> f64 {
+        self.sums.max_overlap_ratio
     }
 
     /// The phases of a step up to the contact forces and the servo; returns whether every

@@ -67,6 +67,15 @@ impl EngineParams {
                 dt
             }
         };
+        // NOTE: a stiffness or mass out of range (kn = 1e-320 N/m) makes t_c infinite or NaN,
+        // which every comparison below would pass.
+        if !(t_c.is_finite() && t_c > 0.0) {
+            return Err(EngineError::InvalidInput(format!(
+                "kn = {kn_n_per_m:e} N/m with the lightest sphere ({m_min_kg:.3e} kg) gives no \
+                 usable time step (sqrt(m_min/kn) = {t_c:e} s); a contact stiffness is \
+                 typically 1e4 to 1e9 N/m"
+            )));
+        }
         if dt > MAX_TIME_STEP_FRACTION * t_c {
             return Err(EngineError::Unstable {
                 cause: format!(

@@ -324,6 +324,9 @@ pub struct Statement {
     pub keyword: Span,
     /// The whole statement.
     pub span: Span,
+    /// `max T` or `max N steps` of a stage other than `relax` (which has its own): the bound
+    /// that stops the stage if its condition never comes, and whether it is in steps.
+    pub max: Option<(Scalar, bool)>,
 }
 
 /// `record every X [phi|strain|cycles|steps]`.

@@ -344,6 +344,14 @@ fn parse_statement(pair: Pair<Rule>) -> Statement {
         .next()
         .map_or(span, |k| span_of(&k));
     let rule = inner.as_rule();
+    let max = if rule == Rule::relax_st {
+        None
+    } else {
+        children(inner.clone())
+            .into_iter()
+            .find(|p| p.as_rule() == Rule::max_clause)
+            .map(parse_max_clause)
+    };
     let kind = match rule {
         Rule::compress_st | Rule::decompress_st => {
             let (rate, stop) = parse_rate_and_target(inner);
@@ -366,7 +374,22 @@ fn parse_statement(pair: Pair<Rule>) -> Statement {
         kind,
         keyword,
         span,
+        max,
     }
+}
+
+/// `max T` or `max N steps`: the value and whether it is in steps.
+fn parse_max_clause(pair: Pair<Rule>) -> (Scalar, bool) {
+    let mut in_steps = false;
+    let mut value = None;
+    for q in pair.into_inner() {
+        match q.as_rule() {
+            Rule::k_steps => in_steps = true,
+            Rule::scalar => value = Some(parse_scalar(q)),
+            _ => {}
+        }
+    }
+    (value.expect("max value"), in_steps)
 }
 
 fn parse_rate_clause(pair: Pair<Rule>) -> Scalar {
@@ -392,18 +415,7 @@ fn parse_relax_st(pair: Pair<Rule>) -> StatementKind {
     for p in children(pair) {
         match p.as_rule() {
             Rule::stop => stop = Some(parse_stop(p)),
-            Rule::max_clause => {
-                let mut in_steps = false;
-                let mut value = None;
-                for q in p.into_inner() {
-                    match q.as_rule() {
-                        Rule::k_steps => in_steps = true,
-                        Rule::scalar => value = Some(parse_scalar(q)),
-                        _ => {}
-                    }
-                }
-                max = Some((value.expect("max value"), in_steps));
-            }
+            Rule::max_clause => max = Some(parse_max_clause(p)),
             _ => {}
         }
     }

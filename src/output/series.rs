@@ -103,6 +103,7 @@ const TAIL: &[Column] = &[
         Get::OptF64(|r| r.unbalanced_force),
     ),
     ("order_q6", Some("1"), Get::OptF64(|r| r.order_q6)),
+    ("overlap_max", Some("1"), Get::OptF64(|r| r.overlap_max)),
 ];
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -428,6 +429,10 @@ pub fn read_series(path: impl AsRef<Path>) -> Result<Vec<SeriesRow>, OutputError
                 inertial_number: o("inertial_number")?,
                 unbalanced_force: o("unbalanced_force")?,
                 order_q6: o("order_q6")?,
+                // Absent from series written before the column: null.
+                overlap_max: floats
+                    .get("overlap_max")
+                    .and_then(|a| (!a.is_null(i)).then(|| a.value(i))),
             });
         }
     }

@@ -7,13 +7,15 @@
 //! Defaults (documented in `docs/language.md`): sample `density = 2650 kg/m^3`, `seed = 1`;
 //! material `ks = kn`, `friction = 0`, `damping = local 0.1`, `timestep = auto 0.2`,
 //! `density_scale = 1`; `compress`/`decompress` rate 1/s; `consolidate` rate cap 1/s, stop when
-//! |p − P| ≤ 1 % P and `energy_ratio < 1e-6`; `relax` stop `energy_ratio < 1e-8 or
+//! |p − P| ≤ 1 % P and `unbalanced_force < 1e-3`; `relax` stop `unbalanced_force < 1e-4 or
 //! coord_cr < 0.05`, max 2e6 steps; lateral servos capped at 1/s; `record every 1000 steps`;
 //! detect `p_tol = q_tol = 1 kPa`, `w2_hold = 0.1 %`, `w2_hold_cycles = 0.05`, `w2_noise = 0.1`, `persist = 3`, `percolation = [1, 1.5, 2.2]`.
 
 use super::stage::{self, *};
 use super::sweep::{expand, Overrides};
+use super::time_step;
 use super::*;
+use crate::engine::sample::psd::LOGNORMAL_SIGMA_MAX;
 use crate::lang::ast::{self, CmpOp, Item, Lateral, Scalar, Span, StatementKind, Value};
 use crate::lang::diagnostic::{closest, Diagnostic};
 use crate::lang::parse::{parse_override_value, parse_source};
@@ -31,6 +33,14 @@ const GENERIC_MAX_EPS_V: f64 = 3.0 * 0.747_214_401_830_221; // 3 ln(0.74/0.35)
 const MAX_STEPS: u64 = 100_000_000;
 /// Default bound of `relax`, in steps.
 const RELAX_MAX_STEPS: f64 = 2.0e6;
+/// `relax`'s default static state: the unbalanced-force ratio `⟨|F^p|⟩/⟨|f^c|⟩` of the
+/// load-bearing network below this (rattlers carry no force; see `docs/engine.md`,
+/// "Settling"). A vibration of energy `E_k` about equilibrium leaves resultants of order
+/// `sqrt(E_k / E_el)` of the contact forces: 1e-4 matches `energy_ratio < 1e-8`.
+const RELAX_UNBALANCED_FORCE: f64 = 1e-4;
+/// `consolidate`'s static state, as [`RELAX_UNBALANCED_FORCE`]: 1e-3 matches
+/// `energy_ratio < 1e-6`.
+const CONSOLIDATE_UNBALANCED_FORCE: f64 = 1e-3;
 /// Most runs one experiment may expand to.
 const MAX_RUNS: usize = 100_000;
 /// Depth of `sample from "…jam"` chains accepted.
@@ -118,6 +128,7 @@ const MATERIAL_KEYS: &[&str] = &[
     "damping",
     "timestep",
     "density_scale",
+    "max_overlap",
 ];
 const DETECT_KEYS: &[&str] = &[
     "p_tol",
@@ -202,6 +213,9 @@ struct Compiler {
     /// Byte offset of the start of every line of the main file: a stage's line and column
     /// by binary search, so that compiling stays linear in the file's length.
     line_starts: Vec<usize>,
+    /// The run being compiled: its lightest mass (kg) and time step (s), where the sample is
+    /// generated (for the checks of `set kn`).
+    time_step: Option<(f64, f64)>,
 }
 
 /// The byte offsets where the lines of `text` start (0 first).
@@ -228,6 +242,7 @@ fn compile_inner(
         errors: Vec::new(),
         tables: HashMap::new(),
         line_starts: line_starts(source),
+        time_step: None,
     };
     let result = c.program(&file, overrides, stack);
     let mut errors = c.errors;
@@ -1213,6 +1228,7 @@ impl Compiler {
         let material = self.material(env, it.material)?;
         let record = self.record(env, it.record)?;
         let detect = self.detect(env, it.detect)?;
+        self.time_step = self.check_time_step(env, it, &sample, &material);
         let mut stages = Vec::new();
         let mut saves = Saves::new();
         let mut phi = phi0;
@@ -1224,6 +1240,9 @@ impl Compiler {
                     stages.push(stage);
                 }
             }
+        }
+        if let Some((_, dt_s)) = self.time_step.take() {
+            self.check_strain_per_step(env, it, &stages, dt_s);
         }
         if let (RecordRule::Cycles { .. }, Some(decl)) = (record, it.record) {
             if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
@@ -1249,6 +1268,93 @@ impl Compiler {
             },
             saves,
         ))
+    }
+
+    /// The engine's time-step rule where it can be known before the run (a generated sample):
+    /// `t_c = sqrt(m_min / k_n)` must be a usable number and a fixed `Δt` at most
+    /// [`time_step::MAX_TIME_STEP_FRACTION`] of it. Returns `(m_min, Δt)`.
+    fn check_time_step(
+        &mut self,
+        env: &Env,
+        it: &Items,
+        sample: &SampleSpec,
+        m: &MaterialSpec,
+    ) -> Option<(f64, f64)> {
+        let m_min_kg = time_step::min_mass_kg(sample, m)?;
+        let t_c_s = (m_min_kg / m.kn_n_per_m).sqrt();
+        if !(t_c_s.is_finite() && t_c_s > 0.0 && m.kn_n_per_m >= f64::MIN_POSITIVE) {
+            self.err_at_key(
+                env,
+                it.material,
+                "kn",
+                format!(
+                    "kn = {:e} N/m with the lightest sphere ({m_min_kg:.3e} kg) gives no usable \
+                 time step (sqrt(m_min/kn) = {t_c_s:e} s)",
+                    m.kn_n_per_m
+                ),
+            )
+            .hint = Some("a contact stiffness is typically 1e4 to 1e9 N/m".into());
+            return None;
+        }
+        let dt_s = time_step::time_step_s(m.timestep, t_c_s);
+        let bound_s = time_step::MAX_TIME_STEP_FRACTION * t_c_s;
+        if dt_s > bound_s {
+            self.err_at_key(
+                env,
+                it.material,
+                "timestep",
+                format!(
+                    "the time step {dt_s:.4e} s exceeds {} sqrt(m_min/kn) = {bound_s:.4e} s, \
+                 which the integration does not resolve",
+                    time_step::MAX_TIME_STEP_FRACTION
+                ),
+            )
+            .hint = Some("use 'timestep = auto 0.2', a softer kn or density scaling".into());
+            return None;
+        }
+        Some((m_min_kg, dt_s))
+    }
+
+    /// The strain a rate-controlled stage applies per step, `rate × Δt`, must stay below
+    /// [`time_step::MAX_STRAIN_PER_STEP`]; reported at `kn`, which sets Δt.
+    fn check_strain_per_step(&mut self, env: &Env, it: &Items, stages: &[Stage], dt_s: f64) {
+        let Some((k, rate)) = time_step::fastest_rate_per_s(stages) else {
+            return;
+        };
+        let strain = rate * dt_s;
+        if strain.is_finite() && strain <= time_step::MAX_STRAIN_PER_STEP {
+            return;
+        }
+        self.err_at_key(
+            env,
+            it.material,
+            "kn",
+            format!(
+                "the time step {dt_s:.4e} s makes stage {k} ({} at {rate} /s) strain the cell by \
+             {strain:.3e} per step, above {} (the contacts are not resolved)",
+                stages[k].kind.name(),
+                time_step::MAX_STRAIN_PER_STEP
+            ),
+        )
+        .hint = Some("stiffen kn (typically 1e4 to 1e9 N/m) or lower the rate".into());
+    }
+
+    /// An error at the value of `key` of `block` (or at the block when the key has its
+    /// default).
+    fn err_at_key(
+        &mut self,
+        env: &Env,
+        block: Option<&ast::Block>,
+        key: &str,
+        msg: String,
+    ) -> &mut Diagnostic {
+        match self.key_value(env, block, key) {
+            Some(v) => {
+                let origin = v.origin.clone();
+                self.err(&origin, v.value.span(), msg)
+            }
+            None => self.err_main(block.map_or(Span::default(), |b| b.span), msg),
+        }
     }
 
     fn sample(
@@ -1416,6 +1522,13 @@ impl Compiler {
                         self.range_err("psd", &sv, x, "positive");
                         return None;
                     }
+                    if lognormal_sigma && x >= LOGNORMAL_SIGMA_MAX {
+                        let what = format!(
+                            "a standard deviation of ln d in (0, {LOGNORMAL_SIGMA_MAX}) (e.g. 0.25)"
+                        );
+                        self.range_err("psd", &sv, x, &what);
+                        return None;
+                    }
                     lengths.push(x);
                 }
                 Some(match name.name.as_str() {
@@ -1512,6 +1625,10 @@ impl Compiler {
             Some(v) => self.positive(env, "density_scale", &v, DIMLESS)?,
             None => 1.0,
         };
+        let max_overlap = match self.key_value(env, block, "max_overlap") {
+            Some(v) => Some(self.max_overlap(env, &v)?),
+            None => None,
+        };
         Some(MaterialSpec {
             kn_n_per_m: kn,
             ks_n_per_m: ks,
@@ -1519,7 +1636,24 @@ impl Compiler {
             damping,
             timestep,
             density_scale,
+            max_overlap,
         })
+    }
+
+    /// `max_overlap = 10 %`: the strict overlap guard, a fraction of the smaller radius up to
+    /// the engine's runaway bound.
+    fn max_overlap(&mut self, env: &Env, v: &Val) -> Option<f64> {
+        let (x, _, sv) = self.number_of(env, "max_overlap", v, DIMLESS)?;
+        let bound = crate::engine::stability::RUNAWAY_OVERLAP_RATIO;
+        if !(x > 0.0 && x <= bound) {
+            let what = format!(
+                "a fraction of the smaller radius in (0, {} %], e.g. 10 %",
+                100.0 * bound
+            );
+            self.range_err("max_overlap", &sv, x, &what);
+            return None;
+        }
+        Some(x)
     }
 
     fn positive(&mut self, env: &Env, key: &str, v: &Val, expect: Expect) -> Option<f64> {
@@ -1600,13 +1734,12 @@ impl Compiler {
             Value::Tagged { terms, .. } if terms.len() == 1 && terms[0].tag.name == "auto" => {
                 let (x, sv) =
                     self.scalar_number(env, "timestep", &terms[0].value, &origin, DIMLESS)?;
-                if !(x > 0.0 && x <= 1.0) {
-                    self.range_err(
-                        "timestep",
-                        &sv,
-                        x,
-                        "a fraction of the critical time step in (0, 1]",
+                if !(x > 0.0 && x <= time_step::MAX_TIME_STEP_FRACTION) {
+                    let what = format!(
+                        "a fraction of the critical time step in (0, {}]",
+                        time_step::MAX_TIME_STEP_FRACTION
                     );
+                    self.range_err("timestep", &sv, x, &what);
                     return None;
                 }
                 Some(Timestep::Auto { fraction: x })
@@ -1904,9 +2037,9 @@ impl Compiler {
                     None => StopCondition {
                         any: vec![
                             stage::StopAtom::Compare {
-                                quantity: "energy_ratio".into(),
+                                quantity: "unbalanced_force".into(),
                                 op: Compare::Less,
-                                value: 1e-8,
+                                value: RELAX_UNBALANCED_FORCE,
                                 abs: false,
                             },
                             stage::StopAtom::Compare {
@@ -1918,36 +2051,14 @@ impl Compiler {
                         ],
                     },
                 });
+                let default = MaxBound {
+                    quantity: "steps_stage".into(),
+                    value: RELAX_MAX_STEPS,
+                    max_steps: MAX_STEPS,
+                };
                 stage.max_bound = Some(match max {
-                    None => MaxBound {
-                        quantity: "steps_stage".into(),
-                        value: RELAX_MAX_STEPS,
-                        max_steps: MAX_STEPS,
-                    },
-                    Some((s, in_steps)) => {
-                        let origin = self.main.clone();
-                        let sv = self.resolve_scalar(env, s, &origin)?;
-                        if *in_steps {
-                            let x = self.number("max", &sv, DIMLESS)?;
-                            let n = self.integer("max", &sv, x, 1.0, MAX_STEPS as f64)?;
-                            MaxBound {
-                                quantity: "steps_stage".into(),
-                                value: n as f64,
-                                max_steps: n,
-                            }
-                        } else {
-                            let x = self.number("max", &sv, TIME)?;
-                            if x <= 0.0 {
-                                self.range_err("max", &sv, x, "positive");
-                                return None;
-                            }
-                            MaxBound {
-                                quantity: "time_stage".into(),
-                                value: x,
-                                max_steps: MAX_STEPS,
-                            }
-                        }
-                    }
+                    None => default,
+                    Some(m) => self.written_max(env, m, default)?,
                 });
             }
             StatementKind::Quench => stage.kind = StageKind::Quench,
@@ -1980,7 +2091,7 @@ impl Compiler {
                     any: vec![stage::StopAtom::Settled {
                         p_target_pa: p,
                         rel_tol: 0.01,
-                        energy_ratio_below: 1e-6,
+                        unbalanced_force_below: CONSOLIDATE_UNBALANCED_FORCE,
                     }],
                 });
                 stage.max_bound = Some(MaxBound {
@@ -2128,7 +2239,7 @@ impl Compiler {
                         value: self.friction(env, &val)?,
                     },
                     "kn" => MaterialChange::Kn {
-                        n_per_m: self.positive(env, "kn", &val, STIFFNESS)?,
+                        n_per_m: self.set_kn(env, &val)?,
                     },
                     "ks" => MaterialChange::Ks {
                         n_per_m: self.positive(env, "ks", &val, STIFFNESS)?,
@@ -2168,7 +2279,77 @@ impl Compiler {
                 stage.save_label = Some(label.value.clone());
             }
         }
+        if let (Some(m), Some(default)) = (&st.max, stage.max_bound.clone()) {
+            stage.max_bound = Some(self.written_max(env, m, default)?);
+        }
         Some(stage)
+    }
+
+    /// A written `max N steps` (the stage's step bound, its strain bound kept) or `max T` (a
+    /// time bound in place of the stage's default one).
+    fn written_max(
+        &mut self,
+        env: &Env,
+        (s, in_steps): &(Scalar, bool),
+        default: MaxBound,
+    ) -> Option<MaxBound> {
+        let origin = self.main.clone();
+        let sv = self.resolve_scalar(env, s, &origin)?;
+        if *in_steps {
+            let x = self.number("max", &sv, DIMLESS)?;
+            let n = self.integer("max", &sv, x, 1.0, MAX_STEPS as f64)?;
+            return Some(if default.quantity == "steps_stage" {
+                MaxBound {
+                    quantity: "steps_stage".into(),
+                    value: n as f64,
+                    max_steps: n,
+                }
+            } else {
+                MaxBound {
+                    max_steps: n,
+                    ..default
+                }
+            });
+        }
+        let x = self.number("max", &sv, TIME)?;
+        if x <= 0.0 {
+            self.range_err("max", &sv, x, "positive");
+            return None;
+        }
+        Some(MaxBound {
+            quantity: "time_stage".into(),
+            value: x,
+            max_steps: MAX_STEPS,
+        })
+    }
+
+    /// `set kn = K`: positive, and the run's time step at most
+    /// [`time_step::MAX_TIME_STEP_FRACTION`] `sqrt(m_min / K)` (the engine's check at the
+    /// change).
+    fn set_kn(&mut self, env: &Env, val: &Val) -> Option<f64> {
+        let kn = self.positive(env, "kn", val, STIFFNESS)?;
+        let Some((m_min_kg, dt_s)) = self.time_step else {
+            return Some(kn);
+        };
+        let bound_s = time_step::MAX_TIME_STEP_FRACTION * (m_min_kg / kn).sqrt();
+        if dt_s > bound_s || kn < f64::MIN_POSITIVE {
+            self.err(
+                &val.origin,
+                val.value.span(),
+                format!(
+                    "kn = {kn:e} N/m makes the run's time step {dt_s:.4e} s larger than {} \
+                 sqrt(m_min/kn) = {bound_s:.4e} s",
+                    time_step::MAX_TIME_STEP_FRACTION
+                ),
+            )
+            .hint = Some(
+                "start the run with the stiffest kn it will use (the time step is \
+                          set from the material's kn), or use density scaling"
+                    .into(),
+            );
+            return None;
+        }
+        Some(kn)
     }
 
     fn lateral(&mut self, env: &Env, l: &Lateral) -> Option<AxisControl> {
@@ -2286,6 +2467,24 @@ impl Compiler {
                 }
                 "phi" if !(x > 0.0 && x < 1.0) => {
                     self.range_err("phi", &sv, x, "a solid fraction between 0 and 1");
+                    continue;
+                }
+                _ if x < 0.0 && (abs || NON_NEGATIVE.contains(&column)) => {
+                    let written = if abs {
+                        format!("abs({})", quantity.name)
+                    } else {
+                        quantity.name.clone()
+                    };
+                    let what = match op {
+                        CmpOp::Greater => "holds from the start",
+                        _ => "can never be reached",
+                    };
+                    self.err(
+                        &sv.origin,
+                        sv.scalar.span(),
+                        format!("'{written}' is never negative, so this stop condition {what}"),
+                    )
+                    .hint = Some(format!("the threshold is a size: write {}", -x));
                     continue;
                 }
                 _ => {}
@@ -2453,6 +2652,27 @@ const STOP_NAMES: &[&str] = &[
     "w2_micro_norm",
     "w2_macro",
     "w2_macro_norm",
+    "inertial_number",
+    "unbalanced_force",
+    "order_q6",
+];
+
+/// Stop columns that are never negative: a negative threshold on one is a sign slip.
+const NON_NEGATIVE: &[&str] = &[
+    "cycle",
+    "time_stage",
+    "steps_stage",
+    "coord_cr",
+    "coord_star",
+    "coord_mech",
+    "coord_mech_thornton",
+    "sliding_fraction",
+    "coord_iso",
+    "n_rattlers",
+    "nonrattler_fraction",
+    "e_kin",
+    "e_pot",
+    "energy_ratio",
     "inertial_number",
     "unbalanced_force",
     "order_q6",
@@ -2627,6 +2847,42 @@ mod tests {
         assert!(d.message.contains("starts at phi = 0.6"), "{}", d.message);
         // Once a stage ends at an unknown phi (jammed), nothing is claimed.
         ok("compress rate 1/s until jammed; decompress rate 1/s to phi = 0.55;");
+    }
+
+    #[test]
+    fn every_state_ended_stage_takes_a_written_max() {
+        let run = ok(
+            "consolidate to p = 100 kPa max 1e5 steps; compress rate 1/s until \
+                      jammed max 0.5 s; relax max 2000 steps; shear simple xz rate 1/s until \
+                      gamma = 10% max 300 steps;",
+        );
+        let b: Vec<_> = run
+            .stages
+            .iter()
+            .map(|s| s.max_bound.clone().unwrap())
+            .collect();
+        // Steps: the step bound, the strain bound kept.
+        assert_eq!(
+            (b[0].quantity.as_str(), b[0].max_steps),
+            ("eps_v_stage", 100_000)
+        );
+        assert_eq!(b[0].value, GENERIC_MAX_EPS_V);
+        // A time: in place of the strain bound.
+        assert_eq!((b[1].quantity.as_str(), b[1].value), ("time_stage", 0.5));
+        assert_eq!(
+            (b[2].quantity.as_str(), b[2].max_steps),
+            ("steps_stage", 2000)
+        );
+        assert_eq!(
+            (b[3].quantity.as_str(), b[3].max_steps),
+            ("gamma_stage", 300)
+        );
+        let d = err("consolidate to p = 100 kPa max -3 s;");
+        assert!(
+            d.message.contains("'max' must be positive"),
+            "{}",
+            d.message
+        );
     }
 
     #[test]

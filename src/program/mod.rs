@@ -10,6 +10,7 @@
 pub mod compile;
 pub mod stage;
 pub mod sweep;
+pub mod time_step;
 
 pub use compile::{compile, compile_file, compile_file_with_overrides, compile_with_overrides};
 pub use stage::*;
@@ -159,6 +160,10 @@ pub struct MaterialSpec {
     pub timestep: Timestep,
     /// Mass scaling factor s (≥ 1 speeds up quasi-static runs); default 1.
     pub density_scale: f64,
+    /// Strict overlap guard: the largest `δ / min(r_i, r_j)` a step may reach; default none
+    /// (the engine's runaway bound).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_overlap: Option<f64>,
 }
 
 /// Damping terms; each a fraction in [0, 1), terms combine.

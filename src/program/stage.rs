@@ -161,15 +161,15 @@ pub enum StopAtom {
         /// Compare `|quantity|`.
         abs: bool,
     },
-    /// `consolidate`'s stop: |p − p_target| ≤ rel_tol · p_target and the sample is static
-    /// (`energy_ratio < energy_ratio_below`).
+    /// `consolidate`'s stop: |p − p_target| ≤ rel_tol · p_target and the load-bearing
+    /// network is static (`unbalanced_force < unbalanced_force_below`).
     Settled {
         /// The servo's target mean stress (Pa).
         p_target_pa: f64,
         /// Relative tolerance on p.
         rel_tol: f64,
-        /// Static when the kinetic/elastic energy ratio is below this.
-        energy_ratio_below: f64,
+        /// Static when the unbalanced-force ratio `⟨|F^p|⟩/⟨|f^c|⟩` is below this.
+        unbalanced_force_below: f64,
     },
     /// The stress reference detector says jammed (p above `p_tol` for `persist` records).
     Jammed,
@@ -285,9 +285,9 @@ impl std::fmt::Display for StopAtom {
             StopAtom::Settled {
                 p_target_pa,
                 rel_tol,
-                energy_ratio_below,
+                unbalanced_force_below,
             } => format!(
-                "p within {}% of {p_target_pa} Pa and energy_ratio < {energy_ratio_below}",
+                "p within {}% of {p_target_pa} Pa and unbalanced_force < {unbalanced_force_below}",
                 rel_tol * 100.0
             ),
             StopAtom::Jammed => "jammed".into(),

@@ -26,7 +26,9 @@
 //! Owns: the LAMMPS data format. May not touch: anything else.
 
 use super::error::SampleError;
+use super::overlap::deepest_overlap;
 use super::Packing;
+use crate::engine::stability::RUNAWAY_OVERLAP_RATIO;
 use crate::math::{Matrix, Vector};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -328,13 +330,54 @@ pub fn parse_lammps_data(text: &str, source: &str) -> Result<Packing, SampleErro
         }
         Some(out)
     };
-    Ok(Packing {
+    let packing = Packing {
         cell,
         positions,
         radii: atoms.iter().map(|a| 0.5 * a.2).collect(),
         density_kg_per_m3: atoms.iter().map(|a| a.3).collect(),
         velocities: vel,
-    })
+    };
+    check_no_deep_overlap(&packing, &atoms, source)?;
+    Ok(packing)
+}
+
+/// Refuses a file with two atoms closer than the engine's runaway bound allows
+/// ([`RUNAWAY_OVERLAP_RATIO`] of the smaller radius) or coincident: an error of the input,
+/// named by the two atom ids, before any step could report it as an instability.
+fn check_no_deep_overlap(
+    packing: &Packing,
+    atoms: &[(u64, usize, f64, f64, Vector)],
+    source: &str,
+) -> Result<(), SampleError> {
+    let Some((i, j, ratio)) = deepest_overlap(packing) else {
+        return Ok(());
+    };
+    if ratio <= RUNAWAY_OVERLAP_RATIO {
+        return Ok(());
+    }
+    let (a, b) = (&atoms[i], &atoms[j]);
+    let (ri, rj) = (packing.radii[i], packing.radii[j]);
+    // δ = r_i + r_j − |l|: the centres coincide where δ / min(r) reaches (r_i + r_j) / min(r).
+    let coincident = ratio >= (ri + rj) / ri.min(rj) * (1.0 - 1e-9);
+    let how = if coincident {
+        "have the same centre".to_string()
+    } else {
+        format!("overlap by {:.1} % of the smaller radius", 100.0 * ratio)
+    };
+    Err(SampleError::parse(
+        source,
+        a.1.max(b.1),
+        format!(
+            "atoms {} (line {}) and {} (line {}) {how}, beyond the {} % any contact law \
+             models; move them apart or remove one (the file is not a packing the engine \
+             can start from)",
+            a.0,
+            a.1,
+            b.0,
+            b.1,
+            100.0 * RUNAWAY_OVERLAP_RATIO
+        ),
+    ))
 }
 
 /// Wrap `x` (relative to the cell origin) into the cell by whole cell vectors. A point already
@@ -443,5 +486,37 @@ mod tests {
             e.to_string(),
             "c.data:8: expected `id type diameter density x y z [ix iy iz]` (7 or 10 columns), found 6 columns"
         );
+    }
+
+    /// A data file of three 1 mm spheres in a 10 mm cube; the third at `third_x` (mm).
+    fn three(third_x: &str) -> String {
+        format!(
+            "title\n3 atoms\n0 0.01 xlo xhi\n0 0.01 ylo yhi\n0 0.01 zlo zhi\n\nAtoms # sphere\n\n\
+             1 1 0.001 2650 0.002 0.005 0.005\n\
+             7 1 0.001 2650 0.005 0.005 0.005\n\
+             9 1 0.001 2650 {third_x} 0.005 0.005\n"
+        )
+    }
+
+    #[test]
+    fn coincident_or_deeply_overlapping_atoms_are_input_errors_naming_both() {
+        // Atom 9 on atom 7's centre.
+        let e = parse_lammps_data(&three("0.005"), "d.data").unwrap_err();
+        assert!(matches!(e, SampleError::Parse { line: 11, .. }), "{e}");
+        let m = e.to_string();
+        assert!(
+            m.contains("atoms 7 (line 10) and 9 (line 11) have the same centre"),
+            "{m}"
+        );
+        // Centres 0.5 mm apart: δ = 0.5 mm = 100 % of r (a half-diameter overlap).
+        let m = parse_lammps_data(&three("0.0055"), "d.data")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            m.contains("atoms 7 (line 10) and 9 (line 11) overlap by 100.0 %"),
+            "{m}"
+        );
+        // 0.9 mm apart: δ = 20 % of r, a dense but possible state: read.
+        assert!(parse_lammps_data(&three("0.0059"), "d.data").is_ok());
     }
 }

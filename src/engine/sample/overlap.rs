@@ -25,6 +25,40 @@ pub fn max_overlap_m(packing: &Packing) -> f64 {
     worst
 }
 
+/// The pair `(i, j, δ / min(r_i, r_j))` with the largest relative overlap, over all pairs and
+/// periodic images, by a cell list: O(N); `None` if no two spheres overlap. Coincident centres
+/// give a ratio of at least 2. `None` also for a cell narrower than four largest diameters
+/// (the engine refuses it with its own message; its images would make the search unbounded).
+pub fn deepest_overlap(packing: &Packing) -> Option<(usize, usize, f64)> {
+    let r_max = packing.radii.iter().cloned().fold(0.0, f64::max);
+    let h = &packing.cell;
+    let (a, b, c) = (h.column(0), h.column(1), h.column(2));
+    let volume = a.dot(&b.cross(&c)).abs();
+    let narrowest = [b.cross(&c), c.cross(&a), a.cross(&b)]
+        .iter()
+        .map(|n| volume / n.norm())
+        .fold(f64::INFINITY, f64::min);
+    if !(r_max.is_finite() && narrowest.is_finite() && narrowest >= 8.0 * r_max) {
+        return None;
+    }
+    let mut worst: Option<(usize, usize, f64)> = None;
+    // At least 2 r_max (every overlap); at most 50³ cells, however small the spheres.
+    let cutoff = f64::max(2.0 * r_max, narrowest / 50.0);
+    for_each_pair_within(
+        &packing.cell,
+        &packing.positions,
+        cutoff,
+        |i, j, _img, l| {
+            let (ri, rj) = (packing.radii[i], packing.radii[j]);
+            let ratio = (ri + rj - l.norm()) / ri.min(rj);
+            if ratio > 0.0 && worst.is_none_or(|w| ratio > w.2) {
+                worst = Some((i.min(j), i.max(j), ratio));
+            }
+        },
+    );
+    worst
+}
+
 /// Smallest surface gap `|l| − r_i − r_j` over all pairs `i < j` and their periodic images
 /// within two cells, and over each particle and its own images (m), by brute force: O(N²),
 /// independent of the cell list. Negative means an overlap. Needs at least 2 particles (or one
@@ -70,6 +104,32 @@ mod tests {
             density_kg_per_m3: vec![1.0, 1.0],
             velocities: None,
         }
+    }
+
+    #[test]
+    fn deepest_overlap_names_the_pair_and_its_ratio() {
+        // Radii 0.25 m, centres 0.4 m apart through the boundary: δ = 0.1 m = 40 % of r.
+        let p = two(
+            Matrix::identity() * 10.0,
+            Vector::new(0.1, 5.0, 5.0),
+            Vector::new(9.7, 5.0, 5.0),
+            0.25,
+        );
+        let (i, j, ratio) = deepest_overlap(&p).unwrap();
+        assert_eq!((i, j), (0, 1));
+        assert!((ratio - 0.4).abs() < 1e-12, "{ratio}");
+        // Coincident centres: δ = 2r, ratio 2.
+        let c = Vector::new(3.0, 3.0, 3.0);
+        let q = two(Matrix::identity() * 10.0, c, c, 0.25);
+        assert!((deepest_overlap(&q).unwrap().2 - 2.0).abs() < 1e-12);
+        // Apart: none.
+        let f = two(
+            Matrix::identity() * 10.0,
+            c,
+            c + Vector::new(1.0, 0.0, 0.0),
+            0.25,
+        );
+        assert_eq!(deepest_overlap(&f), None);
     }
 
     #[test]

@@ -28,6 +28,10 @@ use std::path::Path;
 /// Truncation of the lognormal distribution, in standard deviations of ln d on each side.
 pub const LOGNORMAL_TRUNCATION_SIGMAS: f64 = 3.0;
 
+/// Upper bound (excluded) of the lognormal σ of ln d: at σ = 2 the ±3σ truncation spans
+/// diameters over a factor e^12 ≈ 1.6e5, beyond what one cell list and one time step serve.
+pub const LOGNORMAL_SIGMA_MAX: f64 = 2.0;
+
 /// A particle size distribution. Diameters in metres.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Psd {
@@ -114,9 +118,9 @@ impl Psd {
             }
             Psd::Lognormal { median_m, sigma } => {
                 positive("lognormal median", *median_m)?;
-                if !(sigma.is_finite() && *sigma > 0.0 && *sigma < 2.0) {
+                if !(sigma.is_finite() && *sigma > 0.0 && *sigma < LOGNORMAL_SIGMA_MAX) {
                     return bad(format!(
-                        "lognormal sigma (of ln d) must be in (0, 2), got {sigma}; use mono for sigma = 0"
+                        "lognormal sigma (of ln d) must be in (0, {LOGNORMAL_SIGMA_MAX}), got {sigma}; use mono for sigma = 0"
                     ));
                 }
                 Ok(())

@@ -54,7 +54,7 @@ fn compression_to_1_mpa_runs_records_overlap_and_unjams_at_phi_j() {
         let warned: Vec<_> = report
             .warnings
             .iter()
-            .filter(|w| w.starts_with("stage 0 (compress) reached an overlap of"))
+            .filter(|w| w.starts_with("stage 1 (compress) reached an overlap of"))
             .collect();
         assert_eq!(warned.len(), usize::from(overlap > 0.05), "{warned:?}");
         let t = read_transitions(dir.join("transitions.parquet")).unwrap();

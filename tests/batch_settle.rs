@@ -7,8 +7,8 @@ use jam::batch::{execute_plan, plan, BatchOptions, Outcome};
 use jam::program::Overrides;
 use std::path::{Path, PathBuf};
 
-/// A stage as its log states it: (kind, stop reason, steps).
-type StageLine = (String, String, u64);
+/// A stage as its log states it: (kind, stop reason, steps, p at its end in Pa).
+type StageLine = (String, String, u64, f64);
 
 /// Each stage of a run as its log states it.
 fn stages(log: &str) -> Vec<StageLine> {
@@ -18,9 +18,15 @@ fn stages(log: &str) -> Vec<StageLine> {
             let rest = &l[at..];
             let (head, tail) = rest.split_once(") stopped on ")?;
             let kind = head.split_once('(')?.1.to_string();
-            let (reason, _) = tail.split_once(" at phi")?;
+            let (reason, state) = tail.split_once(" at phi")?;
             let steps = tail.rsplit_once(" after ")?.1.strip_suffix(" steps")?;
-            Some((kind, reason.to_string(), steps.parse().ok()?))
+            let p_pa = state.split_once(", p = ")?.1.split_once(" Pa")?.0;
+            Some((
+                kind,
+                reason.to_string(),
+                steps.parse().ok()?,
+                p_pa.parse().ok()?,
+            ))
         })
         .collect()
 }
@@ -124,7 +130,15 @@ fn bidisperse_packings_consolidate_and_relax_on_their_condition() {
     assert_eq!(runs.len(), 3);
     for (id, s) in runs {
         assert_eq!(s.len(), 2, "{id}: {s:?}");
-        for ((kind, reason, steps), bound) in s.iter().zip([consolidate_bound, relax_bound]) {
+        // The consolidated state bears its stress on its own: at fixed volume, relaxed to a
+        // ten times smaller unbalanced force, it keeps p within 2 % of the target (a packing
+        // that only a creeping servo held at 100 kPa loses it within a period).
+        let p_relaxed_pa = s[1].3;
+        assert!(
+            (p_relaxed_pa - 1e5).abs() < 0.02 * 1e5,
+            "{id}: p fell to {p_relaxed_pa:.4e} Pa at fixed volume after consolidation"
+        );
+        for ((kind, reason, steps, _), bound) in s.iter().zip([consolidate_bound, relax_bound]) {
             assert!(
                 reason != "bound",
                 "{id}: {kind} hit its max after {steps} steps"
@@ -147,7 +161,7 @@ fn a_lognormal_packing_consolidates_to_100_kpa_on_its_condition() {
         + travel_steps(0.55, 10.0, dt_s(1e-3 * d_min_mm));
     eprintln!("bound: consolidate {bound:.0} steps");
     for (id, s) in run("tests/batch/settle_lognormal.jam") {
-        let (kind, reason, steps) = &s[0];
+        let (kind, reason, steps, _) = &s[0];
         assert!(
             reason != "bound",
             "{id}: {kind} hit its max after {steps} steps"

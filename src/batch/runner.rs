@@ -7,7 +7,7 @@
 
 use super::log::RunLog;
 use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
-use super::settle::{is_settle_quantity, SettleWatch};
+use super::settle::{is_settle_quantity, slowest_period_steps, RestAction, RestTest, SettleWatch};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -344,7 +344,7 @@ impl<'a> Runner<'a> {
                         self.program.source_file,
                         stage.span.line,
                         stage.span.column,
-                        index,
+                        index + 1,
                         stage.kind.name(),
                         e.message
                     ),
@@ -394,16 +394,17 @@ impl<'a> Runner<'a> {
 
     /// Runs one stage: an instant, or steps until the stop condition or the bound.
     fn stage(&mut self, index: u32, stage: &Stage) -> Result<(), RunError> {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
         match stage.kind {
             StageKind::Quench => {
                 self.engine.zero_velocities();
-                self.log.line(&format!("stage {index}: quench"));
+                self.log.line(&format!("stage {number}: quench"));
                 return Ok(());
             }
             StageKind::Set => {
                 if let Some(change) = &stage.material_change {
                     apply_change(&mut self.engine, change)?;
-                    self.log.line(&format!("stage {index}: set {change:?}"));
+                    self.log.line(&format!("stage {number}: set {change:?}"));
                 }
                 return Ok(());
             }
@@ -417,7 +418,7 @@ impl<'a> Runner<'a> {
                 write_checkpoint(&path, &self.engine.checkpoint())
                     .map_err(|e| err(e.to_string()))?;
                 self.log.line(&format!(
-                    "stage {index}: saved \"{label}\" at phi = {:.5}",
+                    "stage {number}: saved \"{label}\" at phi = {:.5}",
                     self.engine.solid_fraction()
                 ));
                 return Ok(());
@@ -486,6 +487,7 @@ impl<'a> Runner<'a> {
         let mut first = true;
         let mut overlap_max = 0.0f64;
         let mut settle = SettleWatch::of(&stop);
+        let mut rest = RestTest::default();
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
@@ -524,6 +526,12 @@ impl<'a> Runner<'a> {
                     settle.push(v);
                 }
             }
+            if check_energy {
+                if let Some(hit) = self.rest_test(&stop, &mut rest, &stage.control, &clock)? {
+                    fired = Some(hit);
+                    continue; // record this point, then stop
+                }
+            }
             if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
                 fired = Some(hit);
                 continue; // record this point, then stop
@@ -534,7 +542,7 @@ impl<'a> Runner<'a> {
                     let reached = settle.reached().map_or(String::new(), |r| format!("; {r}"));
                     let w =
                         format!(
-                        "stage {index} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
+                        "stage {number} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
                          stop condition ({}); it reached phi = {:.5}, p = {:.4e} Pa{reached}; \
                          its transitions may be incomplete",
                         stage.kind.name(),
@@ -578,7 +586,7 @@ impl<'a> Runner<'a> {
         self.engine.settle().map_err(engine_err)?;
         self.warn_large_overlap(index, stage, overlap_max);
         self.log.line(&format!(
-            "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
+            "stage {number} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
             stage.kind.name(),
             fired.unwrap_or_default(),
             self.engine.solid_fraction(),
@@ -592,11 +600,12 @@ impl<'a> Runner<'a> {
     /// The stage's warning, once, when its largest overlap passed
     /// [`LARGE_OVERLAP_RATIO`]: a steady state, but a stress high for `k_n`.
     fn warn_large_overlap(&mut self, index: u32, stage: &Stage, overlap_max: f64) {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
         if overlap_max <= LARGE_OVERLAP_RATIO {
             return;
         }
         let w = format!(
-            "stage {index} ({}) reached an overlap of {:.2} % of the smaller radius (above {} %): \
+            "stage {number} ({}) reached an overlap of {:.2} % of the smaller radius (above {} %): \
              the stress is high for kn = {:e} N/m, far from the rigid-grain limit; stiffen kn if \
              that limit is meant (the series column overlap_max has the values)",
             stage.kind.name(),
@@ -661,11 +670,12 @@ impl<'a> Runner<'a> {
     }
 
     fn progress(&self, index: u32, stage: &Stage, clock: &StageClock) {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
         let steps = self.engine.step_count() - self.steps_at_start;
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
         let s = self.engine.stress_contact_pa();
         self.log.line(&format!(
-            "stage {index} {}: phi {:.5}, p {:.3e} Pa, q {:.3e} Pa, eps_a {:.3} %, steps {} ({:.0} steps/s)",
+            "stage {number} {}: phi {:.5}, p {:.3e} Pa, q {:.3e} Pa, eps_a {:.3} %, steps {} ({:.0} steps/s)",
             stage.kind.name(),
             self.engine.solid_fraction(),
             s.trace() / 3.0,
@@ -788,23 +798,68 @@ impl<'a> Runner<'a> {
                         return Some(atom.to_string());
                     }
                 }
-                StopAtom::Settled {
-                    p_target_pa,
-                    rel_tol,
-                    unbalanced_force_below,
-                } if check_energy => {
-                    let p = self.engine.stress_contact_pa().trace() / 3.0;
-                    let ratio = self.quantity("unbalanced_force", clock, true);
-                    if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
-                        && ratio.is_some_and(|r| r < *unbalanced_force_below)
-                    {
-                        return Some(atom.to_string());
-                    }
-                }
                 _ => {}
             }
         }
         None
+    }
+
+    /// `consolidate`'s stop ([`RestTest`]): p within `rel_tol` of its target and the network
+    /// balanced, then held so at fixed volume for a period of the slowest mode. Holds the cell
+    /// and gives it back to the stage's servo as the test asks. The atom's text when settled.
+    fn rest_test(
+        &mut self,
+        stop: &[StopAtom],
+        rest: &mut RestTest,
+        control: &program::CellControl,
+        clock: &StageClock,
+    ) -> Result<Option<String>, RunError> {
+        let Some(atom) = stop.iter().find(|a| matches!(a, StopAtom::Settled { .. })) else {
+            return Ok(None);
+        };
+        let StopAtom::Settled {
+            p_target_pa,
+            rel_tol,
+            unbalanced_force_below,
+        } = atom
+        else {
+            return Ok(None);
+        };
+        let p = self.engine.stress_contact_pa().trace() / 3.0;
+        let in_tolerance = (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs();
+        let balanced = self
+            .quantity("unbalanced_force", clock, true)
+            .is_some_and(|r| r < *unbalanced_force_below);
+        let step = self.engine.step_count() - clock.start_step;
+        match rest.judge(step, in_tolerance, balanced, self.slowest_period_steps()) {
+            RestAction::Keep => Ok(None),
+            RestAction::Settled => Ok(Some(atom.to_string())),
+            RestAction::Hold => {
+                self.engine
+                    .set_control(engine::CellControl::hold())
+                    .map_err(|e| err(e.to_string()))?;
+                Ok(None)
+            }
+            RestAction::Release => {
+                let control = engine_control(control, p)?;
+                self.engine
+                    .set_control(control)
+                    .map_err(|e| err(e.to_string()))?;
+                Ok(None)
+            }
+        }
+    }
+
+    /// One period of the packing's slowest mode, in steps ([`slowest_period_steps`]).
+    fn slowest_period_steps(&self) -> u64 {
+        let e = &self.engine;
+        slowest_period_steps(
+            e.cell().determinant().abs().cbrt(),
+            self.d50_m,
+            e.mean_mass_kg(),
+            e.material().kn_n_per_m,
+            e.dt_s(),
+        )
     }
 
     /// A quantity of the stop conditions from the engine's state (no record built): `None`

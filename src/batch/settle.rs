@@ -83,6 +83,75 @@ impl SettleWatch {
     }
 }
 
+/// `consolidate`'s proof of rest. A servo holds p at its target on a packing that creeps as
+/// well as on one at rest: the unbalanced force of a slowly compacting packing is as small as
+/// a static one's. So once p is within tolerance on a balanced network the cell is held still,
+/// and the stage is settled when p stays within tolerance, at fixed volume, for one period of
+/// the packing's slowest mode ([`slowest_period_steps`]) and the network is balanced at its end.
+/// If p leaves the tolerance while held, the servo takes over again.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RestTest {
+    held_since_step: Option<u64>,
+}
+
+/// What the runner does after a [`RestTest::judge`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RestAction {
+    /// Nothing changes (the servo runs, or the cell stays held).
+    Keep,
+    /// Hold the cell still from now on.
+    Hold,
+    /// Give the cell back to the stage's servo.
+    Release,
+    /// The packing held p at fixed volume: the stage is settled.
+    Settled,
+}
+
+impl RestTest {
+    /// Judges the state at an energy check at `step`.
+    pub fn judge(
+        &mut self,
+        step: u64,
+        in_tolerance: bool,
+        balanced: bool,
+        hold_steps: u64,
+    ) -> RestAction {
+        match self.held_since_step {
+            None if in_tolerance && balanced => {
+                self.held_since_step = Some(step);
+                RestAction::Hold
+            }
+            None => RestAction::Keep,
+            Some(_) if !in_tolerance => {
+                self.held_since_step = None;
+                RestAction::Release
+            }
+            Some(since) if step - since >= hold_steps && balanced => RestAction::Settled,
+            Some(_) => RestAction::Keep,
+        }
+    }
+}
+
+/// Steps of one period of the slowest mode of a periodic packing, `11 (L/d) t_0 / Δt`: the
+/// transverse wave of the cell's length L, of speed `c_t ≈ 0.09 d/t_0` near jamming (`G/B ≈
+/// 0.05`; O'Hern et al., PRE 68, 011306), with `t_0 = sqrt(m/k_n)` of the mean mass and d the
+/// mass-median diameter (`docs/engine.md`, "Settling").
+pub fn slowest_period_steps(
+    cell_length_m: f64,
+    diameter_m: f64,
+    mean_mass_kg: f64,
+    kn_n_per_m: f64,
+    dt_s: f64,
+) -> u64 {
+    let t0_s = (mean_mass_kg / kn_n_per_m).sqrt();
+    let steps = 11.0 * (cell_length_m / diameter_m) * t0_s / dt_s;
+    if steps.is_finite() {
+        steps.ceil().max(1.0) as u64
+    } else {
+        1
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,5 +179,42 @@ mod tests {
             "unbalanced_force = 1.000e-5 (stop below 1e-4)"
         );
         assert_eq!(SettleWatch::of(&[StopAtom::Jammed]).progress(), None);
+    }
+
+    #[test]
+    fn rest_needs_p_held_at_fixed_volume_for_the_whole_window() {
+        let mut t = RestTest::default();
+        assert_eq!(
+            t.judge(0, false, true, 100),
+            RestAction::Keep,
+            "p off target"
+        );
+        assert_eq!(
+            t.judge(16, true, false, 100),
+            RestAction::Keep,
+            "unbalanced"
+        );
+        assert_eq!(t.judge(32, true, true, 100), RestAction::Hold);
+        assert_eq!(
+            t.judge(48, true, true, 100),
+            RestAction::Keep,
+            "held, not long"
+        );
+        // A creeping packing loses p at fixed volume: the servo comes back.
+        assert_eq!(t.judge(64, false, true, 100), RestAction::Release);
+        assert_eq!(t.judge(80, true, true, 100), RestAction::Hold);
+        assert_eq!(
+            t.judge(176, true, false, 100),
+            RestAction::Keep,
+            "unbalanced at the end"
+        );
+        assert_eq!(t.judge(192, true, true, 100), RestAction::Settled);
+    }
+
+    #[test]
+    fn the_slowest_period_scales_with_the_cell_and_the_contact_time() {
+        // t_0 = sqrt(1e-3 / 1e5) = 1e-4 s, Δt = 1e-5 s: 10 steps per t_0; L = 10 d.
+        assert_eq!(slowest_period_steps(1e-2, 1e-3, 1e-3, 1e5, 1e-5), 1100);
+        assert_eq!(slowest_period_steps(2e-2, 1e-3, 4e-3, 1e5, 1e-5), 4400);
     }
 }

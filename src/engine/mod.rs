@@ -755,6 +755,11 @@ impl Engine {
         self.particles.len()
     }
 
+    /// Mean particle mass, after density scaling (kg).
+    pub fn mean_mass_kg(&self) -> f64 {
+        self.particles.m.iter().sum::<f64>() / self.particles.len().max(1) as f64
+    }
+
     /// Cell matrix H (m).
     pub fn cell(&self) -> &Matrix {
         &self.cell.h

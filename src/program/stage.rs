@@ -162,7 +162,9 @@ pub enum StopAtom {
         abs: bool,
     },
     /// `consolidate`'s stop: |p − p_target| ≤ rel_tol · p_target and the load-bearing
-    /// network is static (`unbalanced_force < unbalanced_force_below`).
+    /// network is static (`unbalanced_force < unbalanced_force_below`), and both still hold
+    /// after the cell has been held still for a period of the slowest mode (the runner's
+    /// `RestTest`: a creeping packing that only the servo holds up loses p at fixed volume).
     Settled {
         /// The servo's target mean stress (Pa).
         p_target_pa: f64,
@@ -287,7 +289,8 @@ impl std::fmt::Display for StopAtom {
                 rel_tol,
                 unbalanced_force_below,
             } => format!(
-                "p within {}% of {p_target_pa} Pa and unbalanced_force < {unbalanced_force_below}",
+                "p within {}% of {p_target_pa} Pa and unbalanced_force < {unbalanced_force_below}, \
+                 held at fixed volume",
                 rel_tol * 100.0
             ),
             StopAtom::Jammed => "jammed".into(),

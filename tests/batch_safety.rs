@@ -229,9 +229,18 @@ fn a_failed_rerun_leaves_a_partial_series_and_no_stale_one() {
     let good = d.join("good/x.jam");
     let bad = d.join("bad/x.jam");
     std::fs::copy("tests/batch/producer.jam", &good).unwrap();
-    // The same experiment made unstable: a stiffness the time step cannot resolve.
+    // The same experiment made unstable: a stiffness the time step cannot resolve, on a sample
+    // read from a file, so that only the run (not `jam check`) knows its masses and refuses it.
     let text = std::fs::read_to_string("tests/batch/producer.jam").unwrap();
-    std::fs::write(&bad, text.replace("kn = 1e5 N/m", "kn = 1e9 N/m")).unwrap();
+    let sample = text
+        .lines()
+        .find(|l| l.starts_with("sample"))
+        .expect("a sample line");
+    let text = text
+        .replace(sample, "sample from lammps \"unstable.data\"")
+        .replace("kn = 1e5 N/m", "kn = 1e9 N/m");
+    std::fs::write(&bad, text).unwrap();
+    std::fs::copy("tests/batch/unstable.data", d.join("bad/unstable.data")).unwrap();
     assert_eq!(words(&run(&[good], &out)), ["done"]);
     let dir = out.join("x/base");
     assert!(dir.join("series.parquet").exists());

@@ -302,7 +302,8 @@ pub fn main() -> ExitCode {
 /// `jam diagram`'s choices of what to show.
 #[derive(clap::Args, Debug)]
 struct DiagramOptions {
-    /// Show and draw only this stage (repeatable), e.g. --stage 3 for the decompression.
+    /// Show and draw only this stage (repeatable, counted from 1 as `jam check` lists them),
+    /// e.g. --stage 4 for the quickstart's decompression.
     #[arg(long = "stage", value_name = "N")]
     stages: Vec<u32>,
     /// The swept key the curves run along, on the x axis (on y with --flip); default: the
@@ -335,7 +336,13 @@ fn diagram(
     options: &DiagramOptions,
 ) -> ExitCode {
     use crate::output::summary::TABLE3_DETECTORS;
-    let stages = &options.stages;
+    // `--stage N` counts from 1, as `jam check`, the logs and the figures do; the series'
+    // `stage` column counts from 0.
+    if options.stages.contains(&0) {
+        eprintln!("error: --stage counts from 1 (the first stage of the path is --stage 1)");
+        return ExitCode::from(2);
+    }
+    let stages: Vec<u32> = options.stages.iter().map(|s| s - 1).collect();
     let mut failed = false;
     for t in targets {
         let dir = if t.is_dir() {
@@ -371,9 +378,10 @@ fn diagram(
                     d.rows.retain(|r| st.contains(&r.stage));
                     if d.rows.is_empty() {
                         eprintln!(
-                            "error: {}: no transitions in stage {st:?}; `jam diagram {}` without \
+                            "error: {}: no transitions in stage {:?}; `jam diagram {}` without \
                              --stage lists the stages that have them",
                             dir.display(),
+                            options.stages,
                             t.display()
                         );
                         failed = true;
@@ -521,6 +529,7 @@ fn run(
         let sizes = crate::batch::memory::plan_particles(&planned);
         let (mut known, mut bounded) = (0.0, 0.0);
         let mut calibrations = std::collections::HashMap::new();
+        let available_bytes = crate::batch::memory::available_bytes();
         for ((r, est), n) in planned.iter().zip(&estimates).zip(&sizes) {
             let dep = r
                 .run
@@ -532,12 +541,20 @@ fn run(
                 Some(e) => {
                     known += e.known_particle_steps;
                     bounded += e.bounded_particle_steps;
-                    let wall = crate::batch::calibrate::wall_time_text(
-                        &planned,
-                        &r.run,
-                        e,
-                        &mut calibrations,
-                    );
+                    // A run that does not fit in memory is not generated to be timed.
+                    let fits = n.is_none_or(|n| {
+                        crate::batch::memory::check_fits(n, available_bytes).is_ok()
+                    });
+                    let wall = if fits {
+                        crate::batch::calibrate::wall_time_text(
+                            &planned,
+                            &r.run,
+                            e,
+                            &mut calibrations,
+                        )
+                    } else {
+                        ", wall time not calibrated (the run does not fit in memory)".into()
+                    };
                     format!("{}{wall}", e.describe())
                 }
                 None => "particle-steps unknown (sample size read at run time)".into(),

@@ -31,7 +31,7 @@ fn dry_run_prints_the_plan_with_particle_steps_and_runs_nothing() {
         "{text}"
     );
     assert!(
-        lines[0].contains("in stage 0 that ends on a state), ~0.0e0 s wall (+ ≤ "),
+        lines[0].contains("in stage 1 that ends on a state), ~0.0e0 s wall (+ ≤ "),
         "{text}"
     );
     // The wall time from 300 calibration steps on the producer's own sample, for all three.

@@ -570,12 +570,12 @@ fn bad_series_and_bad_config_are_clear_errors() {
     let mut rows = compression(0.6, 0.65, 4);
     rows[2].stage_kind = "squash".into();
     let e = split_stages(&rows).unwrap_err();
-    assert!(e.contains("squash") && e.contains("stage 0"), "{e}");
+    assert!(e.contains("squash") && e.contains("stage 1"), "{e}");
 
     let mut rows = compression(0.6, 0.65, 4);
     rows[1].stage = 1;
     let e = split_stages(&rows).unwrap_err();
-    assert!(e.contains("stage 0 appears twice"), "{e}");
+    assert!(e.contains("stage 1 appears twice"), "{e}");
 
     let cfg = DetectConfig {
         persist: 0,

@@ -25,12 +25,16 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// One phrase for the plan: `~2.1e8 particle-steps (+ ≤ 3.0e9 in stages 2, 3 that end on
+    /// One phrase for the plan, stages counted from 1: `~2.1e8 particle-steps (+ ≤ 3.0e9 in stages 2, 3 that end on
     /// a state)`.
     pub fn describe(&self) -> String {
         let mut s = format!("~{:.1e} particle-steps", self.known_particle_steps);
         if !self.bounded_stages.is_empty() {
-            let list: Vec<String> = self.bounded_stages.iter().map(|i| i.to_string()).collect();
+            let list: Vec<String> = self
+                .bounded_stages
+                .iter()
+                .map(|i| (i + 1).to_string())
+                .collect();
             s.push_str(&format!(
                 " (+ ≤ {:.1e} in stage{} {} that end{} on a state)",
                 self.bounded_particle_steps,

@@ -267,7 +267,8 @@ pub fn diagram_figure(d: &Diagram, view: &DiagramView<'_>) -> Option<Figure> {
         let scale = |log: bool| if log { Scale::Log10 } else { Scale::Linear };
         panels.push(Panel {
             title: format!(
-                "Stage {stage}, {} ({}): mean over seeds, bars: range",
+                "Stage {}, {} ({}): mean over seeds, bars: range",
+                stage + 1,
                 first.stage_kind.name(),
                 first.direction.name(),
             ),

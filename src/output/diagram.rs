@@ -404,7 +404,7 @@ impl Diagram {
                 .collect();
             i += group.len();
             let mut line: Vec<String> = r.point.iter().map(|v| v.text.clone()).collect();
-            line.push(format!("{} {}", r.stage, r.stage_kind.name()));
+            line.push(format!("{} {}", r.stage + 1, r.stage_kind.name()));
             line.push(r.coordinate.clone());
             for d in &shown {
                 line.push(match group.iter().find(|g| &g.detector == d) {

@@ -317,15 +317,19 @@ pub fn split_stages(rows: &[SeriesRow]) -> Result<Vec<StageSeries<'_>>, String> 
         while end < rows.len() && rows[end].stage == index {
             if rows[end].stage_kind != rows[start].stage_kind {
                 return Err(format!(
-                    "stage {index} changes kind from `{}` to `{}` at step {}",
-                    rows[start].stage_kind, rows[end].stage_kind, rows[end].step
+                    "stage {} changes kind from `{}` to `{}` at step {}",
+                    index + 1,
+                    rows[start].stage_kind,
+                    rows[end].stage_kind,
+                    rows[end].step
                 ));
             }
             end += 1;
         }
         if stages.iter().any(|s| s.index == index) {
             return Err(format!(
-                "stage {index} appears twice in the series (at step {})",
+                "stage {} appears twice in the series (at step {})",
+                index + 1,
                 rows[start].step
             ));
         }

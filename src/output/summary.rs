@@ -24,11 +24,12 @@ use std::sync::Arc;
 pub const NOT_FIRED: &str = "–";
 
 /// The detector columns of the paper's Table 3, in its order, for the terminal table of
-/// `jam run`: C^r = 6, Z_m = Z_iso, W2μ, percolation k = 2.2, 1.5, 1.0 (and the fragile k = 2.2
-/// entry of GIII), the energy approach, and the stress–strain reference (stress; q peak for
-/// static liquefaction).
+/// `jam run`, the detectors `jam table` compares (`table3::COLUMNS`): C* = 6 (under the
+/// header's C^r), Z_m = Z_iso, W2μ, percolation k = 2.2, 1.5, 1.0 (and the fragile k = 2.2
+/// entry of GIII), the energy approach, and the stress–strain reference (stress; the maximum
+/// of q for static liquefaction).
 pub const TABLE3_DETECTORS: [&str; 10] = [
-    "coord_cr_6",
+    "coord_star_6",
     "coord_mech_iso",
     "w2_micro",
     "percolation_k2p2",
@@ -37,7 +38,7 @@ pub const TABLE3_DETECTORS: [&str; 10] = [
     "percolation_k1",
     "energy_ratio",
     "stress",
-    "q_peak",
+    "q_max",
 ];
 
 /// The transition table of one run.
@@ -395,6 +396,17 @@ pub(super) fn push_csv_line(out: &mut String, cells: &[String]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_terminal_table_shows_what_table_3_compares() {
+        use crate::output::table3::{COLUMNS, FRAGILE_K2P2};
+        for c in COLUMNS.iter() {
+            assert!(TABLE3_DETECTORS.contains(&c.detector), "{}", c.detector);
+        }
+        for d in [FRAGILE_K2P2, "q_max"] {
+            assert!(TABLE3_DETECTORS.contains(&d), "{d}");
+        }
+    }
 
     #[test]
     fn four_significant_digits_as_in_table_3() {

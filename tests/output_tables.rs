@@ -219,7 +219,9 @@ fn series_round_trips_every_column_with_units_nulls_and_provenance() {
 
     let (batches, schema) = read_all(&path);
     let names: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
-    assert_eq!(names, expected_columns());
+    let mut expected = expected_columns();
+    expected.push("run_id".into()); // the run's identity, after the physics
+    assert_eq!(names, expected);
     let n: usize = batches.iter().map(|b| b.num_rows()).sum();
     assert_eq!(n, 5000);
 
@@ -473,7 +475,7 @@ fn transitions_round_trip() {
         transition(1, StageKind::Decompress, "energy_ratio", Some(0.6223)),
     ];
     let path = dir.join("transitions.parquet");
-    write_transitions(&path, &ts, &Provenance::new("h", "r")).unwrap();
+    write_transitions(&path, &ts, &Provenance::new("h", "friction=0.25,q_cyc=10kPa")).unwrap();
     assert_eq!(read_transitions(&path).unwrap(), ts);
     let e = read_series(&path).unwrap_err();
     assert!(e.message().contains("not a jam series"), "{e}");
@@ -491,9 +493,21 @@ fn transitions_round_trip() {
             "coordinate",
             "value",
             "step",
-            "time"
+            "time",
+            "run_id",
+            "friction",
+            "q_cyc"
         ]
     );
+    // The swept values, in SI, on every row: the runs of a sweep read as one table.
+    let (batches, _) = read_all(&path);
+    let number = |name: &str| {
+        let c = batches[0].column_by_name(name).unwrap();
+        let c = c.as_any().downcast_ref::<Float64Array>().unwrap();
+        (0..c.len()).map(|i| c.value(i)).collect::<Vec<f64>>()
+    };
+    assert_eq!(number("friction"), vec![0.25; ts.len()]);
+    assert_eq!(number("q_cyc"), vec![1e4; ts.len()]);
     fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -20,6 +20,7 @@ pub mod error;
 pub mod layout;
 pub mod manifest;
 pub mod parquet_io;
+pub mod run_identity;
 pub mod sample;
 pub mod series;
 pub mod summary;

@@ -5,6 +5,7 @@
 //! Owns: how tables are encoded. May not touch: what their columns mean.
 
 use super::atomic::AtomicFile;
+use super::run_identity::RunIdentity;
 use super::{OutputError, Provenance};
 use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
@@ -58,6 +59,7 @@ pub fn properties(
 pub struct TableWriter {
     writer: ArrowWriter<AtomicFile>,
     schema: SchemaRef,
+    identity: Option<RunIdentity>,
 }
 
 impl TableWriter {
@@ -80,7 +82,27 @@ impl TableWriter {
             Some(properties(provenance, row_group_rows)?),
         )
         .map_err(|e| OutputError::at(path, e))?;
-        Ok(TableWriter { writer, schema })
+        Ok(TableWriter {
+            writer,
+            schema,
+            identity: None,
+        })
+    }
+
+    /// A writer for one run's table: `schema`, then the run's identity columns
+    /// ([`RunIdentity`] of `provenance.run_id`), which every row group gets without the caller
+    /// passing them.
+    pub fn create_for_run(
+        path: &Path,
+        schema: Schema,
+        provenance: &Provenance,
+        row_group_rows: usize,
+    ) -> Result<TableWriter, OutputError> {
+        let identity = RunIdentity::of(&provenance.run_id, &schema);
+        let mut w =
+            TableWriter::create(path, identity.extend(&schema), provenance, row_group_rows)?;
+        w.identity = Some(identity);
+        Ok(w)
     }
 
     /// The table's schema.
@@ -89,7 +111,11 @@ impl TableWriter {
     }
 
     /// Writes `columns` (in schema order) as one row group, flushed to the file now.
-    pub fn write_row_group(&mut self, columns: Vec<ArrayRef>) -> Result<(), OutputError> {
+    pub fn write_row_group(&mut self, mut columns: Vec<ArrayRef>) -> Result<(), OutputError> {
+        if let Some(id) = &self.identity {
+            let rows = columns.first().map_or(0, |c| c.len());
+            columns.extend(id.arrays(rows));
+        }
         let batch = RecordBatch::try_new(self.schema.clone(), columns)?;
         self.writer.write(&batch)?;
         self.writer.flush()?;
@@ -116,7 +142,26 @@ pub fn write_table(
     columns: Vec<ArrayRef>,
     provenance: &Provenance,
 ) -> Result<std::path::PathBuf, OutputError> {
-    let mut w = TableWriter::create(path, schema, provenance, DEFAULT_ROW_GROUP_ROWS)?;
+    let w = TableWriter::create(path, schema, provenance, DEFAULT_ROW_GROUP_ROWS)?;
+    write_all(w, columns)
+}
+
+/// [`write_table`] for one run's table, with its identity columns
+/// ([`TableWriter::create_for_run`]).
+pub fn write_run_table(
+    path: &Path,
+    schema: Schema,
+    columns: Vec<ArrayRef>,
+    provenance: &Provenance,
+) -> Result<std::path::PathBuf, OutputError> {
+    let w = TableWriter::create_for_run(path, schema, provenance, DEFAULT_ROW_GROUP_ROWS)?;
+    write_all(w, columns)
+}
+
+fn write_all(
+    mut w: TableWriter,
+    columns: Vec<ArrayRef>,
+) -> Result<std::path::PathBuf, OutputError> {
     let rows = columns.first().map_or(0, |c| c.len());
     // NOTE: an empty table still gets its schema and footer; a non-empty one is cut into
     // bounded row groups.

@@ -3,7 +3,7 @@
 //!
 //! Owns: that table. May not touch: sample generation.
 
-use super::parquet_io::{field, write_table};
+use super::parquet_io::{field, write_run_table};
 use super::{OutputError, Provenance};
 use arrow_array::{ArrayRef, Float64Array, UInt32Array};
 use arrow_schema::{DataType, Schema};
@@ -50,5 +50,5 @@ pub fn write_sample(
         Arc::new(Float64Array::from(radii_m.to_vec())),
         Arc::new(Float64Array::from(masses_kg.to_vec())),
     ];
-    write_table(path, sample_schema(), cols, provenance)
+    write_run_table(path, sample_schema(), cols, provenance)
 }

@@ -219,7 +219,7 @@ impl SeriesWriter {
         provenance
             .extra
             .push((PERCOLATION_K_KEY.to_string(), format_ks(percolation_k)));
-        let writer = TableWriter::create(
+        let writer = TableWriter::create_for_run(
             path.as_ref(),
             series_schema(percolation_k),
             &provenance,

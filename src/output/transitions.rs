@@ -4,7 +4,7 @@
 //!
 //! Owns: the transition schema, its writer and reader. May not touch: the detectors.
 
-use super::parquet_io::{field, write_table};
+use super::parquet_io::{field, write_run_table};
 use super::{OutputError, Provenance};
 use crate::criteria::detect::{Direction, StageKind, Transition};
 use arrow_array::{
@@ -83,7 +83,7 @@ pub fn write_transitions(
     provenance: &Provenance,
 ) -> Result<PathBuf, OutputError> {
     let refs: Vec<&Transition> = transitions.iter().collect();
-    write_table(
+    write_run_table(
         path.as_ref(),
         transitions_schema(false),
         transitions_columns(&refs, None),

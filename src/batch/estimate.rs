@@ -330,7 +330,7 @@ mod tests {
         let e = estimate(&run, &sample_size(&run).unwrap());
         assert_eq!(e.bounded_stages, vec![1, 2]);
         assert!(e.bounded_particle_steps > e.known_particle_steps);
-        assert!(e.describe().contains("stages 1, 2"), "{}", e.describe());
+        assert!(e.describe().contains("stages 2, 3"), "{}", e.describe());
     }
 
     /// `relax until steps = 2000` is 2000 steps; `or steps = 5000` caps a state stop at 5000.

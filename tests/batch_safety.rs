@@ -7,6 +7,7 @@
 use jam::batch::lock::RunLock;
 use jam::batch::{execute_plan, plan, BatchOptions, Outcome, PlannedRun};
 use jam::output::manifest::{Manifest, RunStatus};
+use jam::output::series::read_series;
 use jam::program::Overrides;
 use std::path::{Path, PathBuf};
 
@@ -229,16 +230,16 @@ fn a_failed_rerun_leaves_a_partial_series_and_no_stale_one() {
     let good = d.join("good/x.jam");
     let bad = d.join("bad/x.jam");
     std::fs::copy("tests/batch/producer.jam", &good).unwrap();
-    // The same experiment made unstable: a stiffness the time step cannot resolve, on a sample
-    // read from a file, so that only the run (not `jam check`) knows its masses and refuses it.
-    let text = std::fs::read_to_string("tests/batch/producer.jam").unwrap();
-    let sample = text
-        .lines()
-        .find(|l| l.starts_with("sample"))
-        .expect("a sample line");
-    let text = text
-        .replace(sample, "sample from lammps \"unstable.data\"")
-        .replace("kn = 1e5 N/m", "kn = 1e9 N/m");
+    // The same experiment (same file name, same folder) failing mid-run: it records a first
+    // compression, then sets a stiffness its time step cannot resolve. Its sample is read from
+    // a file, so that only the run (not `jam check`) knows its masses and refuses the `set`.
+    let text = "experiment \"x\"\n\
+        sample from lammps \"unstable.data\"\n\
+        material { kn = 1e5 N/m; ks = 6.67e4 N/m; friction = 0; damping = local 0.1; \
+        timestep = 2e-6 s; density_scale = 1e3 }\n\
+        path { compress rate 10/s to phi = 0.2; set kn = 1e9 N/m; \
+        compress rate 10/s until p > 200 kPa; }\n\
+        record every 0.002 phi\n";
     std::fs::write(&bad, text).unwrap();
     std::fs::copy("tests/batch/unstable.data", d.join("bad/unstable.data")).unwrap();
     assert_eq!(words(&run(&[good], &out)), ["done"]);
@@ -253,9 +254,14 @@ fn a_failed_rerun_leaves_a_partial_series_and_no_stale_one() {
         "the old series outlived its run"
     );
     assert!(!dir.join("transitions.parquet").exists());
-    // It failed on its time step before its first record: nothing to keep as partial.
+    // It failed on its time step at the `set`, after the first compression's records: those
+    // are kept, under the name of a partial series.
     assert!(r[0].1.contains("time step"), "{r:?}");
-    assert!(!dir.join("series.partial.parquet").exists());
+    let partial = read_series(dir.join("series.partial.parquet")).unwrap();
+    assert!(partial.len() > 10, "{} rows kept", partial.len());
+    assert!(partial
+        .iter()
+        .all(|row| row.stage == 0 && row.phi <= 0.2 + 1e-3));
     let _ = std::fs::remove_dir_all(&d);
 }
 

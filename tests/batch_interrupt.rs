@@ -32,6 +32,7 @@ fn options(out: &Path) -> BatchOptions {
         jobs: 1,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     }
 }
 

@@ -25,6 +25,7 @@ fn reach_on_a_record_column_stops_the_stage() {
         jobs: 1,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     };
     let r = execute_plan(&planned, &opts);
     assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);

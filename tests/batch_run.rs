@@ -53,6 +53,7 @@ fn run_once(out: &Path) -> Vec<Outcome> {
         jobs: 1,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     };
     execute_plan(&planned, &opts)
         .into_iter()
@@ -183,6 +184,7 @@ fn a_step_count_stops_a_stage_exactly_beside_an_energy_condition() {
         jobs: 1,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     };
     let r = execute_plan(&planned, &opts);
     assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);

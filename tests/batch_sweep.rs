@@ -22,6 +22,7 @@ fn run(files: &[&str], out: &Path, jobs: usize) -> Vec<(PlannedRun, Outcome)> {
         jobs,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     };
     execute_plan(&planned, &opts)
 }

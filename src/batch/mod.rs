@@ -12,6 +12,7 @@ pub mod log;
 pub mod memory;
 pub mod plan_file;
 pub mod progress;
+pub mod progress_checkpoint;
 pub mod runner;
 pub mod running;
 pub mod slurm;
@@ -44,6 +45,10 @@ pub struct BatchOptions {
     pub echo: bool,
     /// Wait for another `jam run` writing one of the same run folders instead of failing.
     pub wait: bool,
+    /// Wall time between two progress checkpoints of a run, from which a killed run resumes
+    /// (`--checkpoint-every`, [`progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL`] by
+    /// default); `None`: none.
+    pub checkpoint_every: Option<std::time::Duration>,
 }
 
 /// One run of the plan.
@@ -386,6 +391,7 @@ fn one_run(
         experiment: r.experiment.clone(),
         input_hash: r.input_hash.clone(),
         echo: opts.echo,
+        checkpoint_every: opts.checkpoint_every,
     };
     if let Some(Err(e)) = particles.map(|n| memory::check_fits(n, memory::available_bytes())) {
         return Outcome::Failed(e);

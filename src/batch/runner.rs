@@ -7,6 +7,9 @@
 
 use super::log::RunLog;
 use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
+use super::progress_checkpoint::{
+    self as progress_ckpt, CheckpointClock, Found, StageProgress, WatchCounters,
+};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -73,6 +76,9 @@ pub struct RunTarget {
     pub input_hash: String,
     /// Print progress lines on stderr as well as into `log.txt`.
     pub echo: bool,
+    /// Wall time between two progress checkpoints (`progress.ckpt`, from which a killed run
+    /// resumes); `None`: none are written.
+    pub checkpoint_every: Option<std::time::Duration>,
 }
 
 /// What a finished run reports.
@@ -172,6 +178,9 @@ pub fn execute(
             return result;
         }
     }
+    // A finished run (completed or failed) is not resumed: its progress checkpoint goes before
+    // its manifest, so that no completed run leaves one.
+    progress_ckpt::remove(&folder.dir).map_err(err)?;
     if result.is_ok() {
         manifest.files = output_records(&folder).map_err(err)?;
     }
@@ -263,6 +272,10 @@ struct Runner<'a> {
     started: Instant,
     steps_at_start: u64,
     hooks: RunHooks<'a>,
+    /// When the next progress checkpoint is due.
+    checkpoints: CheckpointClock,
+    /// Where a resumed run picks up: taken by the stage it names.
+    resume: Option<StageProgress>,
 }
 
 /// Where a stage started, for stage-relative coordinates.
@@ -310,7 +323,7 @@ impl<'a> Runner<'a> {
             engine.dt_s()
         ));
         let steps_at_start = engine.step_count();
-        Ok(Runner {
+        let mut runner = Runner {
             program,
             run,
             folder,
@@ -325,11 +338,88 @@ impl<'a> Runner<'a> {
             started: Instant::now(),
             steps_at_start,
             hooks,
-        })
+            checkpoints: CheckpointClock::new(target.checkpoint_every),
+            resume: None,
+        };
+        runner.resume_from_checkpoint()?;
+        Ok(runner)
+    }
+
+    /// Picks up from the run folder's progress checkpoint, if it is one of this input: the
+    /// engine, the rows (written again to the series) and the warnings are restored, and the
+    /// stage it names resumes from [`Runner::resume`]. Any other checkpoint is removed with a
+    /// log line, and the run starts over.
+    fn resume_from_checkpoint(&mut self) -> Result<(), RunError> {
+        let dir = &self.folder.dir;
+        let c = match progress_ckpt::find(dir, &self.provenance.input_hash) {
+            Found::Nothing => return Ok(()),
+            Found::Ignored(why) => {
+                self.log
+                    .line(&format!("ignoring the progress checkpoint: {why}"));
+                return progress_ckpt::remove(dir).map_err(err);
+            }
+            Found::Resume(c) => c,
+        };
+        let engine = match Engine::restore(&c.engine) {
+            Ok(e) => e,
+            Err(e) => {
+                self.log.line(&format!(
+                    "ignoring the progress checkpoint: its engine state does not restore \
+                     ({e}); the run starts over"
+                ));
+                return progress_ckpt::remove(dir).map_err(err);
+            }
+        };
+        if let Some(w) = self.writer.as_mut() {
+            for row in &c.rows {
+                w.push(row).map_err(|e| err(e.to_string()))?;
+            }
+        }
+        self.log.line(&format!(
+            "resuming from the progress checkpoint at step {} (stage {}, {} records): {} \
+             steps already done",
+            engine.step_count(),
+            c.stage.index,
+            c.rows.len(),
+            engine.step_count() - self.steps_at_start
+        ));
+        self.engine = engine;
+        self.steps_at_start = self.engine.step_count();
+        self.rows = c.rows;
+        self.warnings = c.warnings;
+        self.resume = Some(c.stage);
+        Ok(())
+    }
+
+    /// Writes the progress checkpoint of the stage loop state `at`, just after a record; a
+    /// checkpoint that cannot be written is a logged warning, not a failure of the run.
+    fn write_progress(&mut self, at: StageProgress) {
+        let c = progress_ckpt::ProgressCheckpoint {
+            input_hash: self.provenance.input_hash.clone(),
+            engine: self.engine.checkpoint(),
+            rows: self.rows.clone(),
+            warnings: self.warnings.clone(),
+            stage: at,
+        };
+        match progress_ckpt::write(&self.folder.dir, &c) {
+            Ok(bytes) => self.log.line(&format!(
+                "progress checkpoint at step {} (stage {}, {} records, {bytes} bytes)",
+                self.engine.step_count(),
+                c.stage.index,
+                c.rows.len()
+            )),
+            Err(e) => self
+                .log
+                .line(&format!("WARNING: no progress checkpoint written: {e}")),
+        }
+        self.checkpoints.written();
     }
 
     fn run_all(&mut self) -> Result<RunReport, RunError> {
-        for (index, stage) in self.run.stages.iter().enumerate() {
+        // A resumed run skips the stages its checkpoint had finished (their effect is in the
+        // restored engine, their rows in the restored series).
+        let first_stage = self.resume.as_ref().map_or(0, |r| r.index as usize);
+        for (index, stage) in self.run.stages.iter().enumerate().skip(first_stage) {
             if let Err(e) = self.stage(index as u32, stage) {
                 // Keep what was recorded up to the failure, under a name that says so: only a
                 // completed run has a `series.parquet`.
@@ -422,11 +512,15 @@ impl<'a> Runner<'a> {
             }
             _ => {}
         }
+        // A resumed stage's control, and the servo's state, are in the restored engine.
+        let resumed = self.resume.take_if(|r| r.index == index);
         let p0 = self.engine.stress_contact_pa().trace() / 3.0;
         let control = engine_control(&stage.control, p0)?;
-        self.engine
-            .set_control(control)
-            .map_err(|e| err(e.to_string()))?;
+        if resumed.is_none() {
+            self.engine
+                .set_control(control)
+                .map_err(|e| err(e.to_string()))?;
+        }
         let omega = stage.control.axes.iter().find_map(|a| match a {
             AxisControl::CyclicDeviator {
                 omega_rad_per_s, ..
@@ -435,9 +529,15 @@ impl<'a> Runner<'a> {
         });
         let clock = StageClock {
             index,
-            start_step: self.engine.step_count(),
-            start_time_s: self.engine.time_s(),
-            start_cell: *self.engine.cell(),
+            start_step: resumed
+                .as_ref()
+                .map_or(self.engine.step_count(), |r| r.start_step),
+            start_time_s: resumed
+                .as_ref()
+                .map_or(self.engine.time_s(), |r| r.start_time_s),
+            start_cell: resumed
+                .as_ref()
+                .map_or(*self.engine.cell(), |r| r.start_cell),
             omega_rad_per_s: omega,
         };
         let stop = stage.stop.clone().map(|s| s.any).unwrap_or_default();
@@ -471,7 +571,7 @@ impl<'a> Runner<'a> {
         let mut last_record_step = 0u64;
         let mut last_log = Instant::now();
         let mut last_progress = Instant::now();
-        let stop_start: Vec<Option<f64>> = stop
+        let mut stop_start: Vec<Option<f64>> = stop
             .iter()
             .map(|a| {
                 stop_target(a).and_then(|(q, _, abs)| {
@@ -482,15 +582,25 @@ impl<'a> Runner<'a> {
             .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
+        // A resumed stage starts just after the record its checkpoint was taken at.
+        let mut skip_record = false;
+        if let Some(r) = resumed {
+            (reach_sign, stop_start) = (r.reach_sign, r.stop_start);
+            watch.restore(r.watch);
+            (last_coord, last_record_step) = (r.last_coord, r.last_record_step);
+            prev = Some(self.resumed_record()?);
+            (first, skip_record) = (false, true);
+        }
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
             // Record at the stage start, at the spacing of the record rule (or the fallback
             // step spacing where the rule's coordinate does not move), and at the stop.
-            let due = first
-                || fired.is_some()
-                || (coord - last_coord).abs() >= rule.spacing * (1.0 - 1e-9)
-                || steps_stage - last_record_step >= rule.fallback_steps;
+            let due = !std::mem::take(&mut skip_record)
+                && (first
+                    || fired.is_some()
+                    || (coord - last_coord).abs() >= rule.spacing * (1.0 - 1e-9)
+                    || steps_stage - last_record_step >= rule.fallback_steps);
             if due {
                 let last = prev.as_ref().map(|(r, s)| (r, s));
                 let (rec, row) = self.record(stage, &clock, last, spare.take())?;
@@ -503,6 +613,20 @@ impl<'a> Runner<'a> {
                 }
                 if fired.is_none() {
                     fired = row_hits;
+                }
+                if fired.is_none() && self.checkpoints.due() {
+                    let at = StageProgress {
+                        index,
+                        start_step: clock.start_step,
+                        start_time_s: clock.start_time_s,
+                        start_cell: clock.start_cell,
+                        reach_sign: reach_sign.clone(),
+                        stop_start: stop_start.clone(),
+                        watch: watch.counters(),
+                        last_coord,
+                        last_record_step,
+                    };
+                    self.write_progress(at);
                 }
             }
             if fired.is_some() && !first {
@@ -659,6 +783,21 @@ impl<'a> Runner<'a> {
         }
         self.rows.push(row.clone());
         Ok((rec, row))
+    }
+
+    /// The record a resumed stage's checkpoint was taken just after, and its row: the restored
+    /// engine gives the record again, the restored rows end with its row.
+    fn resumed_record(&self) -> Result<(Record, SeriesRow), RunError> {
+        let rec = self.engine.record();
+        match self.rows.last() {
+            Some(row) if row.step == rec.step => Ok((rec, row.clone())),
+            _ => Err(err(format!(
+                "{}: the progress checkpoint's last row is not at its engine's step {}; remove \
+                 the file to start the run over",
+                progress_ckpt::checkpoint_path(&self.folder.dir).display(),
+                rec.step
+            ))),
+        }
     }
 
     /// Stop atoms that need a record's row (any series column, jammed, unjammed). A Reach
@@ -866,6 +1005,26 @@ impl JamWatch {
 
     fn jammed(&self) -> bool {
         self.jammed_at.is_some_and(|k| self.seen - k >= self.margin)
+    }
+
+    /// The counters a progress checkpoint keeps.
+    fn counters(&self) -> WatchCounters {
+        WatchCounters {
+            above: self.above,
+            below: self.below,
+            seen: self.seen,
+            jammed_at: self.jammed_at,
+            unjammed_at: self.unjammed_at,
+        }
+    }
+
+    /// The counters of a resumed stage.
+    fn restore(&mut self, c: WatchCounters) {
+        self.above = c.above;
+        self.below = c.below;
+        self.seen = c.seen;
+        self.jammed_at = c.jammed_at;
+        self.unjammed_at = c.unjammed_at;
     }
 
     fn unjammed(&self) -> bool {

@@ -212,6 +212,7 @@ pub fn task(a: &RunArgs<'_>, only_task: &str, jobs: usize) -> ExitCode {
         jobs: jobs.max(1),
         echo: true,
         wait: false,
+        checkpoint_every: Some(crate::batch::progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL),
     };
     let results = execute_task(&runs, &opts, &NoProgress, &AtomicBool::new(false));
     let mut interrupted = false;

@@ -81,6 +81,12 @@ enum Command {
         /// failing that run.
         #[arg(long)]
         wait: bool,
+        /// Wall time between two progress checkpoints of each run (5min, 30s, 1h; 0 or off
+        /// for none): a run killed and started again with the same command resumes from its
+        /// last one, with the results of an uninterrupted run. Slurm tasks use the default.
+        #[arg(long, value_name = "DURATION", default_value = "5min",
+              value_parser = checkpoint_interval)]
+        checkpoint_every: CheckpointInterval,
         /// Print the plan and exit (with --executor slurm: the sbatch scripts and command
         /// lines; nothing is submitted).
         #[arg(long)]
@@ -219,6 +225,7 @@ pub fn main() -> ExitCode {
             sweep,
             force,
             wait,
+            checkpoint_every,
             dry_run,
             executor,
             partition,
@@ -241,8 +248,19 @@ pub fn main() -> ExitCode {
                     );
                     return ExitCode::from(2);
                 }
+                let checkpoint_every = checkpoint_every.0;
                 return run(
-                    &files, out, jobs, threads, &set, &sweep, force, wait, dry_run, echo,
+                    &files,
+                    out,
+                    jobs,
+                    threads,
+                    &set,
+                    &sweep,
+                    force,
+                    wait,
+                    checkpoint_every,
+                    dry_run,
+                    echo,
                 );
             }
             let o = match overrides(&set, &sweep) {
@@ -483,6 +501,14 @@ fn figures(
     }
 }
 
+/// `--checkpoint-every`'s value: the interval, `None` for no progress checkpoints.
+#[derive(Clone, Copy, Debug)]
+struct CheckpointInterval(Option<std::time::Duration>);
+
+fn checkpoint_interval(text: &str) -> Result<CheckpointInterval, String> {
+    crate::batch::progress_checkpoint::parse_interval(text).map(CheckpointInterval)
+}
+
 /// `jam run`: plans, runs, summarises; exit 0 iff every run completed.
 #[allow(clippy::too_many_arguments)]
 fn run(
@@ -494,6 +520,7 @@ fn run(
     sweep: &[String],
     force: bool,
     wait: bool,
+    checkpoint_every: Option<std::time::Duration>,
     dry_run: bool,
     echo: Echo,
 ) -> ExitCode {
@@ -598,6 +625,7 @@ fn run(
         jobs,
         echo: !terminal && !echo.quiet,
         wait,
+        checkpoint_every,
     };
     let results = execute_plan_with_threads(&planned, &opts, threads, progress, &stop);
     print_summaries(&out, &results, echo);

@@ -1,0 +1,206 @@
+//! Kill and resume of `jam run`, on the real binary: a run killed with SIGKILL mid-way and
+//! started again with the same command resumes from its last progress checkpoint and ends
+//! with the bytes of an uninterrupted run (series, transitions, sample, save, summary), having
+//! stepped only what the checkpoint had not; a checkpoint of another input, or a corrupt one,
+//! is ignored with a log line and the run starts over.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const FILE: &str = "tests/batch/resume.jam";
+
+/// The files a completed run of `resume.jam` leaves that must not depend on how it got there.
+const OUTPUTS: &[&str] = &[
+    "resume/base/series.parquet",
+    "resume/base/transitions.parquet",
+    "resume/base/sample.parquet",
+    "resume/base/saves/dense.ckpt",
+    "resume/summary.parquet",
+    "resume/summary.csv",
+];
+
+fn results_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jam-resume-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn jam(out: &Path, checkpoint_every: &str, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_jam"));
+    c.args([
+        "run",
+        FILE,
+        "--jobs",
+        "1",
+        "--threads",
+        "1",
+        "--checkpoint-every",
+    ])
+    .arg(checkpoint_every)
+    .arg("--out")
+    .arg(out)
+    .args(extra)
+    .stdin(Stdio::null());
+    c
+}
+
+/// Runs to the end; returns the run's `log.txt`.
+fn run_to_end(out: &Path, checkpoint_every: &str, extra: &[&str]) -> String {
+    let o = jam(out, checkpoint_every, extra)
+        .output()
+        .expect("spawn jam");
+    assert!(
+        o.status.success(),
+        "jam run failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    log(out)
+}
+
+fn run_dir(out: &Path) -> PathBuf {
+    out.join("resume").join("base")
+}
+
+fn log(out: &Path) -> String {
+    std::fs::read_to_string(run_dir(out).join("log.txt")).unwrap_or_default()
+}
+
+/// The number after `key` in the first line of `log` that has it.
+fn number_after(log: &str, key: &str) -> Option<u64> {
+    let rest = &log[log.find(key)? + key.len()..];
+    let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
+    digits.parse().ok()
+}
+
+/// Steps this process stepped, from the closing line `finished: N records, M steps, …`.
+fn steps_run(log: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|l| l.contains("] finished: "))
+        .unwrap_or_else(|| panic!("no closing line in\n{log}"));
+    number_after(line, "records, ").unwrap_or_else(|| panic!("no step count in {line}"))
+}
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    for f in OUTPUTS {
+        let x = std::fs::read(a.join(f)).unwrap_or_else(|e| panic!("{f} of the reference: {e}"));
+        let y = std::fs::read(b.join(f)).unwrap_or_else(|e| panic!("{f} of the resumed: {e}"));
+        assert!(x == y, "{f} differs ({} vs {} bytes)", x.len(), y.len());
+    }
+}
+
+/// No progress checkpoint, nor a temporary file of one, is left in the run folder.
+fn assert_no_checkpoint_left(out: &Path) {
+    let names: Vec<String> = std::fs::read_dir(run_dir(out))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("progress.ckpt") || n.contains(".tmp-"))
+        .collect();
+    assert!(names.is_empty(), "left behind: {names:?}");
+}
+
+/// Starts the run with a checkpoint at every record and SIGKILLs it once `stage_3_ckpts`
+/// checkpoints of the decompression (stage 3, after the quench and the save) are logged.
+fn kill_mid_run(out: &Path, stage_3_ckpts: usize) {
+    let mut child = jam(out, "1ms", &[])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn jam");
+    let t0 = Instant::now();
+    loop {
+        let seen = log(out)
+            .lines()
+            .filter(|l| l.contains("] progress checkpoint at step") && l.contains("(stage 3,"))
+            .count();
+        if seen >= stage_3_ckpts {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!(
+                "the run ended ({status}) before it could be killed:\n{}",
+                log(out)
+            );
+        }
+        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().expect("SIGKILL"); // SIGKILL on Unix: no handler, no cleanup
+    child.wait().unwrap();
+    let dir = run_dir(out);
+    assert!(
+        !dir.join("run.toml").exists(),
+        "the run finished before the kill:\n{}",
+        log(out)
+    );
+    assert!(dir.join("progress.ckpt").exists());
+}
+
+#[test]
+fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
+    // (a) straight through, no checkpoints.
+    let straight = results_dir("straight");
+    let full_log = run_to_end(&straight, "off", &[]);
+    let full_steps = steps_run(&full_log);
+    assert!(!full_log.contains("progress checkpoint"), "{full_log}");
+    assert!(full_steps > 1000, "{full_log}");
+
+    // (b) killed mid-way through the last stage, then the same command again.
+    let killed = results_dir("killed");
+    kill_mid_run(&killed, 3);
+    let kept = std::fs::read(run_dir(&killed).join("progress.ckpt")).unwrap();
+    let resumed_log = run_to_end(&killed, "1ms", &[]);
+    let done_before = number_after(
+        &resumed_log,
+        "resuming from the progress checkpoint at step ",
+    )
+    .unwrap_or_else(|| panic!("did not resume:\n{resumed_log}"));
+    let resumed_steps = steps_run(&resumed_log);
+    assert!(
+        done_before > 0 && resumed_steps < full_steps,
+        "{resumed_log}"
+    );
+    assert_eq!(
+        done_before + resumed_steps,
+        full_steps,
+        "the resumed run stepped only what the checkpoint had not"
+    );
+    assert_same_outputs(&straight, &killed);
+    assert_no_checkpoint_left(&killed);
+
+    // (c) A checkpoint of another input (friction changed) is ignored: the run starts over.
+    let other = results_dir("other-input");
+    std::fs::create_dir_all(run_dir(&other)).unwrap();
+    std::fs::write(run_dir(&other).join("progress.ckpt"), &kept).unwrap();
+    let log_other = run_to_end(&other, "off", &["--set", "friction=0.25"]);
+    assert!(
+        log_other.contains("ignoring the progress checkpoint")
+            && log_other.contains("another input"),
+        "{log_other}"
+    );
+    assert!(!log_other.contains("resuming"), "{log_other}");
+    assert_no_checkpoint_left(&other);
+
+    // (d) A corrupt checkpoint of this input is ignored: the run starts over, with the same
+    // bytes again.
+    let mut corrupt = kept.clone();
+    let mid = corrupt.len() / 2;
+    corrupt[mid] ^= 0x40;
+    std::fs::write(run_dir(&killed).join("progress.ckpt"), &corrupt).unwrap();
+    let log_corrupt = run_to_end(&killed, "off", &["--force"]);
+    assert!(
+        log_corrupt.contains("ignoring the progress checkpoint")
+            && log_corrupt.contains("checksum"),
+        "{log_corrupt}"
+    );
+    assert_eq!(steps_run(&log_corrupt), full_steps, "{log_corrupt}");
+    assert_same_outputs(&straight, &killed);
+    assert_no_checkpoint_left(&killed);
+
+    for d in [straight, killed, other] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

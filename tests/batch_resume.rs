@@ -152,6 +152,16 @@ fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
     let killed = results_dir("killed");
     kill_mid_run(&killed, 3);
     let kept = std::fs::read(run_dir(&killed).join("progress.ckpt")).unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_jam"))
+        .arg("status")
+        .arg(&killed)
+        .output()
+        .expect("jam status");
+    let status = String::from_utf8_lossy(&status.stdout);
+    assert!(
+        status.contains("resume/base: incomplete: no run.toml: interrupted; a progress checkpoint"),
+        "{status}"
+    );
     let resumed_log = run_to_end(&killed, "1ms", &[]);
     let done_before = number_after(
         &resumed_log,

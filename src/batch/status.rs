@@ -6,7 +6,7 @@
 //! Owns: reading run folders' manifests and `.running` markers and comparing them with a plan,
 //! and the caching rule ([`verdict`]: status, input hash, jam version, the files `run.toml`
 //! lists). May not touch: the runs themselves (it only reads `run.toml`, the files it lists,
-//! `.running` and the plan file).
+//! `.running`, whether a progress checkpoint is there, and the plan file).
 
 use super::plan_file::PlanFile;
 use super::running::RunningMarker;
@@ -92,8 +92,13 @@ fn file_name(p: &Path) -> String {
 pub fn folder_state(dir: &Path) -> FolderState {
     let path = dir.join("run.toml");
     if !path.exists() {
+        let resumes = if super::progress_checkpoint::checkpoint_path(dir).exists() {
+            "; a progress checkpoint is there, which the next run of the same input resumes from"
+        } else {
+            ""
+        };
         return match RunningMarker::read(dir) {
-            None => FolderState::Incomplete("no run.toml: interrupted".into()),
+            None => FolderState::Incomplete(format!("no run.toml: interrupted{resumes}")),
             Some(Err(e)) => FolderState::Incomplete(format!("unreadable marker: {e}")),
             Some(Ok(m)) if m.is_stale_here() => FolderState::Incomplete(format!(
                 "no run.toml: interrupted (stale .running marker: {}; the process is gone)",

@@ -102,9 +102,10 @@ fn assert_no_checkpoint_left(out: &Path) {
     assert!(names.is_empty(), "left behind: {names:?}");
 }
 
-/// Starts the run with a checkpoint at every record and SIGKILLs it once `stage_3_ckpts`
-/// checkpoints of the decompression (stage 3, after the quench and the save) are logged.
-fn kill_mid_run(out: &Path, stage_3_ckpts: usize) {
+/// Starts the run with a checkpoint at every record and SIGKILLs it once `n` checkpoints of
+/// stage `stage` are logged.
+fn kill_mid_run(out: &Path, stage: u32, n: usize) {
+    let tag = format!("(stage {stage},");
     let mut child = jam(out, "1ms", &[])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -114,9 +115,9 @@ fn kill_mid_run(out: &Path, stage_3_ckpts: usize) {
     loop {
         let seen = log(out)
             .lines()
-            .filter(|l| l.contains("] progress checkpoint at step") && l.contains("(stage 3,"))
+            .filter(|l| l.contains("] progress checkpoint at step") && l.contains(&tag))
             .count();
-        if seen >= stage_3_ckpts {
+        if seen >= n {
             break;
         }
         if let Some(status) = child.try_wait().unwrap() {
@@ -148,9 +149,24 @@ fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
     assert!(!full_log.contains("progress checkpoint"), "{full_log}");
     assert!(full_steps > 1000, "{full_log}");
 
-    // (b) killed mid-way through the last stage, then the same command again.
+    // (b) killed mid-way through the compression, before the quench and the save, then the
+    // same command again.
+    let early = results_dir("killed-early");
+    kill_mid_run(&early, 0, 10);
+    let early_log = run_to_end(&early, "1ms", &[]);
+    let early_before = number_after(&early_log, "resuming from the progress checkpoint at step ")
+        .unwrap_or_else(|| panic!("did not resume:\n{early_log}"));
+    assert_eq!(
+        early_before + steps_run(&early_log),
+        full_steps,
+        "{early_log}"
+    );
+    assert_same_outputs(&straight, &early);
+    assert_no_checkpoint_left(&early);
+
+    // (c) killed mid-way through the decompression, after the quench and the save.
     let killed = results_dir("killed");
-    kill_mid_run(&killed, 3);
+    kill_mid_run(&killed, 3, 3);
     let kept = std::fs::read(run_dir(&killed).join("progress.ckpt")).unwrap();
     let status = Command::new(env!("CARGO_BIN_EXE_jam"))
         .arg("status")
@@ -181,7 +197,7 @@ fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
     assert_same_outputs(&straight, &killed);
     assert_no_checkpoint_left(&killed);
 
-    // (c) A checkpoint of another input (friction changed) is ignored: the run starts over.
+    // (d) A checkpoint of another input (friction changed) is ignored: the run starts over.
     let other = results_dir("other-input");
     std::fs::create_dir_all(run_dir(&other)).unwrap();
     std::fs::write(run_dir(&other).join("progress.ckpt"), &kept).unwrap();
@@ -194,7 +210,7 @@ fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
     assert!(!log_other.contains("resuming"), "{log_other}");
     assert_no_checkpoint_left(&other);
 
-    // (d) A corrupt checkpoint of this input is ignored: the run starts over, with the same
+    // (e) A corrupt checkpoint of this input is ignored: the run starts over, with the same
     // bytes again.
     let mut corrupt = kept.clone();
     let mid = corrupt.len() / 2;
@@ -210,7 +226,97 @@ fn a_killed_run_resumes_with_the_bytes_of_an_uninterrupted_run() {
     assert_same_outputs(&straight, &killed);
     assert_no_checkpoint_left(&killed);
 
-    for d in [straight, killed, other] {
+    // (f) A checkpoint taken after the save, whose save has gone, is ignored: the stage that
+    // wrote it would not run again. The run starts over and writes it anew.
+    std::fs::write(run_dir(&killed).join("progress.ckpt"), &kept).unwrap();
+    std::fs::remove_file(run_dir(&killed).join("saves/dense.ckpt")).unwrap();
+    let log_no_save = run_to_end(&killed, "off", &["--force"]);
+    assert!(
+        log_no_save.contains("ignoring the progress checkpoint: a save")
+            && log_no_save.contains("saves/dense.ckpt is missing"),
+        "{log_no_save}"
+    );
+    assert_eq!(steps_run(&log_no_save), full_steps, "{log_no_save}");
+    assert_same_outputs(&straight, &killed);
+    assert_no_checkpoint_left(&killed);
+
+    for d in [straight, early, killed, other] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// Every progress checkpoint of a run, kept as it appears: a hard link to the file renamed
+/// into place keeps its contents after the next checkpoint replaces it (and after the
+/// completed run removes the last). Returns the kept files, in order.
+fn keep_every_checkpoint(out: &Path, keep: &Path) -> Vec<PathBuf> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::create_dir_all(keep).unwrap();
+    let ckpt = run_dir(out).join("progress.ckpt");
+    let mut child = jam(out, "1ms", &[])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn jam");
+    let (mut kept, mut last_inode) = (Vec::new(), None);
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        let dest = keep.join(format!("{}.ckpt", kept.len()));
+        if std::fs::hard_link(&ckpt, &dest).is_ok() {
+            let inode = std::fs::metadata(&dest).unwrap().ino();
+            if Some(inode) == last_inode {
+                std::fs::remove_file(&dest).unwrap();
+            } else {
+                last_inode = Some(inode);
+                kept.push(dest);
+            }
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "the run does not end"
+        );
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    assert!(child.wait().unwrap().success(), "{}", log(out));
+    kept
+}
+
+/// Resuming from a checkpoint taken at any record — early or late in a stage, in the
+/// `unjammed` hold at the end of the decompression, before or after the quench and the save —
+/// ends with the same bytes as a run that was never stopped.
+#[test]
+fn resuming_from_any_checkpoint_gives_the_bytes_of_an_uninterrupted_run() {
+    let straight = results_dir("any-straight");
+    let full_steps = steps_run(&run_to_end(&straight, "off", &[]));
+    let source = results_dir("any-source");
+    let keep = results_dir("any-kept");
+    let kept = keep_every_checkpoint(&source, &keep);
+    // Checkpointing at every record changes no result.
+    assert_same_outputs(&straight, &source);
+    assert!(kept.len() >= 30, "only {} checkpoints caught", kept.len());
+    // Every 6th, and each of the last 8 (the decompression's end, its unjammed hold).
+    let picks: Vec<&PathBuf> = kept
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % 6 == 0 || k + 8 >= kept.len())
+        .map(|(_, p)| p)
+        .collect();
+    for ckpt in picks {
+        // The run folder as the killed run would have left it: the checkpoint, and the save
+        // of a checkpoint taken after it (one before it writes it again).
+        let out = results_dir("any-resumed");
+        std::fs::create_dir_all(run_dir(&out).join("saves")).unwrap();
+        std::fs::copy(ckpt, run_dir(&out).join("progress.ckpt")).unwrap();
+        let save = "saves/dense.ckpt";
+        std::fs::copy(run_dir(&source).join(save), run_dir(&out).join(save)).unwrap();
+        let log = run_to_end(&out, "off", &[]);
+        let before = number_after(&log, "resuming from the progress checkpoint at step ")
+            .unwrap_or_else(|| panic!("{}: did not resume:\n{log}", ckpt.display()));
+        assert_eq!(before + steps_run(&log), full_steps, "{log}");
+        assert_same_outputs(&straight, &out);
+        assert_no_checkpoint_left(&out);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    for d in [straight, source, keep] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -7,13 +7,14 @@
 //! run and where it started (step, time, cell), the stop conditions' state (the side each
 //! `=` target started on, the `jammed`/`unjammed` hold counters, each stop quantity's value at
 //! the stage start), the record rule's last coordinate and step, the series rows recorded so
-//! far (the series file is rewritten from them) and the warnings logged. The previous record,
-//! kept for increments (second-order work), is not stored: the checkpoint is taken just after
-//! a record, and the restored engine gives that record again. The engine draws no random
-//! numbers, so there is no RNG state. A checkpoint carries its run's input hash (the cache
-//! key) and a BLAKE3 checksum ([`crate::output::checkpoint_file`]); one of another input, or
-//! that fails its checksum or does not decode, is ignored with a log line and the run starts
-//! over.
+//! far (the series file is rewritten from them), the warnings logged, and the size and
+//! checksum of each save written so far. The previous record, kept for increments
+//! (second-order work), is not stored: the checkpoint is taken just after a record, and the
+//! restored engine gives that record again. The engine draws no random numbers, so there is no
+//! RNG state. A checkpoint carries its run's input hash (the cache key) and a BLAKE3 checksum
+//! ([`crate::output::checkpoint_file`]); one of another input, one that fails its checksum or
+//! does not decode, or one whose saves are no longer as written, is ignored with a log line and
+//! the run starts over.
 //!
 //! Owns: the checkpoint's contents, its file name, its interval. May not touch: the engine's
 //! byte format (the engine's), the checksum trailer (the output's), the stage loop (the
@@ -22,6 +23,7 @@
 use crate::criteria::series::SeriesRow;
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
+use crate::output::checksum::FileRecord;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -48,6 +50,9 @@ pub struct ProgressCheckpoint {
     pub rows: Vec<SeriesRow>,
     /// The warnings logged so far (stages that ended on their bound).
     pub warnings: Vec<String>,
+    /// The saves written so far, with their sizes and checksums: a checkpoint whose saves are
+    /// no longer as written is not resumed (the stages that wrote them would not run again).
+    pub saves: Vec<FileRecord>,
     /// Where the stage in progress stands.
     pub stage: StageProgress,
 }
@@ -240,6 +245,7 @@ mod tests {
             engine: vec![1, 2, 3],
             rows: Vec::new(),
             warnings: vec!["w".into()],
+            saves: Vec::new(),
             stage: StageProgress {
                 index: 2,
                 start_step: 7,

@@ -20,7 +20,7 @@ use crate::engine::sample::{self, Packing};
 use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
-use crate::output::checksum::FileRecord;
+use crate::output::checksum::{verify_all, FileRecord};
 use crate::output::layout::{RunFolder, SAMPLE, SERIES, TRANSITIONS};
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::sample::write_sample;
@@ -276,6 +276,8 @@ struct Runner<'a> {
     checkpoints: CheckpointClock,
     /// Where a resumed run picks up: taken by the stage it names.
     resume: Option<StageProgress>,
+    /// The saves this run has written, as written (a progress checkpoint lists them).
+    saves: Vec<FileRecord>,
 }
 
 /// Where a stage started, for stage-relative coordinates.
@@ -340,6 +342,7 @@ impl<'a> Runner<'a> {
             hooks,
             checkpoints: CheckpointClock::new(target.checkpoint_every),
             resume: None,
+            saves: Vec::new(),
         };
         runner.resume_from_checkpoint()?;
         Ok(runner)
@@ -360,6 +363,13 @@ impl<'a> Runner<'a> {
             }
             Found::Resume(c) => c,
         };
+        if let Err(why) = verify_all(dir, &c.saves) {
+            self.log.line(&format!(
+                "ignoring the progress checkpoint: a save it had written is not as written \
+                 ({why}); the run starts over"
+            ));
+            return progress_ckpt::remove(dir).map_err(err);
+        }
         let engine = match Engine::restore(&c.engine) {
             Ok(e) => e,
             Err(e) => {
@@ -387,6 +397,7 @@ impl<'a> Runner<'a> {
         self.steps_at_start = self.engine.step_count();
         self.rows = c.rows;
         self.warnings = c.warnings;
+        self.saves = c.saves;
         self.resume = Some(c.stage);
         Ok(())
     }
@@ -399,6 +410,7 @@ impl<'a> Runner<'a> {
             engine: self.engine.checkpoint(),
             rows: self.rows.clone(),
             warnings: self.warnings.clone(),
+            saves: self.saves.clone(),
             stage: at,
         };
         match progress_ckpt::write(&self.folder.dir, &c) {
@@ -504,6 +516,11 @@ impl<'a> Runner<'a> {
                 }
                 write_checkpoint(&path, &self.engine.checkpoint())
                     .map_err(|e| err(e.to_string()))?;
+                let rel = format!("saves/{label}.ckpt");
+                let record = FileRecord::of(&self.folder.dir, &rel)
+                    .map_err(|e| err(format!("{}: {e}", path.display())))?;
+                self.saves.retain(|s| s.path != rel);
+                self.saves.push(record);
                 self.log.line(&format!(
                     "stage {index}: saved \"{label}\" at phi = {:.5}",
                     self.engine.solid_fraction()

@@ -320,3 +320,69 @@ fn resuming_from_any_checkpoint_gives_the_bytes_of_an_uninterrupted_run() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+fn options(out: &Path, checkpoint_every: Option<Duration>) -> jam::batch::BatchOptions {
+    jam::batch::BatchOptions {
+        results_dir: out.to_path_buf(),
+        overrides: jam::program::Overrides::default(),
+        force: false,
+        jobs: 1,
+        echo: false,
+        wait: false,
+        checkpoint_every,
+    }
+}
+
+/// A run stopped by the stop flag (Ctrl-C) keeps its last progress checkpoint, and the next
+/// `jam run` resumes from it, with the bytes of an uninterrupted run.
+#[test]
+fn an_interrupted_run_keeps_its_checkpoint_and_resumes_from_it() {
+    use jam::batch::{execute_plan, execute_plan_with, plan, progress::NoProgress, Outcome};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let planned = plan(&[PathBuf::from(FILE)], &Default::default()).expect("plan");
+    let straight = results_dir("flag-straight");
+    let out = execute_plan(&planned, &options(&straight, None));
+    assert!(matches!(out[0].1, Outcome::Done(_)), "{:?}", out[0].1);
+
+    let stopped = results_dir("flag-stopped");
+    let every = Some(Duration::from_millis(1));
+    let stop = AtomicBool::new(false);
+    let out = std::thread::scope(|s| {
+        s.spawn(|| {
+            let t0 = Instant::now();
+            while !log(&stopped).contains("progress checkpoint at step")
+                && t0.elapsed() < Duration::from_secs(300)
+            {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            stop.store(true, Ordering::Relaxed);
+        });
+        execute_plan_with(&planned, &options(&stopped, every), &NoProgress, &stop)
+    });
+    assert!(
+        matches!(out[0].1, Outcome::Interrupted(_)),
+        "{:?}",
+        out[0].1
+    );
+    let dir = run_dir(&stopped);
+    assert!(!dir.join("run.toml").exists());
+    assert!(dir.join("progress.ckpt").exists(), "{}", log(&stopped));
+
+    let out = execute_plan(&planned, &options(&stopped, every));
+    assert!(matches!(out[0].1, Outcome::Done(_)), "{:?}", out[0].1);
+    let resumed = log(&stopped);
+    assert!(
+        number_after(&resumed, "resuming from the progress checkpoint at step ").is_some(),
+        "{resumed}"
+    );
+    for f in &OUTPUTS[..4] {
+        assert!(
+            std::fs::read(straight.join(f)).unwrap() == std::fs::read(stopped.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    assert_no_checkpoint_left(&stopped);
+    for d in [straight, stopped] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -371,7 +371,15 @@ impl<'a> Runner<'a> {
             return progress_ckpt::remove(dir).map_err(err);
         }
         let engine = match Engine::restore(&c.engine) {
-            Ok(e) => e,
+            Ok(e) if c.rows.last().map(|r| r.step) == Some(e.step_count()) => e,
+            Ok(e) => {
+                self.log.line(&format!(
+                    "ignoring the progress checkpoint: its last row is not at its engine's step \
+                     {}; the run starts over",
+                    e.step_count()
+                ));
+                return progress_ckpt::remove(dir).map_err(err);
+            }
             Err(e) => {
                 self.log.line(&format!(
                     "ignoring the progress checkpoint: its engine state does not restore \
@@ -803,18 +811,12 @@ impl<'a> Runner<'a> {
     }
 
     /// The record a resumed stage's checkpoint was taken just after, and its row: the restored
-    /// engine gives the record again, the restored rows end with its row.
+    /// engine gives the record again, the restored rows end with its row (checked on load).
     fn resumed_record(&self) -> Result<(Record, SeriesRow), RunError> {
         let rec = self.engine.record();
-        match self.rows.last() {
-            Some(row) if row.step == rec.step => Ok((rec, row.clone())),
-            _ => Err(err(format!(
-                "{}: the progress checkpoint's last row is not at its engine's step {}; remove \
-                 the file to start the run over",
-                progress_ckpt::checkpoint_path(&self.folder.dir).display(),
-                rec.step
-            ))),
-        }
+        let row = self.rows.last().cloned();
+        let row = row.ok_or_else(|| err("a resumed stage without its checkpoint's row"))?;
+        Ok((rec, row))
     }
 
     /// Stop atoms that need a record's row (any series column, jammed, unjammed). A Reach

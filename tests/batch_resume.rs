@@ -321,6 +321,8 @@ fn resuming_from_any_checkpoint_gives_the_bytes_of_an_uninterrupted_run() {
     }
 }
 
+/// Options of an in-process run. It waits for a run folder's lock: a child that the other
+/// tests of this binary fork holds this process's lock files until it executes `jam`.
 fn options(out: &Path, checkpoint_every: Option<Duration>) -> jam::batch::BatchOptions {
     jam::batch::BatchOptions {
         results_dir: out.to_path_buf(),
@@ -328,7 +330,7 @@ fn options(out: &Path, checkpoint_every: Option<Duration>) -> jam::batch::BatchO
         force: false,
         jobs: 1,
         echo: false,
-        wait: false,
+        wait: true,
         checkpoint_every,
     }
 }

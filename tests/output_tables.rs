@@ -92,6 +92,7 @@ fn synthetic(i: u64) -> SeriesRow {
         inertial_number: opt(19, 1e-5 * x),
         unbalanced_force: opt(23, 1e-2 + 1e-6 * x),
         order_q6: opt(29, 0.02 + 1e-7 * x),
+        overlap_max: opt(31, 0.01 + 1e-8 * x),
     }
 }
 
@@ -154,6 +155,7 @@ fn expected_columns() -> Vec<String> {
             "inertial_number",
             "unbalanced_force",
             "order_q6",
+            "overlap_max",
         ]
         .iter()
         .map(|s| s.to_string()),
@@ -217,7 +219,9 @@ fn series_round_trips_every_column_with_units_nulls_and_provenance() {
 
     let (batches, schema) = read_all(&path);
     let names: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
-    assert_eq!(names, expected_columns());
+    let mut expected = expected_columns();
+    expected.push("run_id".into()); // the run's identity, after the physics
+    assert_eq!(names, expected);
     let n: usize = batches.iter().map(|b| b.num_rows()).sum();
     assert_eq!(n, 5000);
 
@@ -309,6 +313,7 @@ fn series_round_trips_every_column_with_units_nulls_and_provenance() {
     check("inertial_number", &|r| r.inertial_number);
     check("unbalanced_force", &|r| r.unbalanced_force);
     check("order_q6", &|r| r.order_q6);
+    check("overlap_max", &|r| r.overlap_max);
     for (n, k) in ["1", "1p5", "2p2"].iter().enumerate() {
         for (a, axis) in ["x", "y", "z"].iter().enumerate() {
             check(&format!("perc_k{k}_{axis}"), &|r| {
@@ -470,7 +475,12 @@ fn transitions_round_trip() {
         transition(1, StageKind::Decompress, "energy_ratio", Some(0.6223)),
     ];
     let path = dir.join("transitions.parquet");
-    write_transitions(&path, &ts, &Provenance::new("h", "r")).unwrap();
+    write_transitions(
+        &path,
+        &ts,
+        &Provenance::new("h", "friction=0.25,q_cyc=10kPa"),
+    )
+    .unwrap();
     assert_eq!(read_transitions(&path).unwrap(), ts);
     let e = read_series(&path).unwrap_err();
     assert!(e.message().contains("not a jam series"), "{e}");
@@ -488,9 +498,21 @@ fn transitions_round_trip() {
             "coordinate",
             "value",
             "step",
-            "time"
+            "time",
+            "run_id",
+            "friction",
+            "q_cyc"
         ]
     );
+    // The swept values, in SI, on every row: the runs of a sweep read as one table.
+    let (batches, _) = read_all(&path);
+    let number = |name: &str| {
+        let c = batches[0].column_by_name(name).unwrap();
+        let c = c.as_any().downcast_ref::<Float64Array>().unwrap();
+        (0..c.len()).map(|i| c.value(i)).collect::<Vec<f64>>()
+    };
+    assert_eq!(number("friction"), vec![0.25; ts.len()]);
+    assert_eq!(number("q_cyc"), vec![1e4; ts.len()]);
     fs::remove_dir_all(&dir).unwrap();
 }
 

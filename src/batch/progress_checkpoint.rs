@@ -6,7 +6,8 @@
 //! What it holds: the engine's state ([`crate::engine::Engine::checkpoint`]), the stage being
 //! run and where it started (step, time, cell), the stop conditions' state (the side each
 //! `=` target started on, the `jammed`/`unjammed` hold counters, each stop quantity's value at
-//! the stage start), the record rule's last coordinate and step, the series rows recorded so
+//! the stage start, the settling quantity's values, `consolidate`'s hold of the cell, the
+//! stage's largest overlap), the record rule's last coordinate and step, the series rows recorded so
 //! far (the series file is rewritten from them), the warnings logged, and the size and
 //! checksum of each save written so far. The previous record, kept for increments
 //! (second-order work), is not stored: the checkpoint is taken just after a record, and the
@@ -20,6 +21,7 @@
 //! byte format (the engine's), the checksum trailer (the output's), the stage loop (the
 //! runner's).
 
+use super::settle::{RestTest, SettleWatch};
 use crate::criteria::series::SeriesRow;
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
@@ -78,6 +80,12 @@ pub struct StageProgress {
     pub last_coord: f64,
     /// The stage's step count at the last record.
     pub last_record_step: u64,
+    /// The largest overlap ratio of the stage so far (its warning is given at the stage end).
+    pub overlap_max: f64,
+    /// The settling quantity's first and latest values of the stage.
+    pub settle: SettleWatch,
+    /// `consolidate`'s proof of rest: since when the cell is held.
+    pub rest: RestTest,
 }
 
 /// The counters of the `jammed` / `unjammed` stop conditions.
@@ -262,6 +270,9 @@ mod tests {
                 },
                 last_coord: 0.1 + 0.2,
                 last_record_step: 6,
+                overlap_max: 0.0,
+                settle: SettleWatch::default(),
+                rest: RestTest::default(),
             },
         }
     }

@@ -10,6 +10,7 @@ use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDAT
 use super::progress_checkpoint::{
     self as progress_ckpt, CheckpointClock, Found, StageProgress, WatchCounters,
 };
+use super::settle::{is_settle_quantity, slowest_period_steps, RestAction, RestTest, SettleWatch};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
 use crate::criteria::inertial::{mass_median_diameter_m, RateMeasure};
 use crate::criteria::quantities::{compute_row, CyclicClock, RowContext};
@@ -17,6 +18,7 @@ use crate::criteria::series::SeriesRow;
 use crate::criteria::stress_strain::strains;
 use crate::engine::record::Record;
 use crate::engine::sample::{self, Packing};
+use crate::engine::stability::LARGE_OVERLAP_RATIO;
 use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
@@ -402,6 +404,10 @@ impl<'a> Runner<'a> {
             engine.step_count() - self.steps_at_start
         ));
         self.engine = engine;
+        // The overlap guard is a setting of the run, not state the engine saves.
+        self.engine
+            .set_overlap_limit(self.run.material.max_overlap)
+            .map_err(engine_err)?;
         self.steps_at_start = self.engine.step_count();
         self.rows = c.rows;
         self.warnings = c.warnings;
@@ -452,7 +458,7 @@ impl<'a> Runner<'a> {
                         self.program.source_file,
                         stage.span.line,
                         stage.span.column,
-                        index,
+                        index + 1,
                         stage.kind.name(),
                         e.message
                     ),
@@ -502,16 +508,17 @@ impl<'a> Runner<'a> {
 
     /// Runs one stage: an instant, or steps until the stop condition or the bound.
     fn stage(&mut self, index: u32, stage: &Stage) -> Result<(), RunError> {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
         match stage.kind {
             StageKind::Quench => {
                 self.engine.zero_velocities();
-                self.log.line(&format!("stage {index}: quench"));
+                self.log.line(&format!("stage {number}: quench"));
                 return Ok(());
             }
             StageKind::Set => {
                 if let Some(change) = &stage.material_change {
                     apply_change(&mut self.engine, change)?;
-                    self.log.line(&format!("stage {index}: set {change:?}"));
+                    self.log.line(&format!("stage {number}: set {change:?}"));
                 }
                 return Ok(());
             }
@@ -530,7 +537,7 @@ impl<'a> Runner<'a> {
                 self.saves.retain(|s| s.path != rel);
                 self.saves.push(record);
                 self.log.line(&format!(
-                    "stage {index}: saved \"{label}\" at phi = {:.5}",
+                    "stage {number}: saved \"{label}\" at phi = {:.5}",
                     self.engine.solid_fraction()
                 ));
                 return Ok(());
@@ -570,7 +577,7 @@ impl<'a> Runner<'a> {
         let needs_energy = stop.iter().any(|a| match a {
             StopAtom::Settled { .. } => true,
             StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
-                matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot")
+                is_settle_quantity(quantity)
             }
             _ => false,
         });
@@ -607,12 +614,16 @@ impl<'a> Runner<'a> {
             .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
+        let mut overlap_max = 0.0f64;
+        let mut settle = SettleWatch::of(&stop);
+        let mut rest = RestTest::default();
         // A resumed stage starts just after the record its checkpoint was taken at.
         let mut skip_record = false;
         if let Some(r) = resumed {
             (reach_sign, stop_start) = (r.reach_sign, r.stop_start);
             watch.restore(r.watch);
             (last_coord, last_record_step) = (r.last_coord, r.last_record_step);
+            (overlap_max, settle, rest) = (r.overlap_max, r.settle, r.rest);
             prev = Some(self.resumed_record()?);
             (first, skip_record) = (false, true);
         }
@@ -650,6 +661,9 @@ impl<'a> Runner<'a> {
                         watch: watch.counters(),
                         last_coord,
                         last_record_step,
+                        overlap_max,
+                        settle: settle.clone(),
+                        rest,
                     };
                     self.write_progress(at);
                 }
@@ -662,6 +676,18 @@ impl<'a> Runner<'a> {
             let check_energy = needs_energy && steps_stage.is_multiple_of(16);
             if check_energy {
                 self.engine.settle().map_err(engine_err)?;
+                if let Some(v) = settle
+                    .quantity()
+                    .and_then(|q| self.quantity(q, &clock, true))
+                {
+                    settle.push(v);
+                }
+            }
+            if check_energy {
+                if let Some(hit) = self.rest_test(&stop, &mut rest, &stage.control, &clock)? {
+                    fired = Some(hit);
+                    continue; // record this point, then stop
+                }
             }
             if let Some(hit) = self.cheap_atoms(&stop, &mut reach_sign, &clock, check_energy) {
                 fired = Some(hit);
@@ -670,13 +696,19 @@ impl<'a> Runner<'a> {
             if let Some(b) = &stage.max_bound {
                 let v = self.quantity(&b.quantity, &clock, false).unwrap_or(0.0);
                 if v.abs() > b.value || steps_stage >= b.max_steps {
-                    let w = format!(
-                        "stage {index} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
-                         stop condition; its transitions may be incomplete",
+                    let reached = settle.reached().map_or(String::new(), |r| format!("; {r}"));
+                    let w =
+                        format!(
+                        "stage {number} ({}) reached its bound ({} = {:.4e}, {} steps) before its \
+                         stop condition ({}); it reached phi = {:.5}, p = {:.4e} Pa{reached}; \
+                         its transitions may be incomplete",
                         stage.kind.name(),
                         b.quantity,
                         v,
-                        steps_stage
+                        steps_stage,
+                        stop.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(" or "),
+                        self.engine.solid_fraction(),
+                        self.engine.stress_contact_pa().trace() / 3.0,
                     );
                     self.log.line(&format!("WARNING: {w}"));
                     self.warnings.push(w);
@@ -687,6 +719,7 @@ impl<'a> Runner<'a> {
             // The step's second half kick is done in the next step's first pass, unless a
             // record or an energy check settles the engine before it (the same numbers).
             self.engine.advance().map_err(engine_err)?;
+            overlap_max = overlap_max.max(self.engine.max_overlap_ratio());
             let steps_now = self.engine.step_count() - clock.start_step;
             if steps_now.is_multiple_of(STOP_CHECK_STEPS) && self.hooks.stop.load(Ordering::Relaxed)
             {
@@ -699,7 +732,7 @@ impl<'a> Runner<'a> {
                 && last_progress.elapsed().as_secs_f64() >= UPDATE_INTERVAL_S
             {
                 last_progress = Instant::now();
-                self.report_progress(index, stage, &clock, &stop, &stop_start);
+                self.report_progress(index, stage, &clock, &stop, &stop_start, &settle);
             }
             if last_log.elapsed().as_secs_f64() > 5.0 {
                 last_log = Instant::now();
@@ -708,8 +741,9 @@ impl<'a> Runner<'a> {
         }
         // (A stage stops after a record, which settles; this keeps it so if that changes.)
         self.engine.settle().map_err(engine_err)?;
+        self.warn_large_overlap(index, stage, overlap_max);
         self.log.line(&format!(
-            "stage {index} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
+            "stage {number} ({}) stopped on {} at phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa after {} steps",
             stage.kind.name(),
             fired.unwrap_or_default(),
             self.engine.solid_fraction(),
@@ -718,6 +752,26 @@ impl<'a> Runner<'a> {
             self.engine.step_count() - clock.start_step
         ));
         Ok(())
+    }
+
+    /// The stage's warning, once, when its largest overlap passed
+    /// [`LARGE_OVERLAP_RATIO`]: a steady state, but a stress high for `k_n`.
+    fn warn_large_overlap(&mut self, index: u32, stage: &Stage, overlap_max: f64) {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
+        if overlap_max <= LARGE_OVERLAP_RATIO {
+            return;
+        }
+        let w = format!(
+            "stage {number} ({}) reached an overlap of {:.2} % of the smaller radius (above {} %): \
+             the stress is high for kn = {:e} N/m, far from the rigid-grain limit; stiffen kn if \
+             that limit is meant (the series column overlap_max has the values)",
+            stage.kind.name(),
+            100.0 * overlap_max,
+            100.0 * LARGE_OVERLAP_RATIO,
+            self.engine.material().kn_n_per_m
+        );
+        self.log.line(&format!("WARNING: {w}"));
+        self.warnings.push(w);
     }
 
     /// Sends the run's state to the progress display: the first stop atom with a target value
@@ -729,6 +783,7 @@ impl<'a> Runner<'a> {
         clock: &StageClock,
         stop: &[StopAtom],
         stop_start: &[Option<f64>],
+        settle: &SettleWatch,
     ) {
         let mut stop_text = String::new();
         let mut stop_fraction = None;
@@ -743,6 +798,18 @@ impl<'a> Runner<'a> {
             stop_text = format!("{q} {} → {}", show(q, v), show(q, target));
             stop_fraction = start.and_then(|s| fraction_towards(s, v, target));
             break;
+        }
+        // A settling stop shows its own way, in decades (with the stress of `consolidate`).
+        if let Some((text, fraction)) = settle.progress() {
+            stop_text = if stop_text.is_empty() {
+                text
+            } else {
+                format!("{stop_text}, {text}")
+            };
+            stop_fraction = match (stop_fraction, fraction) {
+                (Some(a), Some(b)) => Some(f64::min(a, b)),
+                (a, b) => b.or(a),
+            };
         }
         let steps = self.engine.step_count() - self.steps_at_start;
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
@@ -760,11 +827,12 @@ impl<'a> Runner<'a> {
     }
 
     fn progress(&self, index: u32, stage: &Stage, clock: &StageClock) {
+        let number = index + 1; // stages are numbered from 1, as `jam check` shows them
         let steps = self.engine.step_count() - self.steps_at_start;
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
         let s = self.engine.stress_contact_pa();
         self.log.line(&format!(
-            "stage {index} {}: phi {:.5}, p {:.3e} Pa, q {:.3e} Pa, eps_a {:.3} %, steps {} ({:.0} steps/s)",
+            "stage {number} {}: phi {:.5}, p {:.3e} Pa, q {:.3e} Pa, eps_a {:.3} %, steps {} ({:.0} steps/s)",
             stage.kind.name(),
             self.engine.solid_fraction(),
             s.trace() / 3.0,
@@ -885,7 +953,7 @@ impl<'a> Runner<'a> {
                     value,
                     abs,
                 } if is_cheap(quantity) => {
-                    let energy = matches!(quantity.as_str(), "energy_ratio" | "e_kin" | "e_pot");
+                    let energy = is_settle_quantity(quantity);
                     if energy && !check_energy {
                         continue;
                     }
@@ -896,23 +964,68 @@ impl<'a> Runner<'a> {
                         return Some(atom.to_string());
                     }
                 }
-                StopAtom::Settled {
-                    p_target_pa,
-                    rel_tol,
-                    energy_ratio_below,
-                } if check_energy => {
-                    let p = self.engine.stress_contact_pa().trace() / 3.0;
-                    let ratio = self.quantity("energy_ratio", clock, true);
-                    if (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs()
-                        && ratio.is_some_and(|r| r < *energy_ratio_below)
-                    {
-                        return Some(atom.to_string());
-                    }
-                }
                 _ => {}
             }
         }
         None
+    }
+
+    /// `consolidate`'s stop ([`RestTest`]): p within `rel_tol` of its target and the network
+    /// balanced, then held so at fixed volume for a period of the slowest mode. Holds the cell
+    /// and gives it back to the stage's servo as the test asks. The atom's text when settled.
+    fn rest_test(
+        &mut self,
+        stop: &[StopAtom],
+        rest: &mut RestTest,
+        control: &program::CellControl,
+        clock: &StageClock,
+    ) -> Result<Option<String>, RunError> {
+        let Some(atom) = stop.iter().find(|a| matches!(a, StopAtom::Settled { .. })) else {
+            return Ok(None);
+        };
+        let StopAtom::Settled {
+            p_target_pa,
+            rel_tol,
+            unbalanced_force_below,
+        } = atom
+        else {
+            return Ok(None);
+        };
+        let p = self.engine.stress_contact_pa().trace() / 3.0;
+        let in_tolerance = (p - p_target_pa).abs() <= rel_tol * p_target_pa.abs();
+        let balanced = self
+            .quantity("unbalanced_force", clock, true)
+            .is_some_and(|r| r < *unbalanced_force_below);
+        let step = self.engine.step_count() - clock.start_step;
+        match rest.judge(step, in_tolerance, balanced, self.slowest_period_steps()) {
+            RestAction::Keep => Ok(None),
+            RestAction::Settled => Ok(Some(atom.to_string())),
+            RestAction::Hold => {
+                self.engine
+                    .set_control(engine::CellControl::hold())
+                    .map_err(|e| err(e.to_string()))?;
+                Ok(None)
+            }
+            RestAction::Release => {
+                let control = engine_control(control, p)?;
+                self.engine
+                    .set_control(control)
+                    .map_err(|e| err(e.to_string()))?;
+                Ok(None)
+            }
+        }
+    }
+
+    /// One period of the packing's slowest mode, in steps ([`slowest_period_steps`]).
+    fn slowest_period_steps(&self) -> u64 {
+        let e = &self.engine;
+        slowest_period_steps(
+            e.cell().determinant().abs().cbrt(),
+            self.d50_m,
+            e.mean_mass_kg(),
+            e.material().kn_n_per_m,
+            e.dt_s(),
+        )
     }
 
     /// A quantity of the stop conditions from the engine's state (no record built): `None`
@@ -949,6 +1062,7 @@ impl<'a> Runner<'a> {
             "coord_cr" => 2.0 * e.n_contacts() as f64 / e.n_particles() as f64,
             "e_kin" if energy => e.kinetic_energy_j(),
             "e_pot" if energy => e.potential_energy_j(),
+            "unbalanced_force" if energy => e.unbalanced_force_ratio()?,
             "energy_ratio" if energy => {
                 let pot = e.potential_energy_j();
                 if pot > 0.0 {
@@ -1111,6 +1225,7 @@ fn is_cheap(name: &str) -> bool {
                 | "e_kin"
                 | "e_pot"
                 | "energy_ratio"
+                | "unbalanced_force"
         )
 }
 
@@ -1333,7 +1448,7 @@ fn engine_psd(p: &program::Psd) -> sample::psd::Psd {
 }
 
 /// Builds the run's engine: a generated sample, a LAMMPS file, or a producer's save.
-fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
+pub(super) fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
     let m = &run.material;
     let material = engine::Material {
         kn_n_per_m: m.kn_n_per_m,
@@ -1389,10 +1504,13 @@ fn build_engine(run: &Run, target: &RunTarget) -> Result<Engine, RunError> {
                 .map_err(engine_err)?;
             e.set_damping(params.damping).map_err(engine_err)?;
             e.reset_strain_origin();
+            e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
             return Ok(e);
         }
     };
-    Engine::new(&packing, material, params).map_err(engine_err)
+    let mut e = Engine::new(&packing, material, params).map_err(engine_err)?;
+    e.set_overlap_limit(m.max_overlap).map_err(engine_err)?;
+    Ok(e)
 }
 
 /// The experiment name of a `.jam` file in the results layout: its file stem.

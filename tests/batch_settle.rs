@@ -55,6 +55,7 @@ fn run_warned(file: &str) -> Vec<(String, Vec<StageLine>, Vec<String>)> {
         jobs: 1,
         echo: false,
         wait: false,
+        checkpoint_every: None,
     };
     let mut runs = Vec::new();
     for (r, outcome) in execute_plan(&planned, &opts) {

@@ -30,6 +30,7 @@ pub fn particle_steps_per_s(run: &Run) -> Result<Option<f64>, String> {
         experiment: String::new(),
         input_hash: String::new(),
         echo: false,
+        checkpoint_every: None,
     };
     let mut e = build_engine(run, &target).map_err(|e| e.message)?;
     e.set_control(CellControl::hold())

@@ -19,7 +19,7 @@ pub fn is_settle_quantity(name: &str) -> bool {
 
 /// The settle quantity of a stop (the first `quantity < threshold` on one, or the settled
 /// state of `consolidate`), its threshold, and its first and latest values of the stage.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SettleWatch {
     quantity: Option<(String, f64)>,
     first: Option<f64>,
@@ -89,7 +89,7 @@ impl SettleWatch {
 /// and the stage is settled when p stays within tolerance, at fixed volume, for one period of
 /// the packing's slowest mode ([`slowest_period_steps`]) and the network is balanced at its end.
 /// If p leaves the tolerance while held, the servo takes over again.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct RestTest {
     held_since_step: Option<u64>,
 }

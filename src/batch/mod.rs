@@ -6,7 +6,9 @@
 //! [`crate::output`] writes the files).
 
 pub mod collect;
+pub mod dump;
 pub mod estimate;
+pub mod export;
 pub mod lock;
 pub mod log;
 pub mod memory;

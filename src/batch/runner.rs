@@ -5,6 +5,7 @@
 //! stop conditions and bounds, saves, and the run folder's files. May not touch: physics (the
 //! engine computes it, the criteria read it) or file formats (that is [`crate::output`]).
 
+use super::dump::Dumper;
 use super::log::RunLog;
 use super::progress::{fraction_towards, NoProgress, Progress, RunProgress, UPDATE_INTERVAL_S};
 use crate::criteria::detect::{detect_run, split_stages, DetectConfig, PressureScale, Transition};
@@ -18,7 +19,9 @@ use crate::engine::{self, Engine, EngineError};
 use crate::math::Matrix;
 use crate::output::checkpoint_file::{read_checkpoint, write_checkpoint};
 use crate::output::checksum::FileRecord;
-use crate::output::layout::{RunFolder, SAMPLE, SERIES, TRANSITIONS};
+use crate::output::layout::{
+    RunFolder, CONTACTS, FINAL_STATE, FRAMES, PARTICLES, SAMPLE, SERIES, TRANSITIONS,
+};
 use crate::output::manifest::{Manifest, RunStatus};
 use crate::output::sample::write_sample;
 use crate::output::series::SeriesWriter;
@@ -197,6 +200,10 @@ fn remove_old_outputs(folder: &RunFolder) -> Result<(), RunError> {
         folder.series(),
         folder.series_partial(),
         folder.transitions(),
+        folder.dir.join(FRAMES),
+        folder.dir.join(PARTICLES),
+        folder.dir.join(CONTACTS),
+        folder.dir.join(FINAL_STATE),
     ] {
         match std::fs::remove_file(&p) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -215,6 +222,11 @@ fn output_records(folder: &RunFolder) -> Result<Vec<FileRecord>, String> {
         .iter()
         .map(|s| s.to_string())
         .collect();
+    for n in [FRAMES, PARTICLES, CONTACTS, FINAL_STATE] {
+        if folder.dir.join(n).is_file() {
+            names.push(n.to_string());
+        }
+    }
     if let Ok(entries) = std::fs::read_dir(folder.dir.join("saves")) {
         let mut saves: Vec<String> = entries
             .flatten()
@@ -256,6 +268,7 @@ struct Runner<'a> {
     engine: Engine,
     provenance: Provenance,
     writer: Option<SeriesWriter>,
+    dumper: Option<Dumper>,
     rows: Vec<SeriesRow>,
     d50_m: f64,
     mean_radius_m: f64,
@@ -310,6 +323,12 @@ impl<'a> Runner<'a> {
             engine.dt_s()
         ));
         let steps_at_start = engine.step_count();
+        let dumper = match &run.dump {
+            Some(rule) => Some(
+                Dumper::create(rule, &folder.dir, &provenance).map_err(|e| err(e.to_string()))?,
+            ),
+            None => None,
+        };
         Ok(Runner {
             program,
             run,
@@ -318,6 +337,7 @@ impl<'a> Runner<'a> {
             engine,
             provenance,
             writer: Some(writer),
+            dumper,
             rows: Vec::new(),
             d50_m,
             mean_radius_m,
@@ -355,6 +375,16 @@ impl<'a> Runner<'a> {
             .take()
             .ok_or_else(|| err("series already closed"))?;
         writer.finish().map_err(|e| err(e.to_string()))?;
+        if let Some(d) = self.dumper.take() {
+            d.finish().map_err(|e| err(e.to_string()))?;
+        }
+        // The final state, always: `jam export` reads it when the run has no dump.
+        self.engine.settle().map_err(engine_err)?;
+        write_checkpoint(
+            &self.folder.dir.join(FINAL_STATE),
+            &self.engine.checkpoint(),
+        )
+        .map_err(|e| err(e.to_string()))?;
         let transitions = self.detect()?;
         write_transitions(self.folder.transitions(), &transitions, &self.provenance)
             .map_err(|e| err(e.to_string()))?;
@@ -482,6 +512,10 @@ impl<'a> Runner<'a> {
             .collect();
         let mut fired: Option<String> = None;
         let mut first = true;
+        let dump_rule = self.dumper.as_ref().map(|d| d.rule().every);
+        let dump_spacing = dump_rule.map(|r| RecordSpacing::new(r, stage.kind));
+        let (mut last_dump_coord, mut last_dump_step) = (f64::NAN, 0u64);
+        let mut dump_spare: Option<Record> = None;
         loop {
             let steps_stage = self.engine.step_count() - clock.start_step;
             let coord = rule.coordinate(&self.engine, &clock);
@@ -503,6 +537,25 @@ impl<'a> Runner<'a> {
                 }
                 if fired.is_none() {
                     fired = row_hits;
+                }
+            }
+            // Dumps at the stage start, at their own spacing, and at the stop; a dump that
+            // falls on a record reuses it.
+            if let Some(ds) = &dump_spacing {
+                let c = ds.coordinate(&self.engine, &clock);
+                let dump_due = first
+                    || fired.is_some()
+                    || (c - last_dump_coord).abs() >= ds.spacing * (1.0 - 1e-9)
+                    || steps_stage - last_dump_step >= ds.fallback_steps;
+                if dump_due {
+                    let reuse = if due {
+                        prev.as_ref().map(|p| &p.0)
+                    } else {
+                        None
+                    };
+                    dump_spare = self.dump(index, reuse, dump_spare.take())?;
+                    last_dump_coord = c;
+                    last_dump_step = steps_stage;
                 }
             }
             if fired.is_some() && !first {
@@ -624,6 +677,28 @@ impl<'a> Runner<'a> {
             self.engine.step_count() - clock.start_step,
             steps as f64 / wall
         ));
+    }
+
+    /// Writes a dump of `rec`, or of a fresh record (into `spare`'s memory) when none is given;
+    /// returns the fresh record's memory for the next dump.
+    fn dump(
+        &mut self,
+        stage: u32,
+        rec: Option<&Record>,
+        spare: Option<Record>,
+    ) -> Result<Option<Record>, RunError> {
+        let Some(dumper) = self.dumper.as_mut() else {
+            return Ok(spare);
+        };
+        if let Some(r) = rec {
+            dumper.push(r, stage).map_err(|e| err(e.to_string()))?;
+            return Ok(spare);
+        }
+        self.engine.settle().map_err(engine_err)?;
+        let mut fresh = spare.unwrap_or_else(Record::empty);
+        self.engine.record_into(&mut fresh);
+        dumper.push(&fresh, stage).map_err(|e| err(e.to_string()))?;
+        Ok(Some(fresh))
     }
 
     /// Takes a record (into `spare`'s memory, if given), computes and writes its row.

@@ -4,6 +4,7 @@
 //! logic (it calls [`crate::program`]).
 
 mod cluster;
+mod export;
 mod summary;
 
 use crate::program::{compile_file_with_overrides, Overrides};
@@ -151,6 +152,21 @@ enum Command {
         #[arg(long = "sweep", value_name = "KEY=LIST")]
         sweep: Vec<String>,
     },
+    /// Write a run's particles (its final state, or its dumps) or a saved state for other
+    /// codes: extended XYZ (OVITO, ASE), LAMMPS data or dump, VTK (ParaView).
+    Export {
+        /// A run folder (results/<experiment>/<run id>) or a saved state (.ckpt).
+        source: PathBuf,
+        /// Which state: `last` (the run's final state), `all` (every dump) or a dump number N.
+        #[arg(long, default_value = "last", value_name = "last|all|N")]
+        record: String,
+        /// xyz, lammps-data, lammps-dump or vtk.
+        #[arg(long)]
+        format: String,
+        /// Where to write (default: the source's name with the format's extension, here).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print a shell completion script: e.g. `jam completions bash > ~/.local/share/bash-completion/completions/jam`.
     Completions {
         /// The shell: bash, zsh, fish, elvish or powershell.
@@ -210,6 +226,12 @@ pub fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Table { dir } => table(&dir),
+        Command::Export {
+            source,
+            record,
+            format,
+            out,
+        } => export::export(&source, &record, &format, out, echo.quiet),
         Command::Run {
             files,
             out,

@@ -337,6 +337,17 @@ pub struct RecordDecl {
     pub span: Span,
 }
 
+/// `dump every X [phi|strain|cycles|steps] [field …]`: particle states at their own spacing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DumpDecl {
+    /// The spacing, written as a `record every …` interval is.
+    pub every: RecordDecl,
+    /// The fields as written (none: every field).
+    pub fields: Vec<Ident>,
+    /// The declaration.
+    pub span: Span,
+}
+
 /// A top-level item.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Item {
@@ -352,6 +363,8 @@ pub enum Item {
     Path(Vec<Statement>, Span),
     /// `record every …`.
     Record(RecordDecl),
+    /// `dump every …`.
+    Dump(DumpDecl),
     /// `detect { … }`.
     Detect(Block),
     /// `sweep [zip] { … }`.

@@ -112,6 +112,7 @@ fn parse_file(pair: Pair<Rule>) -> File {
             Rule::detect_block => Item::Detect(parse_kv_block(only(p))),
             Rule::sweep_block => parse_sweep_block(p),
             Rule::record_decl => Item::Record(parse_record_decl(p)),
+            Rule::dump_decl => Item::Dump(parse_dump_decl(p)),
             Rule::path_block => parse_path_block(p),
             _ => continue, // EOI
         };
@@ -195,6 +196,41 @@ fn parse_record_decl(pair: Pair<Rule>) -> RecordDecl {
     RecordDecl {
         every: every.expect("record has an interval"),
         axis,
+        span,
+    }
+}
+
+/// `dump every …`: the interval and axis as [`parse_record_decl`] reads them, then the fields.
+fn parse_dump_decl(pair: Pair<Rule>) -> DumpDecl {
+    let span = span_of(&pair);
+    let mut every = None;
+    let mut axis = None;
+    let mut fields = Vec::new();
+    for p in children(pair) {
+        match p.as_rule() {
+            Rule::scalar => every = Some(parse_scalar(p)),
+            Rule::record_axis => {
+                axis = Some(Ident {
+                    name: p.as_str().to_string(),
+                    span: span_of(&p),
+                })
+            }
+            Rule::dump_field => fields.push(Ident {
+                name: p.as_str().trim().to_string(),
+                span: span_of(&p),
+            }),
+            _ => {}
+        }
+    }
+    let every = every.expect("dump has an interval");
+    let end = axis.as_ref().map_or(every.span(), |a| a.span);
+    DumpDecl {
+        every: RecordDecl {
+            every,
+            axis,
+            span: Span::new(span.start, end.end),
+        },
+        fields,
         span,
     }
 }
@@ -585,6 +621,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         material_block => "'material { … }'",
         path_block => "'path { … }'",
         record_decl => "'record every …'",
+        dump_decl => "'dump every …'",
+        dump_field => "a dump field such as 'position' or 'radius'",
         detect_block => "'detect { … }'",
         sweep_block => "'sweep { … }'",
         sample_from_lammps | sample_from_save | k_from => {
@@ -649,6 +687,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         k_sweep => "'sweep'",
         k_zip => "'zip'",
         k_record => "'record'",
+        k_dump => "'dump'",
         k_every => "'every'",
         k_path => "'path'",
         _ => return None,
@@ -665,6 +704,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
         Rule::material_block,
         Rule::path_block,
         Rule::record_decl,
+        Rule::dump_decl,
         Rule::detect_block,
         Rule::sweep_block,
         Rule::k_experiment,
@@ -673,6 +713,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
         Rule::k_material,
         Rule::k_path,
         Rule::k_record,
+        Rule::k_dump,
         Rule::k_detect,
         Rule::k_sweep,
     ];
@@ -680,7 +721,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
     if rules.iter().filter(|r| top_level.contains(r)).count() >= 3 {
         words.push(
             "a block such as 'experiment \"…\"', 'let', 'sample', 'material', 'path', \
-             'record', 'detect' or 'sweep'",
+             'record', 'dump', 'detect' or 'sweep'",
         );
     }
     for r in rules {
@@ -809,13 +850,14 @@ const STATEMENT_WORDS: [&str; 10] = [
 ];
 
 /// The words that start a top-level item.
-const BLOCK_WORDS: [&str; 8] = [
+const BLOCK_WORDS: [&str; 9] = [
     "experiment",
     "let",
     "sample",
     "material",
     "path",
     "record",
+    "dump",
     "detect",
     "sweep",
 ];

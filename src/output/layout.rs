@@ -16,6 +16,15 @@ pub const SERIES_PARTIAL: &str = "series.partial.parquet";
 pub const TRANSITIONS: &str = "transitions.parquet";
 /// Particles of a run's sample.
 pub const SAMPLE: &str = "sample.parquet";
+/// Steps, times, stages and cells of a run's dumps (`dump every …`).
+pub const FRAMES: &str = "frames.parquet";
+/// Particle states of a run's dumps.
+pub const PARTICLES: &str = "particles.parquet";
+/// Contact networks of a run's dumps.
+pub const CONTACTS: &str = "contacts.parquet";
+/// The engine state at the end of a completed run (a checkpoint, what `jam export` reads
+/// when the run has no dump).
+pub const FINAL_STATE: &str = "final.ckpt";
 /// Manifest of a run.
 pub const MANIFEST: &str = "run.toml";
 /// Wide experiment summary (Parquet).

@@ -259,6 +259,7 @@ struct Items<'f> {
     material: Option<&'f ast::Block>,
     path: Option<(&'f [ast::Statement], Span)>,
     record: Option<&'f ast::RecordDecl>,
+    dump: Option<&'f ast::DumpDecl>,
     detect: Option<&'f ast::Block>,
     sweeps: Vec<(bool, &'f ast::Block)>,
 }
@@ -315,6 +316,7 @@ impl Compiler {
                 Item::Material(b) => (it.material.replace(b).is_some(), b.span, "material"),
                 Item::Path(st, span) => (it.path.replace((st, *span)).is_some(), *span, "path"),
                 Item::Record(r) => (it.record.replace(r).is_some(), r.span, "record"),
+                Item::Dump(d) => (it.dump.replace(d).is_some(), d.span, "dump"),
                 Item::Detect(b) => (it.detect.replace(b).is_some(), b.span, "detect"),
                 Item::Sweep { zip, block, .. } => {
                     it.sweeps.push((*zip, block));
@@ -1212,6 +1214,10 @@ impl Compiler {
         let (sample, phi0) = self.sample(env, sample_src, start_phi)?;
         let material = self.material(env, it.material)?;
         let record = self.record(env, it.record)?;
+        let dump = match it.dump {
+            Some(d) => Some(self.dump(env, d)?),
+            None => None,
+        };
         let detect = self.detect(env, it.detect)?;
         let mut stages = Vec::new();
         let mut saves = Saves::new();
@@ -1244,6 +1250,7 @@ impl Compiler {
                 material,
                 stages,
                 record,
+                dump,
                 detect,
                 depends_on,
             },
@@ -1630,34 +1637,73 @@ impl Compiler {
         let Some(d) = decl else {
             return Some(RecordRule::Steps { n: 1000 });
         };
+        self.spacing(env, d, "record")
+    }
+
+    /// `dump every …`: the spacing as a record's, then the fields (none written: all).
+    fn dump(&mut self, env: &Env, d: &ast::DumpDecl) -> Option<DumpRule> {
+        let every = self.spacing(env, &d.every, "dump");
+        let mut fields = Vec::new();
+        for f in &d.fields {
+            match DumpField::from_name(&f.name) {
+                Some(x) if !fields.contains(&x) => fields.push(x),
+                Some(_) => {
+                    self.err_main(f.span, format!("'{}' is listed twice", f.name))
+                        .hint = Some("name each field once".into());
+                }
+                None => {
+                    let names = DumpField::ALL.map(DumpField::name);
+                    let s = closest(&f.name, names);
+                    self.err_main(f.span, format!("'{}' is not a dump field", f.name))
+                        .hint = Some(match s {
+                        Some(s) => {
+                            format!("did you mean '{s}'? dump fields: {}", DumpField::names())
+                        }
+                        None => format!("dump fields: {}", DumpField::names()),
+                    });
+                }
+            }
+        }
+        if d.fields.is_empty() {
+            fields = DumpField::ALL.to_vec();
+        }
+        fields.sort();
+        Some(DumpRule {
+            every: every?,
+            fields,
+        })
+    }
+
+    /// The interval of `record every …` or `dump every …` (`what` names the statement).
+    fn spacing(&mut self, env: &Env, d: &ast::RecordDecl, what: &str) -> Option<RecordRule> {
         let origin = self.main.clone();
         let sv = self.resolve_scalar(env, &d.every, &origin)?;
         let axis = d.axis.as_ref().map(|a| a.name.as_str());
         let rule = match axis {
             Some("phi") => RecordRule::Phi {
-                dphi: self.number("record", &sv, DIMLESS)?,
+                dphi: self.number(what, &sv, DIMLESS)?,
             },
             Some("strain") => RecordRule::Strain {
-                dstrain: self.number("record", &sv, DIMLESS)?,
+                dstrain: self.number(what, &sv, DIMLESS)?,
             },
             Some("cycles") | Some("cycle") => RecordRule::Cycles {
-                dcycles: self.number("record", &sv, DIMLESS)?,
+                dcycles: self.number(what, &sv, DIMLESS)?,
             },
             Some(_) => {
-                let x = self.number("record", &sv, DIMLESS)?;
+                let x = self.number(what, &sv, DIMLESS)?;
                 RecordRule::Steps {
-                    n: self.integer("record", &sv, x, 1.0, 1e12)?,
+                    n: self.integer(what, &sv, x, 1.0, 1e12)?,
                 }
             }
             None => {
                 let is_time = matches!(&sv.scalar, Scalar::Quantity(q) if q.unit.as_ref().is_some_and(|u| units::lookup(&u.name).is_some_and(|u| u.dimension == Dimension::Time)));
                 if !is_time {
-                    self.err(&origin, d.span, "the record interval does not say what it counts")
+                    self.err(&origin, d.span, format!("the {what} interval does not say what it counts"))
                         .hint = Some("write 'every 200 steps', 'every 0.0005 phi', 'every 0.01 % strain', 'every 0.02 cycles' or 'every 1 ms'".into());
                     return None;
                 }
                 RecordRule::Time {
-                    dt_s: self.number("record", &sv, TIME)?,
+                    dt_s: self.number(what, &sv, TIME)?,
                 }
             }
         };
@@ -1669,7 +1715,7 @@ impl Compiler {
             RecordRule::Steps { n } => n as f64,
         };
         if x <= 0.0 || (matches!(rule, RecordRule::Phi { .. }) && x >= 0.1) {
-            self.range_err("record", &sv, x, "positive (and below 0.1 for phi)");
+            self.range_err(what, &sv, x, "positive (and below 0.1 for phi)");
             return None;
         }
         Some(rule)

@@ -8,10 +8,12 @@
 #![allow(clippy::result_large_err)]
 
 pub mod compile;
+pub mod dump;
 pub mod stage;
 pub mod sweep;
 
 pub use compile::{compile, compile_file, compile_file_with_overrides, compile_with_overrides};
+pub use dump::{DumpField, DumpRule};
 pub use stage::*;
 pub use sweep::{swept_values, Overrides, SweptValue};
 
@@ -45,6 +47,10 @@ pub struct Run {
     pub stages: Vec<Stage>,
     /// When to write a record.
     pub record: RecordRule,
+    /// When to write the particles' states (`dump every …`); none without a `dump`. Absent
+    /// from a run's serialised form when none, so that runs without one keep their input hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dump: Option<DumpRule>,
     /// The transition detectors' settings.
     pub detect: DetectSpec,
     /// The run of another experiment whose saved state this run starts from.

@@ -539,14 +539,15 @@ impl<'a> Runner<'a> {
                     fired = row_hits;
                 }
             }
-            // Dumps at the stage start, at their own spacing, and at the stop; a dump that
-            // falls on a record reuses it.
+            // Dumps at the stage start, at their own spacing, and at the stop (once per step);
+            // a dump that falls on a record reuses it.
             if let Some(ds) = &dump_spacing {
                 let c = ds.coordinate(&self.engine, &clock);
                 let dump_due = first
-                    || fired.is_some()
-                    || (c - last_dump_coord).abs() >= ds.spacing * (1.0 - 1e-9)
-                    || steps_stage - last_dump_step >= ds.fallback_steps;
+                    || (steps_stage != last_dump_step
+                        && (fired.is_some()
+                            || (c - last_dump_coord).abs() >= ds.spacing * (1.0 - 1e-9)
+                            || steps_stage - last_dump_step >= ds.fallback_steps));
                 if dump_due {
                     let reuse = if due {
                         prev.as_ref().map(|p| &p.0)

@@ -1033,6 +1033,37 @@ sweep zip { seed = 1..4; friction = [0, 0.1, 0.2, 0.3,] }
     }
 
     #[test]
+    fn dump_fields_stop_at_the_next_item() {
+        let f =
+            parse("dump every 1 ms position, radius\nrecord every 200 steps\ndump every 5 steps")
+                .unwrap();
+        let Item::Dump(d) = &f.items[0] else {
+            panic!("{:?}", f.items[0])
+        };
+        let names: Vec<&str> = d.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["position", "radius"]);
+        let Scalar::Quantity(q) = &d.every.every else {
+            panic!()
+        };
+        assert_eq!(q.unit.as_ref().map(|u| u.name.as_str()), Some("ms"));
+        assert!(matches!(f.items[1], Item::Record(_)));
+        let Item::Dump(d) = &f.items[2] else { panic!() };
+        assert!(d.fields.is_empty());
+        assert_eq!(
+            d.every.axis.as_ref().map(|a| a.name.as_str()),
+            Some("steps")
+        );
+        // A field word is never a unit.
+        let f = parse("dump every 200 velocity").unwrap();
+        let Item::Dump(d) = &f.items[0] else { panic!() };
+        let Scalar::Quantity(q) = &d.every.every else {
+            panic!()
+        };
+        assert!(q.unit.is_none());
+        assert_eq!(d.fields[0].name, "velocity");
+    }
+
+    #[test]
     fn a_missing_stop_condition_is_said_in_words() {
         let d = parse("path {\n  compress rate 5/s until ;\n}").unwrap_err();
         assert_eq!((d.line, d.column), (2, 27));

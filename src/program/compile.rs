@@ -2652,6 +2652,30 @@ mod tests {
     }
 
     #[test]
+    fn dump_reads_its_spacing_as_record_does_and_defaults_to_every_field() {
+        let run = |tail: &str| {
+            let src = format!("{HEAD}path {{ relax; }}\n{tail}\n");
+            compile(&src, Path::new("t.jam")).map(|p| p.runs[0].dump.clone())
+        };
+        assert_eq!(run("").unwrap(), None);
+        let d = run("dump every 200 steps").unwrap().unwrap();
+        assert_eq!(d.every, RecordRule::Steps { n: 200 });
+        assert_eq!(d.fields, DumpField::ALL);
+        let d = run("dump every 1 ms rattler, position network\nrecord every 50 steps")
+            .unwrap()
+            .unwrap();
+        assert_eq!(d.every, RecordRule::Time { dt_s: 1e-3 });
+        assert_eq!(
+            d.fields,
+            [DumpField::Position, DumpField::Rattler, DumpField::Network]
+        );
+        let e = run("dump every 0.01 % strain radius radius").unwrap_err();
+        assert!(e[0].message.contains("listed twice"), "{}", e[0].message);
+        let e = run("dump every -3 steps").unwrap_err();
+        assert!(e[0].message.contains("'dump' must be"), "{}", e[0].message);
+    }
+
+    #[test]
     fn w2_vanish_is_read_and_bounded() {
         let src = |v: &str| format!("{HEAD}path {{ relax; }}\ndetect {{ w2_vanish = {v} }}\n");
         let p = compile(&src("1e-2"), Path::new("t.jam")).unwrap();

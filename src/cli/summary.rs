@@ -56,6 +56,15 @@ fn summary_raw(p: &Program) -> String {
         let _ = writeln!(s, "  {}. {}", i + 1, stage_line(st));
     }
     let _ = writeln!(s, "  record every {}", record_text(&run.record));
+    if let Some(d) = &run.dump {
+        let fields: Vec<&str> = d.fields.iter().map(|f| f.name()).collect();
+        let _ = writeln!(
+            s,
+            "  dump every {}: {}",
+            record_text(&d.every),
+            fields.join(", ")
+        );
+    }
     s
 }
 

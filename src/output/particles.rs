@@ -25,10 +25,16 @@ use arrow_array::{
 };
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::file::metadata::ParquetMetaData;
+use parquet::file::statistics::Statistics;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// A row-group bound no dump reaches: each dump, written and flushed at once, is one row group
+/// of `particles` and `contacts`, so that reading one dump reads only its row group.
+const ONE_GROUP: usize = u32::MAX as usize;
 
 fn f64s(v: impl IntoIterator<Item = f64>) -> ArrayRef {
     Arc::new(Float64Array::from_iter_values(v))
@@ -202,7 +208,7 @@ impl ParticleTablesWriter {
         let (fields, cols) = particle_columns(fr);
         if self.particles.is_none() {
             let path = self.dir.join(PARTICLES);
-            let w = TableWriter::create(&path, Schema::new(fields), &self.provenance, fr.n.max(1))?;
+            let w = TableWriter::create(&path, Schema::new(fields), &self.provenance, ONE_GROUP)?;
             self.particles = Some(w);
         }
         if let Some(w) = self.particles.as_mut() {
@@ -211,8 +217,7 @@ impl ParticleTablesWriter {
         if let Some(net) = &fr.network {
             if self.contacts.is_none() {
                 let path = self.dir.join(CONTACTS);
-                let rows = DEFAULT_ROW_GROUP_ROWS.max(net.len());
-                let w = TableWriter::create(&path, contacts_schema(), &self.provenance, rows)?;
+                let w = TableWriter::create(&path, contacts_schema(), &self.provenance, ONE_GROUP)?;
                 self.contacts = Some(w);
             }
             if let Some(w) = self.contacts.as_mut() {
@@ -237,13 +242,40 @@ impl ParticleTablesWriter {
 
 /// Every batch of a Parquet file.
 fn batches(path: &Path) -> Result<Vec<RecordBatch>, OutputError> {
+    batches_of_dumps(path, None)
+}
+
+/// The batches of a Parquet file whose first column is `record`; with `records`, only of the
+/// row groups whose `record` statistics can hold one of them (every row group when a group has
+/// no statistics).
+fn batches_of_dumps(path: &Path, records: Option<&[u32]>) -> Result<Vec<RecordBatch>, OutputError> {
     let file = std::fs::File::open(path).map_err(|e| OutputError::at(path, e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(|b| b.build())
-        .map_err(|e| OutputError::at(path, e))?;
+    let mut builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| OutputError::at(path, e))?;
+    if let Some(groups) = records.and_then(|r| groups_holding(builder.metadata(), r)) {
+        builder = builder.with_row_groups(groups);
+    }
+    let reader = builder.build().map_err(|e| OutputError::at(path, e))?;
     reader
         .map(|b| b.map_err(|e| OutputError::at(path, e)))
         .collect()
+}
+
+/// The row groups whose first column's (`record`, u32) min and max bracket one of `records`;
+/// `None` when a group has no such statistics.
+fn groups_holding(meta: &ParquetMetaData, records: &[u32]) -> Option<Vec<usize>> {
+    let mut groups = Vec::new();
+    for (g, rg) in meta.row_groups().iter().enumerate() {
+        let Some(Statistics::Int32(s)) = rg.column(0).statistics() else {
+            return None;
+        };
+        // A u32 column is stored as INT32: the statistics hold its bits.
+        let (lo, hi) = (*s.min_opt()? as u32, *s.max_opt()? as u32);
+        if records.iter().any(|r| (lo..=hi).contains(r)) {
+            groups.push(g);
+        }
+    }
+    Some(groups)
 }
 
 /// A column of a batch by name, as the type this module wrote it with.
@@ -341,7 +373,7 @@ pub fn read_frames(dir: &Path, records: &[u32]) -> Result<Vec<Frame>, OutputErro
     }
     let ppath = dir.join(PARTICLES);
     if ppath.is_file() {
-        for b in batches(&ppath)? {
+        for b in batches_of_dumps(&ppath, Some(records))? {
             read_particle_batch(&ppath, &b, &mut frames)?;
         }
     }
@@ -350,7 +382,7 @@ pub fn read_frames(dir: &Path, records: &[u32]) -> Result<Vec<Frame>, OutputErro
         for f in &mut frames {
             f.network = Some(Vec::new());
         }
-        for b in batches(&cpath)? {
+        for b in batches_of_dumps(&cpath, Some(records))? {
             read_contact_batch(&cpath, &b, &mut frames)?;
         }
     }
@@ -513,6 +545,17 @@ mod tests {
         let back = read_frames(&dir, &[0, 1, 2]).unwrap();
         assert_eq!(back, written);
         assert!(back[0].wrapped.is_none() && back[0].velocity.is_none());
+        // One row group per dump (none for an empty network), found by its statistics.
+        for (table, n, want) in [(PARTICLES, 3, [2]), (CONTACTS, 2, [1])] {
+            let f = std::fs::File::open(dir.join(table)).unwrap();
+            let b = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+            assert_eq!(b.metadata().num_row_groups(), n, "{table}");
+            assert_eq!(
+                groups_holding(b.metadata(), &[2]),
+                Some(want.to_vec()),
+                "{table}"
+            );
+        }
         let one = read_frames(&dir, &[2]).unwrap();
         assert_eq!(one, [written[2].clone()]);
         std::fs::remove_dir_all(&dir).unwrap();

@@ -6,7 +6,8 @@
 //! `sliding` (0/1). The title line names the record, step and the cell matrix H by rows.
 //!
 //! Written by hand rather than with `vtkio`: the legacy format is a few lines of text, and the
-//! crate's last stable release is a major version behind its unreleased rewrite.
+//! crate's stable release (0.6.3) builds on `nom` 3.2.1, which rustc flags as code a future
+//! Rust will reject, while 0.7 is only a release candidate.
 //!
 //! Owns: that format. May not touch: anything else.
 

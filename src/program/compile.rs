@@ -1237,6 +1237,22 @@ impl Compiler {
                     .hint = Some("record every … steps, phi, strain or a time instead".into());
             }
         }
+        if let (
+            Some(DumpRule {
+                every: RecordRule::Cycles { .. },
+                ..
+            }),
+            Some(decl),
+        ) = (&dump, it.dump)
+        {
+            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
+                self.err_main(
+                    decl.span,
+                    "'dump every … cycles' counts load cycles, but no stage of the path is cyclic",
+                )
+                .hint = Some("dump every … steps, phi, strain or a time instead".into());
+            }
+        }
         if statements.is_empty() {
             if let Some((_, span)) = it.path {
                 self.err_main(span, "the path is empty").hint =

@@ -7,7 +7,9 @@
 
 pub mod calibrate;
 pub mod collect;
+pub mod dump;
 pub mod estimate;
+pub mod export;
 pub mod lock;
 pub mod log;
 pub mod memory;

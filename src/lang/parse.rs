@@ -112,6 +112,7 @@ fn parse_file(pair: Pair<Rule>) -> File {
             Rule::detect_block => Item::Detect(parse_kv_block(only(p))),
             Rule::sweep_block => parse_sweep_block(p),
             Rule::record_decl => Item::Record(parse_record_decl(p)),
+            Rule::dump_decl => Item::Dump(parse_dump_decl(p)),
             Rule::path_block => parse_path_block(p),
             _ => continue, // EOI
         };
@@ -195,6 +196,41 @@ fn parse_record_decl(pair: Pair<Rule>) -> RecordDecl {
     RecordDecl {
         every: every.expect("record has an interval"),
         axis,
+        span,
+    }
+}
+
+/// `dump every …`: the interval and axis as [`parse_record_decl`] reads them, then the fields.
+fn parse_dump_decl(pair: Pair<Rule>) -> DumpDecl {
+    let span = span_of(&pair);
+    let mut every = None;
+    let mut axis = None;
+    let mut fields = Vec::new();
+    for p in children(pair) {
+        match p.as_rule() {
+            Rule::scalar => every = Some(parse_scalar(p)),
+            Rule::record_axis => {
+                axis = Some(Ident {
+                    name: p.as_str().to_string(),
+                    span: span_of(&p),
+                })
+            }
+            Rule::dump_field => fields.push(Ident {
+                name: p.as_str().trim().to_string(),
+                span: span_of(&p),
+            }),
+            _ => {}
+        }
+    }
+    let every = every.expect("dump has an interval");
+    let end = axis.as_ref().map_or(every.span(), |a| a.span);
+    DumpDecl {
+        every: RecordDecl {
+            every,
+            axis,
+            span: Span::new(span.start, end.end),
+        },
+        fields,
         span,
     }
 }
@@ -597,6 +633,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         material_block => "'material { … }'",
         path_block => "'path { … }'",
         record_decl => "'record every …'",
+        dump_decl => "'dump every …'",
+        dump_field => "a dump field such as 'position' or 'radius'",
         detect_block => "'detect { … }'",
         sweep_block => "'sweep { … }'",
         sample_from_lammps | sample_from_save | k_from => {
@@ -661,6 +699,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         k_sweep => "'sweep'",
         k_zip => "'zip'",
         k_record => "'record'",
+        k_dump => "'dump'",
         k_every => "'every'",
         k_path => "'path'",
         _ => return None,
@@ -677,6 +716,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
         Rule::material_block,
         Rule::path_block,
         Rule::record_decl,
+        Rule::dump_decl,
         Rule::detect_block,
         Rule::sweep_block,
         Rule::k_experiment,
@@ -685,6 +725,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
         Rule::k_material,
         Rule::k_path,
         Rule::k_record,
+        Rule::k_dump,
         Rule::k_detect,
         Rule::k_sweep,
     ];
@@ -692,7 +733,7 @@ fn expected_words(rules: &[Rule]) -> Vec<&'static str> {
     if rules.iter().filter(|r| top_level.contains(r)).count() >= 3 {
         words.push(
             "a block such as 'experiment \"…\"', 'let', 'sample', 'material', 'path', \
-             'record', 'detect' or 'sweep'",
+             'record', 'dump', 'detect' or 'sweep'",
         );
     }
     for r in rules {
@@ -821,13 +862,14 @@ const STATEMENT_WORDS: [&str; 10] = [
 ];
 
 /// The words that start a top-level item.
-const BLOCK_WORDS: [&str; 8] = [
+const BLOCK_WORDS: [&str; 9] = [
     "experiment",
     "let",
     "sample",
     "material",
     "path",
     "record",
+    "dump",
     "detect",
     "sweep",
 ];
@@ -1000,6 +1042,37 @@ sweep zip { seed = 1..4; friction = [0, 0.1, 0.2, 0.3,] }
             assert_eq!(q.unit.as_ref().map(|u| u.name.as_str()), unit, "{src}");
             assert_eq!(r.axis.as_ref().map(|u| u.name.as_str()), axis, "{src}");
         }
+    }
+
+    #[test]
+    fn dump_fields_stop_at_the_next_item() {
+        let f =
+            parse("dump every 1 ms position, radius\nrecord every 200 steps\ndump every 5 steps")
+                .unwrap();
+        let Item::Dump(d) = &f.items[0] else {
+            panic!("{:?}", f.items[0])
+        };
+        let names: Vec<&str> = d.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["position", "radius"]);
+        let Scalar::Quantity(q) = &d.every.every else {
+            panic!()
+        };
+        assert_eq!(q.unit.as_ref().map(|u| u.name.as_str()), Some("ms"));
+        assert!(matches!(f.items[1], Item::Record(_)));
+        let Item::Dump(d) = &f.items[2] else { panic!() };
+        assert!(d.fields.is_empty());
+        assert_eq!(
+            d.every.axis.as_ref().map(|a| a.name.as_str()),
+            Some("steps")
+        );
+        // A field word is never a unit.
+        let f = parse("dump every 200 velocity").unwrap();
+        let Item::Dump(d) = &f.items[0] else { panic!() };
+        let Scalar::Quantity(q) = &d.every.every else {
+            panic!()
+        };
+        assert!(q.unit.is_none());
+        assert_eq!(d.fields[0].name, "velocity");
     }
 
     #[test]

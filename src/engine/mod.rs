@@ -19,6 +19,7 @@ pub mod contact;
 pub mod control;
 pub mod damping;
 pub mod error;
+pub mod fire;
 pub mod integrator;
 pub mod lammps_compare;
 pub mod material;

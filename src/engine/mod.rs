@@ -27,6 +27,7 @@ pub mod neighbors;
 mod ordering;
 pub mod params;
 pub mod particles;
+pub mod phi_j;
 pub mod record;
 pub mod sample;
 pub mod servo;

@@ -8,6 +8,7 @@
 pub mod calibrate;
 pub mod collect;
 pub mod estimate;
+pub mod fire_stage;
 pub mod lock;
 pub mod log;
 pub mod memory;

@@ -408,6 +408,21 @@ impl<'a> Runner<'a> {
                 }
                 return Ok(());
             }
+            StageKind::Minimize | StageKind::FindPhiJ => {
+                let out = super::fire_stage::run_fire_stage(
+                    &mut self.engine,
+                    stage,
+                    number,
+                    &self.folder.dir,
+                )
+                .map_err(err)?;
+                self.log.line(&out.line);
+                if let Some(w) = out.warning {
+                    self.log.line(&format!("WARNING: {w}"));
+                    self.warnings.push(w);
+                }
+                return Ok(());
+            }
             StageKind::Save => {
                 let label = stage.save_label.as_deref().unwrap_or("save");
                 let path = save_path(&self.folder.dir, label);

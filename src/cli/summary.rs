@@ -82,6 +82,15 @@ fn stage_line(st: &Stage) -> String {
             return line;
         }
         StageKind::Quench => return line,
+        StageKind::Minimize | StageKind::FindPhiJ => {
+            if let Some(f) = &st.fire {
+                if let (Some(p), Some(tol)) = (f.p_target, f.phi_tol) {
+                    let _ = write!(line, " p d/kn = {p:e}, tol = {tol:e},");
+                }
+                let _ = write!(line, " ftol = {:e}, max {} FIRE steps", f.ftol, f.max_steps);
+            }
+            return line;
+        }
         _ => {}
     }
     let _ = write!(line, " [{}]", control_text(&st.control));

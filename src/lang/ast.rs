@@ -313,6 +313,20 @@ pub enum StatementKind {
     Set(Entry),
     /// `save "label"`.
     Save(Str),
+    /// `minimize [ftol = X] [max N steps]`: FIRE energy minimisation at the fixed cell.
+    Minimize {
+        /// The force tolerance, if given.
+        ftol: Option<Scalar>,
+    },
+    /// `find phi_J [p = P] [tol = X] [ftol = F] [max N steps]`: O'Hern et al.'s bisection.
+    FindPhiJ {
+        /// The target pressure p⟨d⟩/k_n, if given.
+        p: Option<Scalar>,
+        /// The tolerance on φ_J, if given.
+        tol: Option<Scalar>,
+        /// FIRE's force tolerance, if given.
+        ftol: Option<Scalar>,
+    },
 }
 
 /// A path statement with its span.

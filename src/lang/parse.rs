@@ -368,6 +368,7 @@ fn parse_statement(pair: Pair<Rule>) -> Statement {
         Rule::cyclic_st => parse_cyclic_st(inner),
         Rule::shear_st => parse_shear_st(inner),
         Rule::set_st => StatementKind::Set(parse_entry(only(inner))),
+        Rule::minimize_st | Rule::find_st => parse_fire_st(inner),
         _ => StatementKind::Save(parse_string(only(inner))),
     };
     Statement {
@@ -420,6 +421,29 @@ fn parse_relax_st(pair: Pair<Rule>) -> StatementKind {
         }
     }
     StatementKind::Relax { stop, max }
+}
+
+/// `minimize …` or `find phi_J …`: the optional `key = value` clauses.
+fn parse_fire_st(pair: Pair<Rule>) -> StatementKind {
+    let find = pair.as_rule() == Rule::find_st;
+    let (mut p, mut tol, mut ftol) = (None, None, None);
+    for q in children(pair) {
+        let slot = match q.as_rule() {
+            Rule::find_p => &mut p,
+            Rule::find_tol => &mut tol,
+            Rule::ftol_clause => &mut ftol,
+            _ => continue,
+        };
+        *slot = children(q)
+            .into_iter()
+            .find(|x| x.as_rule() == Rule::scalar)
+            .map(parse_scalar);
+    }
+    if find {
+        StatementKind::FindPhiJ { p, tol, ftol }
+    } else {
+        StatementKind::Minimize { ftol }
+    }
 }
 
 fn parse_consolidate_st(pair: Pair<Rule>) -> StatementKind {

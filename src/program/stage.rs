@@ -31,6 +31,10 @@ pub enum StageKind {
     Set,
     /// Write the full state under a label (an instant).
     Save,
+    /// FIRE energy minimisation at the fixed cell (no simulated time).
+    Minimize,
+    /// O'Hern et al.'s bisection to the frictionless φ_J (no simulated time).
+    FindPhiJ,
 }
 
 impl StageKind {
@@ -47,12 +51,21 @@ impl StageKind {
             StageKind::Shear => "shear",
             StageKind::Set => "set",
             StageKind::Save => "save",
+            StageKind::Minimize => "minimize",
+            StageKind::FindPhiJ => "find_phi_j",
         }
     }
 
     /// Whether the stage takes no simulated time.
     pub fn is_instant(self) -> bool {
-        matches!(self, StageKind::Quench | StageKind::Set | StageKind::Save)
+        matches!(
+            self,
+            StageKind::Quench
+                | StageKind::Set
+                | StageKind::Save
+                | StageKind::Minimize
+                | StageKind::FindPhiJ
+        )
     }
 }
 
@@ -230,6 +243,19 @@ pub enum MaterialChange {
     },
 }
 
+/// The settings of `minimize` and `find phi_J` (FIRE, Bitzek et al. 2006).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FireSpec {
+    /// Force tolerance: a minimisation stops when `max_i |F_i| ≤ ftol ⟨|f_c|⟩`.
+    pub ftol: f64,
+    /// Step cap of one minimisation.
+    pub max_steps: u64,
+    /// `find phi_J`: the target `p̂ = p ⟨d⟩ / k_n` above which a minimised state is jammed.
+    pub p_target: Option<f64>,
+    /// `find phi_J`: the tolerance on φ_J.
+    pub phi_tol: Option<f64>,
+}
+
 /// Where a stage was written (byte span, 1-based line and column), so that run-time messages
 /// point at the text.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -261,6 +287,9 @@ pub struct Stage {
     pub material_change: Option<MaterialChange>,
     /// `save`: the label.
     pub save_label: Option<String>,
+    /// `minimize` and `find phi_J`: the FIRE settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fire: Option<FireSpec>,
     /// Where the statement was written.
     pub span: SourceSpan,
 }

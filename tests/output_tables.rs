@@ -475,12 +475,7 @@ fn transitions_round_trip() {
         transition(1, StageKind::Decompress, "energy_ratio", Some(0.6223)),
     ];
     let path = dir.join("transitions.parquet");
-    write_transitions(
-        &path,
-        &ts,
-        &Provenance::new("h", "friction=0.25,q_cyc=10kPa"),
-    )
-    .unwrap();
+    write_transitions(&path, &ts, &Provenance::new("h", "friction=0.25,q_cyc=10kPa")).unwrap();
     assert_eq!(read_transitions(&path).unwrap(), ts);
     let e = read_series(&path).unwrap_err();
     assert!(e.message().contains("not a jam series"), "{e}");

@@ -2400,7 +2400,11 @@ impl Compiler {
                 format!(
                     "'{}' minimises a potential energy, which a frictional packing (friction = \
                      {friction}) does not have",
-                    stage.kind.name()
+                    if stage.kind == StageKind::FindPhiJ {
+                        "find phi_J"
+                    } else {
+                        "minimize"
+                    }
                 ),
             )
             .hint =

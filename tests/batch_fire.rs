@@ -61,3 +61,40 @@ fn find_phi_j_writes_its_table_and_the_run_completes() {
     assert!(log.contains("(minimize) stopped on force balance"), "{log}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The statements' settings compile to the stage's `FireSpec` as written, with the engine's
+/// defaults where a setting is left out, and both stages are instants.
+#[test]
+fn minimize_and_find_phi_j_compile_to_their_settings() {
+    use jam::engine::{fire, phi_j};
+    use jam::program::{compile, StageKind};
+    let text = "experiment \"e\"\n\
+                sample { particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }\n\
+                material { kn = 1e8 N/m }\n\
+                path { minimize; minimize ftol = 1e-7 max 5000 steps;\n\
+                find phi_J p = 1e-5 tol = 1e-5 ftol = 1e-8 max 300 steps; find phi_J; }\n";
+    let program = compile(text, Path::new("e.jam")).expect("compiles");
+    let stages = &program.runs[0].stages;
+    let spec = |k: usize| stages[k].fire.expect("fire settings");
+    assert_eq!(stages[0].kind, StageKind::Minimize);
+    assert_eq!(
+        (spec(0).ftol, spec(0).max_steps, spec(0).p_target),
+        (fire::DEFAULT_FTOL, fire::DEFAULT_MAX_STEPS, None)
+    );
+    assert_eq!((spec(1).ftol, spec(1).max_steps), (1e-7, 5000));
+    assert_eq!(stages[2].kind, StageKind::FindPhiJ);
+    assert_eq!(
+        (
+            spec(2).p_target,
+            spec(2).phi_tol,
+            spec(2).ftol,
+            spec(2).max_steps
+        ),
+        (Some(1e-5), Some(1e-5), 1e-8, 300)
+    );
+    assert_eq!(
+        (spec(3).p_target, spec(3).phi_tol),
+        (Some(phi_j::DEFAULT_P_TARGET), Some(phi_j::DEFAULT_TOL))
+    );
+    assert!(stages.iter().all(|s| s.kind.is_instant()));
+}

@@ -317,6 +317,8 @@ pub enum StatementKind {
     Minimize {
         /// The force tolerance, if given.
         ftol: Option<Scalar>,
+        /// A setting written a second time (an error), if any.
+        repeated: Option<Span>,
     },
     /// `find phi_J [p = P] [tol = X] [ftol = F] [max N steps]`: O'Hern et al.'s bisection.
     FindPhiJ {
@@ -326,6 +328,8 @@ pub enum StatementKind {
         tol: Option<Scalar>,
         /// FIRE's force tolerance, if given.
         ftol: Option<Scalar>,
+        /// A setting written a second time (an error), if any.
+        repeated: Option<Span>,
     },
 }
 

@@ -426,23 +426,33 @@ fn parse_relax_st(pair: Pair<Rule>) -> StatementKind {
 /// `minimize …` or `find phi_J …`: the optional `key = value` clauses.
 fn parse_fire_st(pair: Pair<Rule>) -> StatementKind {
     let find = pair.as_rule() == Rule::find_st;
-    let (mut p, mut tol, mut ftol) = (None, None, None);
+    let (mut p, mut tol, mut ftol, mut repeated) = (None, None, None, None);
     for q in children(pair) {
+        let span = span_of(&q);
         let slot = match q.as_rule() {
             Rule::find_p => &mut p,
             Rule::find_tol => &mut tol,
             Rule::ftol_clause => &mut ftol,
             _ => continue,
         };
+        if slot.is_some() {
+            repeated = repeated.or(Some(span));
+            continue;
+        }
         *slot = children(q)
             .into_iter()
             .find(|x| x.as_rule() == Rule::scalar)
             .map(parse_scalar);
     }
     if find {
-        StatementKind::FindPhiJ { p, tol, ftol }
+        StatementKind::FindPhiJ {
+            p,
+            tol,
+            ftol,
+            repeated,
+        }
     } else {
-        StatementKind::Minimize { ftol }
+        StatementKind::Minimize { ftol, repeated }
     }
 }
 

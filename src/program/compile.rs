@@ -2280,12 +2280,19 @@ impl Compiler {
                 saves.insert(label.value.clone(), *phi);
                 stage.save_label = Some(label.value.clone());
             }
-            StatementKind::Minimize { ftol } => {
+            StatementKind::Minimize { ftol, repeated } => {
                 stage.kind = StageKind::Minimize;
+                self.fire_repeated(*repeated)?;
                 stage.fire = Some(self.fire_spec(env, st, ftol.as_ref(), None)?);
             }
-            StatementKind::FindPhiJ { p, tol, ftol } => {
+            StatementKind::FindPhiJ {
+                p,
+                tol,
+                ftol,
+                repeated,
+            } => {
                 stage.kind = StageKind::FindPhiJ;
+                self.fire_repeated(*repeated)?;
                 stage.fire = Some(self.fire_spec(env, st, ftol.as_ref(), Some((p, tol)))?);
                 *phi = None;
             }
@@ -2348,6 +2355,16 @@ impl Compiler {
             spec.phi_tol = Some(t);
         }
         Some(spec)
+    }
+
+    /// A setting of `minimize` or `find phi_J` written twice: an error at the second.
+    fn fire_repeated(&mut self, repeated: Option<Span>) -> Option<()> {
+        let Some(span) = repeated else {
+            return Some(());
+        };
+        self.err_main(span, "this setting is written twice in the statement")
+            .hint = Some("keep one 'p = …', 'tol = …' and 'ftol = …' each".into());
+        None
     }
 
     /// A positive dimensionless setting of `minimize` or `find phi_J`, or its default.

@@ -10,6 +10,7 @@ pub mod collect;
 pub mod dump;
 pub mod estimate;
 pub mod export;
+pub mod fire_stage;
 pub mod lock;
 pub mod log;
 pub mod memory;

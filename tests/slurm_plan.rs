@@ -241,9 +241,9 @@ fn tasks_run_by_hand_equal_a_local_run_byte_for_byte_and_only_missing_runs_resub
 
     let files = result_files(&out);
     assert_eq!(files, result_files(&local), "the same files");
-    // 4 runs × (run.toml, series, transitions, sample) + 1 save + 2 × 3 summary files + the
-    // swept consumers' diagram (parquet, csv).
-    assert_eq!(files.len(), 4 * 4 + 1 + 2 * 3 + 2, "{files:?}");
+    // 4 runs × (run.toml, series, transitions, sample, final state) + 1 save + 2 × 3 summary
+    // files + the swept consumers' diagram (parquet, csv).
+    assert_eq!(files.len(), 4 * 5 + 1 + 2 * 3 + 2, "{files:?}");
     let mut same = 0;
     for f in &files {
         let (a, b) = (

@@ -1,7 +1,7 @@
 //! Checkpoints: the full state as a compact little-endian byte stream, restored bit for bit.
 //!
-//! Format: the magic `JAMCKPT\0`, a `u32` version (2), then in order: material, parameters,
-//! time step, step, time, control and its start time, the servo's pending deformation, the
+//! Format: the magic `JAMCKPT\0`, a `u32` version (3), then in order: material, parameters,
+//! time step, step, time, control and its start time, the servo's pending deformation and integrals, the
 //! cell (H, H at the run start, L), every particle array, the neighbour reference state, every
 //! contact with its history and flags (touching, sliding), the contact sums of the last step,
 //! and each particle's id in the packing the engine was built from (its spatial order). All
@@ -25,7 +25,7 @@ use super::Engine;
 use crate::math::{Image, Matrix, PairImage, Vector};
 
 const MAGIC: &[u8; 8] = b"JAMCKPT\0";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 
 struct Writer(Vec<u8>);
 
@@ -225,6 +225,7 @@ impl Engine {
         w.f(self.deformation.l_xz_per_s);
         w.b(self.deformation.q_target_pa.is_some());
         w.f(self.deformation.q_target_pa.unwrap_or(0.0));
+        self.servo_integral_pa_steps.iter().for_each(|x| w.f(*x));
         w.m(&self.cell.h);
         w.m(&self.cell.h_run_start);
         w.m(&self.cell.l);
@@ -321,6 +322,7 @@ impl Engine {
         let l_xz_per_s = r.f()?;
         let has_q = r.b()?;
         let q = r.f()?;
+        let servo_integral_pa_steps = [r.f()?, r.f()?, r.f()?];
         let deformation = Deformation {
             factors,
             l_xz_per_s,
@@ -411,6 +413,7 @@ impl Engine {
             params,
             control,
             control_start_s,
+            servo_integral_pa_steps,
             deformation,
             dt_s,
             step,

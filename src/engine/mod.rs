@@ -96,6 +96,9 @@ pub struct Engine {
     control: CellControl,
     control_start_s: f64,
     deformation: Deformation,
+    /// Integral of each stress-controlled axis's error since the control started (Pa·steps),
+    /// the servo's integral term ([`servo::deformation_pi`]).
+    servo_integral_pa_steps: [f64; 3],
     dt_s: f64,
     step: u64,
     time_s: f64,
@@ -236,6 +239,7 @@ impl Engine {
             params,
             control: CellControl::hold(),
             control_start_s: 0.0,
+            servo_integral_pa_steps: [0.0; 3],
             deformation: Deformation {
                 factors: [1.0; 3],
                 l_xz_per_s: 0.0,
@@ -436,7 +440,7 @@ impl Engine {
         self.step += 1;
         self.time_s += dt;
         // Servo: choose the deformation of the next step from the new stress.
-        self.choose_deformation();
+        self.servo_integral_pa_steps = self.choose_deformation();
         Ok(drift.finite)
     }
 
@@ -637,7 +641,9 @@ impl Engine {
         }
     }
 
-    fn choose_deformation(&mut self) {
+    /// Sets the deformation of the next step from the current stress and returns the servo's
+    /// integrals after this step (kept only by a step, not by a change of control).
+    fn choose_deformation(&mut self) -> [f64; 3] {
         // A strain-controlled cell reads neither the stress nor the stiffness.
         let (stress_pa, kn_l2) = if self.control.reads_stress() {
             (self.stress_contact_pa(), self.contact_sums().kn_l2)
@@ -651,8 +657,22 @@ impl Engine {
             dt_s: self.dt_s,
             control_time_s: self.time_s - self.control_start_s,
             gain: self.params.servo_gain,
+            integral_pa_steps: self.servo_integral_pa_steps,
+            integral_time_steps: self.slowest_period_steps(),
         };
-        self.deformation = servo::deformation(&self.control, &inp);
+        let (deformation, integral) = servo::deformation_pi(&self.control, &inp);
+        self.deformation = deformation;
+        integral
+    }
+
+    /// One period of the slowest mode, `11 (L/d) t_0 / Δt` steps (d = 2⟨r⟩, t_0 of the mean
+    /// mass): the servo's integral time.
+    fn slowest_period_steps(&self) -> f64 {
+        let n = self.particles.len().max(1) as f64;
+        let d = 2.0 * self.particles.r.iter().sum::<f64>() / n;
+        let m = self.particles.m.iter().sum::<f64>() / n;
+        let t0 = (m / self.material.kn_n_per_m).sqrt();
+        (11.0 * self.cell.volume_m3().cbrt() / d * t0 / self.dt_s).max(1.0)
     }
 
     /// Sets the cell control of the next steps (a new stage); a cyclic target starts at t = 0.
@@ -660,6 +680,7 @@ impl Engine {
         control.validate()?;
         self.control = control;
         self.control_start_s = self.time_s;
+        self.servo_integral_pa_steps = [0.0; 3];
         self.choose_deformation();
         Ok(())
     }

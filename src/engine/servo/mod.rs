@@ -25,6 +25,10 @@ pub struct ServoInputs {
     pub control_time_s: f64,
     /// Dimensionless gain g.
     pub gain: f64,
+    /// Integral of each axis's stress error so far (Pa·steps).
+    pub integral_pa_steps: [f64; 3],
+    /// Integral time T_i of the servo (steps).
+    pub integral_time_steps: f64,
 }
 
 /// The servos' result for one step.
@@ -36,6 +40,46 @@ pub struct Deformation {
     pub l_xz_per_s: f64,
     /// The deviator target of a cyclic control at this step (Pa), if any.
     pub q_target_pa: Option<f64>,
+}
+
+/// [`deformation`] of a proportional–integral servo: each stress-controlled axis's rate is
+/// `g (e + I/T_i) / (K Δt)`, capped; the integral I of the error grows by e each step unless
+/// the rate is at its cap in the error's direction (no wind-up). Returns the new integrals.
+pub fn deformation_pi(control: &CellControl, inp: &ServoInputs) -> (Deformation, [f64; 3]) {
+    let mut integral = inp.integral_pa_steps;
+    let mut errors = [None; 3];
+    let s = &inp.stress_pa;
+    let q = s[(2, 2)] - 0.5 * (s[(0, 0)] + s[(1, 1)]);
+    for (a, c) in control.axes.iter().enumerate() {
+        errors[a] = match *c {
+            AxisControl::Stress {
+                target_pa,
+                max_rate_per_s,
+            } => Some((target_pa - s[(a, a)], max_rate_per_s)),
+            AxisControl::CyclicDeviatoric {
+                amplitude_pa,
+                angular_frequency_rad_per_s,
+                max_rate_per_s,
+            } => Some((
+                amplitude_pa * (angular_frequency_rad_per_s * inp.control_time_s).sin() - q,
+                max_rate_per_s,
+            )),
+            _ => None,
+        };
+    }
+    let mut d = deformation(control, inp);
+    for a in 0..3 {
+        let Some((e, cap)) = errors[a] else { continue };
+        let effective = e + integral[a] / inp.integral_time_steps;
+        let rate = stress::rate(effective, inp.stiffness_pa, inp.gain, inp.dt_s, cap);
+        let saturated = rate.abs() >= cap && rate.signum() == e.signum();
+        if !saturated {
+            integral[a] += e;
+        }
+        d.factors[a] = strain::factor(rate, inp.dt_s);
+    }
+    strain::constant_volume(&control.axes, &mut d.factors);
+    (d, integral)
 }
 
 /// Resolves a control into one step's deformation.
@@ -100,7 +144,42 @@ mod tests {
             dt_s: 1e-3,
             control_time_s: 0.25,
             gain: 0.1,
+            integral_pa_steps: [0.0; 3],
+            integral_time_steps: 1e9,
         }
+    }
+
+    #[test]
+    fn a_persistent_error_drives_the_pi_servo_to_its_cap_without_wind_up() {
+        // A sample that cannot carry its target: the stress stays 100 Pa short whatever the
+        // strain. P alone: ε̇ = g e / (K Δt) = 0.1 · 100 / (1e6 · 1e-3) = 0.01 /s for ever.
+        let c = CellControl::consolidation(1100.0, 0.5);
+        let mut inp = inputs(Matrix::from_diagonal(&crate::math::Vector::new(
+            1000.0, 1000.0, 1000.0,
+        )));
+        inp.integral_time_steps = 100.0;
+        let rate = |d: &Deformation| (1.0 - d.factors[0]) / inp.dt_s;
+        let (first, _) = deformation_pi(&c, &inp);
+        assert!((rate(&first) - 0.01).abs() < 1e-12, "{}", rate(&first));
+        let mut steps = 0;
+        loop {
+            let (d, integral) = deformation_pi(&c, &inp);
+            if rate(&d) >= 0.5 - 1e-12 {
+                // At the cap the integral holds still (no wind-up).
+                let held = ServoInputs {
+                    integral_pa_steps: integral,
+                    ..inp
+                };
+                let (_, again) = deformation_pi(&c, &held);
+                assert_eq!(again, integral);
+                break;
+            }
+            inp.integral_pa_steps = integral;
+            steps += 1;
+            assert!(steps < 10_000, "never ran out");
+        }
+        // e (1 + n/T_i) reaches 50 e: n = 49 T_i = 4900 steps.
+        assert!((4850..=4950).contains(&steps), "{steps}");
     }
 
     #[test]

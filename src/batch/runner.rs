@@ -1075,14 +1075,15 @@ impl<'a> Runner<'a> {
         control: &program::CellControl,
         clock: &StageClock,
     ) -> Result<Option<String>, RunError> {
-        let Some(atom) = stop.iter().find(|a| matches!(a, StopAtom::Settled { .. })) else {
-            return Ok(None);
-        };
-        let StopAtom::Settled {
-            p_target_pa,
-            rel_tol,
-            unbalanced_force_below,
-        } = atom
+        let Some((atom, p_target_pa, rel_tol, unbalanced_force_below)) =
+            stop.iter().find_map(|a| match a {
+                StopAtom::Settled {
+                    p_target_pa,
+                    rel_tol,
+                    unbalanced_force_below,
+                } => Some((a, p_target_pa, rel_tol, unbalanced_force_below)),
+                _ => None,
+            })
         else {
             return Ok(None);
         };

@@ -132,10 +132,8 @@ impl RestTest {
     }
 }
 
-/// Steps of one period of the slowest mode of a periodic packing, `11 (L/d) t_0 / Δt`: the
-/// transverse wave of the cell's length L, of speed `c_t ≈ 0.09 d/t_0` near jamming (`G/B ≈
-/// 0.05`; O'Hern et al., PRE 68, 011306), with `t_0 = sqrt(m/k_n)` of the mean mass and d the
-/// mass-median diameter (`docs/engine.md`, "Settling").
+/// [`crate::engine::balance::slowest_period_steps`] rounded up to whole steps, at least one
+/// (one when the inputs give no finite period).
 pub fn slowest_period_steps(
     cell_length_m: f64,
     diameter_m: f64,
@@ -143,8 +141,13 @@ pub fn slowest_period_steps(
     kn_n_per_m: f64,
     dt_s: f64,
 ) -> u64 {
-    let t0_s = (mean_mass_kg / kn_n_per_m).sqrt();
-    let steps = 11.0 * (cell_length_m / diameter_m) * t0_s / dt_s;
+    let steps = crate::engine::balance::slowest_period_steps(
+        cell_length_m,
+        diameter_m,
+        mean_mass_kg,
+        kn_n_per_m,
+        dt_s,
+    );
     if steps.is_finite() {
         steps.ceil().max(1.0) as u64
     } else {

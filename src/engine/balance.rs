@@ -3,9 +3,28 @@
 //! the quantity the settling stops judge (rattlers carry no contact force, so they add
 //! nothing to the numerator however fast they fly; `docs/engine.md`, "Settling").
 //!
-//! Owns: the engine-side form of that ratio. May not touch: the state (read only).
+//! Also the time scale that settling and the stress servo share: one period of the packing's
+//! slowest mode.
+//!
+//! Owns: the engine-side form of that ratio, and that period. May not touch: the state (read
+//! only).
 
 use super::Engine;
+
+/// One period of the slowest mode of a periodic packing, `11 (L/d) t_0 / Δt` steps: the
+/// transverse wave of the cell's length L, of speed `c_t ≈ 0.09 d/t_0` near jamming (`G/B ≈
+/// 0.05`; O'Hern et al., PRE 68, 011306), with `t_0 = sqrt(m/k_n)` of the mean mass m and a
+/// diameter d (`docs/engine.md`, "Settling"). Not rounded; the callers round as they need.
+pub fn slowest_period_steps(
+    cell_length_m: f64,
+    diameter_m: f64,
+    mean_mass_kg: f64,
+    kn_n_per_m: f64,
+    dt_s: f64,
+) -> f64 {
+    let t0_s = (mean_mass_kg / kn_n_per_m).sqrt();
+    11.0 * cell_length_m / diameter_m * t0_s / dt_s
+}
 
 impl Engine {
     /// The unbalanced-force ratio `⟨|F^p|⟩_p / ⟨|f^c|⟩_c` of the last force pass: the mean

@@ -12,7 +12,7 @@
 //! what reads velocities). See `docs/engine.md` for the laws and conventions.
 
 mod adjust;
-mod balance;
+pub mod balance;
 pub mod cell;
 pub mod checkpoint;
 pub mod contact;
@@ -658,21 +658,30 @@ impl Engine {
             control_time_s: self.time_s - self.control_start_s,
             gain: self.params.servo_gain,
             integral_pa_steps: self.servo_integral_pa_steps,
-            integral_time_steps: self.slowest_period_steps(),
+            // Read only by a servo on the stress (it costs a pass over the particles).
+            integral_time_steps: if self.control.reads_stress() {
+                self.servo_integral_time_steps()
+            } else {
+                1.0
+            },
         };
         let (deformation, integral) = servo::deformation_pi(&self.control, &inp);
         self.deformation = deformation;
         integral
     }
 
-    /// One period of the slowest mode, `11 (L/d) t_0 / Δt` steps (d = 2⟨r⟩, t_0 of the mean
-    /// mass): the servo's integral time.
-    fn slowest_period_steps(&self) -> f64 {
-        let n = self.particles.len().max(1) as f64;
-        let d = 2.0 * self.particles.r.iter().sum::<f64>() / n;
-        let m = self.particles.m.iter().sum::<f64>() / n;
-        let t0 = (m / self.material.kn_n_per_m).sqrt();
-        (11.0 * self.cell.volume_m3().cbrt() / d * t0 / self.dt_s).max(1.0)
+    /// The servo's integral time: one period of the slowest mode
+    /// ([`balance::slowest_period_steps`], d = 2⟨r⟩), at least a step.
+    fn servo_integral_time_steps(&self) -> f64 {
+        let d = 2.0 * self.particles.r.iter().sum::<f64>() / self.particles.len().max(1) as f64;
+        let steps = balance::slowest_period_steps(
+            self.cell.volume_m3().cbrt(),
+            d,
+            self.mean_mass_kg(),
+            self.material.kn_n_per_m,
+            self.dt_s,
+        );
+        steps.max(1.0)
     }
 
     /// Sets the cell control of the next steps (a new stage); a cyclic target starts at t = 0.

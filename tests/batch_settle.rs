@@ -204,3 +204,39 @@ fn energy_ratio_stops_on_the_same_states() {
         run(&format!("tests/batch/settle_before_{f}.jam"));
     }
 }
+
+/// A sample that cannot carry its cyclic target runs out at the servo's `max rate`: from the
+/// second record of the cyclic stage on, the axial strain grows at 0.2 /s between records
+/// (`tests/batch/cyclic_run_out.jam`: q(t) = 1 MPa sin(20π t) on a frictionless sample at
+/// 10 kPa, whose deviatoric strength is of order 1 kPa).
+#[test]
+fn a_cyclic_target_the_sample_cannot_carry_runs_out_at_the_rate_cap() {
+    let out = std::env::temp_dir().join(format!("jam-test-run-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let file = PathBuf::from("tests/batch/cyclic_run_out.jam");
+    let planned = plan(&[file], &Overrides::default()).expect("plan");
+    let opts = BatchOptions {
+        results_dir: out.clone(),
+        overrides: Overrides::default(),
+        force: false,
+        jobs: 1,
+        echo: false,
+        wait: false,
+        checkpoint_every: None,
+    };
+    let (r, outcome) = execute_plan(&planned, &opts).remove(0);
+    assert!(matches!(outcome, Outcome::Done(_)), "{outcome:?}");
+    let dir = out.join("cyclic_run_out").join(&r.run.id);
+    let rows = jam::output::series::read_series(dir.join("series.parquet")).expect("series");
+    let cyclic: Vec<_> = rows.iter().filter(|r| r.stage == 1).collect();
+    assert!(cyclic.len() >= 10, "{} cyclic records", cyclic.len());
+    for w in cyclic[1..].windows(2) {
+        let rate_per_s = (w[1].eps_a - w[0].eps_a).abs() / (w[1].time - w[0].time);
+        assert!(
+            (rate_per_s - 0.2).abs() < 0.002,
+            "axial rate {rate_per_s} /s at step {}",
+            w[1].step
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -198,7 +198,9 @@ fn group_four_sweep_and_cyclic_stage() {
             cyc.control.axes[2],
             AxisControl::CyclicDeviator {
                 amplitude_pa: q,
-                omega_rad_per_s: 10.0 * std::f64::consts::PI
+                omega_rad_per_s: 10.0 * std::f64::consts::PI,
+                gain: 0.02,
+                max_rate_per_s: 1.0,
             }
         );
         assert_eq!(
@@ -434,4 +436,28 @@ fn the_reference_page_examples_compile() {
             .unwrap_or_else(|d| panic!("{}", d[0].render()));
         assert_eq!(p.runs.len(), runs, "{start}");
     }
+}
+
+#[test]
+fn a_cyclic_stage_takes_its_servo_gain_and_rate_cap() {
+    let src = r#"experiment "e"
+sample { particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }
+material { kn = 1e8 N/m; friction = 0.25 }
+path { cyclic q = 10 kPa omega = 10pi max rate 20 %/s gain 0.2 mean p held until cycles = 5; }
+"#;
+    let p = compile(src, Path::new("servo.jam")).expect("compiles");
+    // 20 %/s = 0.2 1/s; the laterals hold the mean stress.
+    assert_eq!(
+        p.runs[0].stages[0].control.axes[2],
+        AxisControl::CyclicDeviator {
+            amplitude_pa: 10_000.0,
+            omega_rad_per_s: 10.0 * std::f64::consts::PI,
+            gain: 0.2,
+            max_rate_per_s: 0.2,
+        }
+    );
+    assert!(matches!(
+        p.runs[0].stages[0].control.axes[0],
+        AxisControl::HoldMeanStress { .. }
+    ));
 }

@@ -601,6 +601,9 @@ impl<'a> Runner<'a> {
             self.engine
                 .set_control(control)
                 .map_err(|e| err(e.to_string()))?;
+            self.engine
+                .set_servo_gain(servo_gain(&stage.control))
+                .map_err(|e| err(e.to_string()))?;
         }
         let omega = stage.control.axes.iter().find_map(|a| match a {
             AxisControl::CyclicDeviator {
@@ -1457,8 +1460,6 @@ impl RecordSpacing {
 /// The engine's control for a program stage; `p0_pa` is the mean stress at the stage start
 /// (the target of `mean p held`).
 fn engine_control(c: &program::CellControl, p0_pa: f64) -> Result<engine::CellControl, RunError> {
-    /// Cap of the axial strain rate of a cyclic stage (1/s).
-    const CYCLIC_MAX_RATE_PER_S: f64 = 1.0;
     let axis = |a: &AxisControl| match *a {
         AxisControl::Fixed => engine::AxisControl::StrainRate { rate_per_s: 0.0 },
         AxisControl::StrainRate { rate_per_s } => engine::AxisControl::StrainRate { rate_per_s },
@@ -1480,10 +1481,12 @@ fn engine_control(c: &program::CellControl, p0_pa: f64) -> Result<engine::CellCo
         AxisControl::CyclicDeviator {
             amplitude_pa,
             omega_rad_per_s,
+            max_rate_per_s,
+            ..
         } => engine::AxisControl::CyclicDeviatoric {
             amplitude_pa,
             angular_frequency_rad_per_s: omega_rad_per_s,
-            max_rate_per_s: CYCLIC_MAX_RATE_PER_S,
+            max_rate_per_s,
         },
     };
     let control = engine::CellControl {
@@ -1492,6 +1495,17 @@ fn engine_control(c: &program::CellControl, p0_pa: f64) -> Result<engine::CellCo
     };
     control.validate().map_err(engine_err)?;
     Ok(control)
+}
+
+/// The stress servos' gain g of a program stage: its cyclic servo's, or the engine's default.
+fn servo_gain(c: &program::CellControl) -> f64 {
+    c.axes
+        .iter()
+        .find_map(|a| match *a {
+            AxisControl::CyclicDeviator { gain, .. } => Some(gain),
+            _ => None,
+        })
+        .unwrap_or(engine::params::DEFAULT_SERVO_GAIN)
 }
 
 fn engine_damping(d: &program::Damping) -> engine::Damping {

@@ -140,7 +140,12 @@ fn axis_text(a: &AxisControl) -> String {
         AxisControl::CyclicDeviator {
             amplitude_pa,
             omega_rad_per_s,
-        } => format!("q = {amplitude_pa} Pa · sin({omega_rad_per_s:.4} rad/s · t)"),
+            gain,
+            max_rate_per_s,
+        } => format!(
+            "q = {amplitude_pa} Pa · sin({omega_rad_per_s:.4} rad/s · t) \
+             (gain {gain}, ≤ {max_rate_per_s} /s)"
+        ),
     }
 }
 

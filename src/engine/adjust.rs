@@ -1,11 +1,23 @@
 //! Changes a running state may need between stages (`set kn = …` in a path, a consumer's
 //! material on a producer's save), and read-only access to the strain origin.
 
-use super::params::MAX_TIME_STEP_FRACTION;
+use super::params::{EngineParams, MAX_TIME_STEP_FRACTION};
 use super::{Engine, EngineError, Material};
 use crate::math::Matrix;
 
 impl Engine {
+    /// Changes the stress servos' dimensionless gain g (in (0, 1]) from the next step on: a
+    /// stage's own servo gain. The servo's integral and the state are kept.
+    pub fn set_servo_gain(&mut self, gain: f64) -> Result<(), EngineError> {
+        let params = EngineParams {
+            servo_gain: gain,
+            ..self.params
+        };
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
     /// Changes the contact stiffnesses from the next step on. The time step stays as it was;
     /// a stiffer `kn` that makes it unsafe (`Δt > 0.5 sqrt(m_min/kn)`) is refused.
     pub fn set_stiffness(&mut self, kn_n_per_m: f64, ks_n_per_m: f64) -> Result<(), EngineError> {

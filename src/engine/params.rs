@@ -29,6 +29,9 @@ pub struct EngineParams {
     pub servo_gain: f64,
 }
 
+/// The stress servos' gain g unless a stage sets its own (see [`super::servo::stress`]).
+pub const DEFAULT_SERVO_GAIN: f64 = 0.02;
+
 impl Default for EngineParams {
     fn default() -> Self {
         EngineParams {
@@ -36,7 +39,7 @@ impl Default for EngineParams {
             density_scale: 1.0,
             damping: Damping::default(),
             skin_fraction: 0.3,
-            servo_gain: 0.02,
+            servo_gain: DEFAULT_SERVO_GAIN,
         }
     }
 }

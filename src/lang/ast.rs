@@ -289,12 +289,16 @@ pub enum StatementKind {
         /// The stop condition.
         stop: Stop,
     },
-    /// `cyclic q = Q omega = W [mean p held|constant volume] until C`.
+    /// `cyclic q = Q omega = W [gain G] [max rate R] [mean p held|constant volume] until C`.
     Cyclic {
         /// Amplitude of q.
         q: Scalar,
         /// Angular frequency.
         omega: Scalar,
+        /// The servo's gain g, if written (each `gain` clause, in order).
+        gain: Vec<Scalar>,
+        /// The cap on the servo's axial strain rate, if written (each `max rate`, in order).
+        max_rate: Vec<Scalar>,
         /// The lateral control, if written.
         lateral: Option<Lateral>,
         /// The stop condition.

@@ -544,9 +544,12 @@ fn parse_cyclic_st(pair: Pair<Rule>) -> StatementKind {
     let mut scalars = Vec::new();
     let mut lateral = None;
     let mut stop = None;
+    let (mut gain, mut max_rate) = (Vec::new(), Vec::new());
     for p in children(pair) {
         match p.as_rule() {
             Rule::scalar => scalars.push(parse_scalar(p)),
+            Rule::gain_clause => gain.push(parse_rate_clause(p)),
+            Rule::max_rate_clause => max_rate.push(parse_rate_clause(p)),
             Rule::lateral => lateral = Some(parse_lateral(p)),
             Rule::stop => stop = Some(parse_stop(p)),
             _ => {}
@@ -556,6 +559,8 @@ fn parse_cyclic_st(pair: Pair<Rule>) -> StatementKind {
     StatementKind::Cyclic {
         q: s.next().expect("cyclic q"),
         omega: s.next().expect("cyclic omega"),
+        gain,
+        max_rate,
         lateral,
         stop: stop.expect("cyclic stop"),
     }

@@ -15,6 +15,7 @@ use super::stage::{self, *};
 use super::sweep::{expand, Overrides};
 use super::time_step;
 use super::*;
+use crate::engine::params::DEFAULT_SERVO_GAIN;
 use crate::engine::sample::psd::LOGNORMAL_SIGMA_MAX;
 use crate::lang::ast::{self, CmpOp, Item, Lateral, Scalar, Span, StatementKind, Value};
 use crate::lang::diagnostic::{closest, Diagnostic};
@@ -29,6 +30,9 @@ const PHI_MAX: f64 = 0.74;
 /// A generous bound on the volumetric strain of any isotropic stage: from a very loose random
 /// packing (φ = 0.35) to the densest (0.74), times 3.
 const GENERIC_MAX_EPS_V: f64 = 3.0 * 0.747_214_401_830_221; // 3 ln(0.74/0.35)
+/// Default cap of a cyclic stage's axial strain rate (1/s): fast enough for the run-out at
+/// liquefaction to outpace the next reversal of the target at the paper's frequencies.
+const CYCLIC_MAX_RATE_PER_S: f64 = 1.0;
 /// Step cap of every stage.
 const MAX_STEPS: u64 = 100_000_000;
 /// Default bound of `relax`, in steps.
@@ -2039,6 +2043,48 @@ impl Compiler {
         Some(x)
     }
 
+    /// The servo of a cyclic stage: its gain g (default [`DEFAULT_SERVO_GAIN`], in (0, 1]) and
+    /// the cap on its axial strain rate (default [`CYCLIC_MAX_RATE_PER_S`]), each written once.
+    fn cyclic_servo(
+        &mut self,
+        env: &Env,
+        gain: &[Scalar],
+        max_rate: &[Scalar],
+    ) -> Option<(f64, f64)> {
+        for (what, clauses) in [("gain", gain), ("max rate", max_rate)] {
+            if let Some(again) = clauses.get(1) {
+                self.err_main(again.span(), format!("`{what}` is written twice"))
+                    .hint = Some(format!("keep one `{what}` clause"));
+                return None;
+            }
+        }
+        let g = match gain.first() {
+            None => DEFAULT_SERVO_GAIN,
+            Some(s) => {
+                let origin = self.main.clone();
+                let (g, sv) = self.scalar_number(env, "gain", s, &origin, DIMLESS)?;
+                if !(g > 0.0 && g <= 1.0) {
+                    self.range_err("gain", &sv, g, "in (0, 1]");
+                    return None;
+                }
+                g
+            }
+        };
+        let cap = match max_rate.first() {
+            None => CYCLIC_MAX_RATE_PER_S,
+            Some(s) => {
+                let origin = self.main.clone();
+                let (r, sv) = self.scalar_number(env, "max rate", s, &origin, STRAIN_RATE)?;
+                if r <= 0.0 {
+                    self.range_err("max rate", &sv, r, "positive");
+                    return None;
+                }
+                r
+            }
+        };
+        Some((g, cap))
+    }
+
     fn stress(&mut self, env: &Env, key: &str, s: &Scalar) -> Option<f64> {
         let origin = self.main.clone();
         let (x, sv) = self.scalar_number(env, key, s, &origin, STRESS)?;
@@ -2209,9 +2255,12 @@ impl Compiler {
             StatementKind::Cyclic {
                 q,
                 omega,
+                gain,
+                max_rate,
                 lateral,
                 stop,
             } => {
+                let (gain, max_rate_per_s) = self.cyclic_servo(env, gain, max_rate)?;
                 stage.kind = StageKind::Cyclic;
                 let amplitude = self.stress(env, "q", q)?;
                 let origin = self.main.clone();
@@ -2232,6 +2281,8 @@ impl Compiler {
                         AxisControl::CyclicDeviator {
                             amplitude_pa: amplitude,
                             omega_rad_per_s: w,
+                            gain,
+                            max_rate_per_s,
                         },
                     ],
                     shear_xz_rate_per_s: 0.0,

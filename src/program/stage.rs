@@ -104,12 +104,17 @@ pub enum AxisControl {
     ConstantVolume,
     /// The axial servo of a cyclic stage: `q(t) = amplitude_pa sin(omega t)`, t from the start
     /// of the stage; the strain rate is servoed on the error q(t) − q (gain from the contact
-    /// stiffness, capped by the engine).
+    /// stiffness K: ε̇ = g (e + I/T_i)/(K Δt)), capped at `max_rate_per_s`.
     CyclicDeviator {
         /// Amplitude Q (Pa).
         amplitude_pa: f64,
         /// Angular frequency ω (rad/s).
         omega_rad_per_s: f64,
+        /// The servo's dimensionless gain g, in (0, 1].
+        gain: f64,
+        /// Cap of the axial strain rate (1/s): the rate of the run-out once the sample can no
+        /// longer carry q(t).
+        max_rate_per_s: f64,
     },
 }
 

@@ -64,7 +64,8 @@ pub fn fastest_rate_per_s(stages: &[Stage]) -> Option<(usize, f64)> {
         let axes = s.control.axes.iter().filter_map(|a| match a {
             AxisControl::StrainRate { rate_per_s } => Some(rate_per_s.abs()),
             AxisControl::StressServo { max_rate_per_s, .. }
-            | AxisControl::HoldMeanStress { max_rate_per_s } => Some(max_rate_per_s.abs()),
+            | AxisControl::HoldMeanStress { max_rate_per_s }
+            | AxisControl::CyclicDeviator { max_rate_per_s, .. } => Some(max_rate_per_s.abs()),
             _ => None,
         });
         for rate in axes.chain([s.control.shear_xz_rate_per_s.abs()]) {

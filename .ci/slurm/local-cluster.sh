@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A one-node Slurm on this machine, for tests/slurm_local.rs and for trying
+# A one-node Slurm on this machine, for tests/it/slurm/local.rs and for trying
 # `jam run --executor slurm` by hand (docs/cluster.md).
 #
 #   .ci/slurm/local-cluster.sh start DIR   installs Debian's slurm-wlm and munge when sbatch is

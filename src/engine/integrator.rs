@@ -602,7 +602,7 @@ fn drift_lanes_for<const DAMPED: bool, const CHECK: bool>(
 /// for the drag (by reference, so that a pass does not stream the masses when there is none).
 /// Both passes that do this kick ([`assemble_and_kick`], and the drift pass for a deferred
 /// kick) call it, so that they give the same bits; [`drift_lanes`] writes the same
-/// expressions in lanes (`tests/engine_invariance.rs` checks the three against each other).
+/// expressions in lanes (`tests/it/engine/invariance.rs` checks the three against each other).
 #[inline(always)]
 fn half_kick_from_sums(
     sums: &ParticleSum,

@@ -492,7 +492,7 @@ impl Engine {
 
     /// Test and benchmark hook: with `false`, every step's force pass screens every listed
     /// pair, as a pass outside a step does, instead of only those the reach ladder keeps
-    /// (`contact::store`). The numbers are the same either way (`tests/engine_invariance.rs`).
+    /// (`contact::store`). The numbers are the same either way (`tests/it/engine/invariance.rs`).
     #[doc(hidden)]
     pub fn set_reach_ladder(&mut self, on: bool) {
         self.reach_ladder = on;

@@ -711,6 +711,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         save_st | k_save => "'save'",
         rate_clause | k_rate => "'rate R' (e.g. 'rate 5/s')",
         max_clause | k_max => "'max T' (e.g. 'max 0.1 s')",
+        gain_clause | k_gain => "'gain G' (e.g. 'gain 0.1')",
+        max_rate_clause => "'max rate R' (e.g. 'max rate 1/s')",
         target => "'to' or 'until' and a stop condition",
         stop | stop_atom | comparison | operand | abs_of | k_abs | k_jammed | k_unjammed => {
             "a stop condition such as 'phi = 0.63' or 'p < 1 Pa'"

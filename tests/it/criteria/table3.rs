@@ -64,7 +64,8 @@ fn g1_run(stress: f64, cr: f64, w2: Option<f64>) -> Vec<Transition> {
 
 #[test]
 fn table3_means_spreads_groups_and_stages() {
-    let root = std::env::temp_dir().join(format!("jam_table3_{}", std::process::id()));
+    let root =
+        std::env::temp_dir().join(format!("jam_criteria-table3_table3_{}", std::process::id()));
     let _ = fs::remove_dir_all(&root);
     let g1 = "g1_frictionless_isotropic";
     // Stress references 0.650, 0.652, 0.654, 0.656: mean 0.653, sample sd sqrt(6.667e-6).
@@ -201,7 +202,10 @@ fn table3_means_spreads_groups_and_stages() {
 
 #[test]
 fn table3_error_on_folder_without_groups() {
-    let root = std::env::temp_dir().join(format!("jam_table3_empty_{}", std::process::id()));
+    let root = std::env::temp_dir().join(format!(
+        "jam_criteria-table3_table3_empty_{}",
+        std::process::id()
+    ));
     let _ = fs::remove_dir_all(&root);
     fs::create_dir_all(root.join("quickstart")).unwrap();
     let e = Table3::read(&root).unwrap_err();

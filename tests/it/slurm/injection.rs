@@ -10,7 +10,10 @@ use std::process::{Command, Output};
 const PRODUCER: &str = "tests/slurm/producer.jam";
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-slurm-inj-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-slurm-injection-slurm-inj-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

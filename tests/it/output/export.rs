@@ -31,7 +31,10 @@ fn run(file: &Path, out: &Path) -> PathBuf {
 
 #[test]
 fn dumps_final_state_and_export_errors() {
-    let root = std::env::temp_dir().join(format!("jam-test-export-{}", std::process::id()));
+    let root = std::env::temp_dir().join(format!(
+        "jam-output-export-test-export-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&root);
     let with = run(Path::new("tests/readers/tiny.jam"), &root.join("with"));
 

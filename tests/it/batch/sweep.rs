@@ -7,7 +7,10 @@ use jam::program::Overrides;
 use std::path::{Path, PathBuf};
 
 fn results_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-sweep-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-batch-sweep-sweep-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -25,7 +25,10 @@ use std::path::{Path, PathBuf};
 const KS: [f64; 3] = [1.0, 1.5, 2.2];
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-output-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-output-tables-output-{name}-{}",
+        std::process::id()
+    ));
     let _ = fs::remove_dir_all(&d);
     fs::create_dir_all(&d).unwrap();
     d

@@ -368,7 +368,7 @@ fn overrides_set_and_sweep() {
 
 #[test]
 fn a_swept_producer_sweeps_the_consumer() {
-    let dir = std::env::temp_dir().join(format!("jam_lang_dep_{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("jam_lang-golden_lang_dep_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("prod.jam"),
@@ -443,10 +443,10 @@ fn a_cyclic_stage_takes_its_servo_gain_and_rate_cap() {
     let src = r#"experiment "e"
 sample { particles = 100; psd = mono(0.2 mm); phi0 = 0.5 }
 material { kn = 1e8 N/m; friction = 0.25 }
-path { cyclic q = 10 kPa omega = 10pi max rate 20 %/s gain 0.2 mean p held until cycles = 5; }
+path { cyclic q = 10 kPa omega = 10pi max rate 0.2/s gain 0.2 mean p held until cycles = 5; }
 "#;
     let p = compile(src, Path::new("servo.jam")).expect("compiles");
-    // 20 %/s = 0.2 1/s; the laterals hold the mean stress.
+    // The laterals hold the mean stress.
     assert_eq!(
         p.runs[0].stages[0].control.axes[2],
         AxisControl::CyclicDeviator {

@@ -191,7 +191,10 @@ fn write_then_read_is_bit_for_bit_identical() {
             })
             .collect(),
     );
-    let dir = std::env::temp_dir().join(format!("jam-sample-lammps-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "jam-engine-sample_lammps-sample-lammps-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("round.data");
     write_lammps_data(&p, &path).unwrap();
@@ -289,7 +292,10 @@ fn extended_xyz_has_the_ovito_header_and_one_line_per_particle() {
         l1.starts_with("Lattice=\"0.003 0 0 0.001 0.003 0 0 0 0.003\""),
         "{l1}"
     );
-    let dir = std::env::temp_dir().join(format!("jam-sample-xyz-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "jam-engine-sample_lammps-sample-xyz-{}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     write_xyz(&p, &dir.join("p.xyz")).unwrap();
     assert_eq!(std::fs::read_to_string(dir.join("p.xyz")).unwrap(), text);
@@ -297,7 +303,7 @@ fn extended_xyz_has_the_ovito_header_and_one_line_per_particle() {
 }
 
 /// Bench helper (ignored): writes a Toyoura packing for the LAMMPS bench (`bench/lammps/run-small.sh`).
-/// `JAM_BENCH_DATA=path JAM_BENCH_N=2000 cargo test --test sample_lammps write_bench_packing -- --ignored`
+/// `JAM_BENCH_DATA=path JAM_BENCH_N=2000 cargo test --test engine write_bench_packing -- --ignored`
 #[test]
 #[ignore]
 fn write_bench_packing() {

@@ -6,7 +6,7 @@ use jam::criteria::detect::{detect_run, split_stages, DetectConfig, Direction};
 use jam::criteria::series::SeriesRow;
 use proptest::prelude::*;
 
-mod common;
+use crate::common;
 use common::quiet_row;
 
 fn row(stage: u32, kind: &str, step: u64, phi: f64, p: f64) -> SeriesRow {

@@ -30,7 +30,8 @@ struct Cluster {
 
 impl Cluster {
     fn start() -> Result<Cluster, String> {
-        let dir = std::env::temp_dir().join(format!("jam-slurm-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("jam-slurm-local-slurm-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let cluster = Cluster { dir };
@@ -202,7 +203,10 @@ fn compare(dir: &Path, reference: &Path) -> String {
 }
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-slurm-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-slurm-local-slurm-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -14,7 +14,7 @@ use jam::output::Provenance;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::fs::{self, File};
 
-mod common;
+use crate::common;
 use common::quiet_row;
 
 /// A frictionless compression → decompression with the stress law `p = K (φ − φ_j)` on both
@@ -66,7 +66,8 @@ fn rows(k: &[f64]) -> Vec<SeriesRow> {
 
 #[test]
 fn a_run_writes_its_tables_and_the_summary_reports_the_known_transitions() {
-    let root = std::env::temp_dir().join(format!("jam-output-run-{}", std::process::id()));
+    let root =
+        std::env::temp_dir().join(format!("jam-output-run-output-run-{}", std::process::id()));
     let _ = fs::remove_dir_all(&root);
     let cfg = DetectConfig::default();
     let prov = Provenance::new("input-hash", "g1-seed1");

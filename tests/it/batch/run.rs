@@ -32,7 +32,7 @@ const NULLABLE: &[&str] = &[
 ];
 
 fn results_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-test-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("jam-batch-run-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

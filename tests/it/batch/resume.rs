@@ -27,7 +27,10 @@ const SETTLE: Exp = Exp {
 };
 
 fn results_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-resume-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-batch-resume-resume-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -24,7 +24,7 @@ fn find(dir: &Path, name: &str) -> Option<PathBuf> {
 /// bracket within the tolerance, and the run completes with the minimisation after it.
 #[test]
 fn find_phi_j_writes_its_table_and_the_run_completes() {
-    let out = std::env::temp_dir().join(format!("jam-test-fire-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("jam-batch-fire-test-fire-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let planned = plan(
         &[PathBuf::from("tests/batch/find_phi_j.jam")],

@@ -9,7 +9,7 @@ use jam::criteria::detect::{
 };
 use jam::criteria::series::{Percolation, SeriesRow};
 
-mod common;
+use crate::common;
 use common::quiet_row;
 
 /// A stress-free row of `stage` at step `step`; fields a test does not set are physically

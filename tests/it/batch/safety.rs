@@ -12,7 +12,10 @@ use jam::program::Overrides;
 use std::path::{Path, PathBuf};
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-safety-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-batch-safety-safety-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

@@ -5,7 +5,7 @@
 //!
 //! References: O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003): φ_J ≈ 0.639 for fast
 //! quenches of frictionless spheres; Agnolin & Roux, PRE 76, 061302 (2007): ≈ 0.593 for μ = 0.3
-//! and fast compression. Long version: `cargo test --release --test engine_jamming -- --ignored`.
+//! and fast compression. Long version: `cargo test --release --test engine jamming:: -- --ignored`.
 
 use jam::engine::testing::random_gas;
 use jam::engine::{CellControl, Damping, Engine, EngineParams, Material, TimeStep};

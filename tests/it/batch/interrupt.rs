@@ -15,7 +15,10 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 fn results_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-test-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-batch-interrupt-test-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

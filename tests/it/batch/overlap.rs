@@ -14,7 +14,10 @@ use std::path::PathBuf;
 
 #[test]
 fn compression_to_1_mpa_runs_records_overlap_and_unjams_at_phi_j() {
-    let out = std::env::temp_dir().join(format!("jam-test-overlap-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "jam-batch-overlap-test-overlap-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let planned = plan(
         &[PathBuf::from("tests/batch/overlap_1mpa.jam")],

@@ -56,7 +56,7 @@ fn dry_run_prints_the_plan_with_particle_steps_and_runs_nothing() {
 }
 
 fn tempdir() -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-dry-run-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("jam-batch-dry_run-dry-run-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -6,7 +6,10 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn results_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-test-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-batch-status-test-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

@@ -3,7 +3,7 @@
 //! hand (`bash <script>` with the variables Slurm sets). Checks the dry run's scripts, that
 //! the tasks' results equal a local `jam run` byte for byte, that up-to-date runs are not
 //! submitted again, that a task refuses a plan whose files changed, and that a consumer whose
-//! producer did not complete fails without running. `tests/slurm_local.rs` does the same
+//! producer did not complete fails without running. `tests/it/slurm/local.rs` does the same
 //! against a real Slurm.
 
 use jam::batch::plan_file::PlanFile;
@@ -15,7 +15,10 @@ use std::process::{Command, Output};
 const CONSUMERS: &str = "tests/slurm/consumers.jam";
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-slurm-plan-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-slurm-plan-slurm-plan-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     d
 }

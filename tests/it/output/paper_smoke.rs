@@ -51,7 +51,10 @@ fn files_under(dir: &Path, ext: &str) -> Vec<PathBuf> {
 
 #[test]
 fn paper_smoke_run_figures_table() {
-    let out = std::env::temp_dir().join(format!("jam_paper_smoke_{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "jam_output-paper_smoke_paper_smoke_{}",
+        std::process::id()
+    ));
     let _ = fs::remove_dir_all(&out);
     let smoke = root().join("experiments/paper/smoke");
     let mut files: Vec<PathBuf> = fs::read_dir(&smoke)

@@ -12,7 +12,10 @@ const HEAD: &str =
     material { kn = 1e5 N/m; friction = 0.2 }\n";
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jam-limits-{name}-{}", std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "jam-lang-limits-limits-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

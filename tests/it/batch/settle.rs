@@ -45,7 +45,10 @@ fn run_warned(file: &str) -> Vec<(String, Vec<StageLine>, Vec<String>)> {
         .unwrap()
         .to_string_lossy()
         .to_string();
-    let out = std::env::temp_dir().join(format!("jam-test-{name}-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "jam-batch-settle-test-{name}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let planned = plan(&[PathBuf::from(file)], &Overrides::default()).expect("plan");
     let opts = BatchOptions {
@@ -211,7 +214,10 @@ fn energy_ratio_stops_on_the_same_states() {
 /// 10 kPa, whose deviatoric strength is of order 1 kPa).
 #[test]
 fn a_cyclic_target_the_sample_cannot_carry_runs_out_at_the_rate_cap() {
-    let out = std::env::temp_dir().join(format!("jam-test-run-out-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "jam-batch-settle-test-run-out-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let file = PathBuf::from("tests/batch/cyclic_run_out.jam");
     let planned = plan(&[file], &Overrides::default()).expect("plan");

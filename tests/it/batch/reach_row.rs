@@ -11,7 +11,10 @@ use std::path::PathBuf;
 
 #[test]
 fn reach_on_a_record_column_stops_the_stage() {
-    let out = std::env::temp_dir().join(format!("jam_reach_row_{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "jam_batch-reach_row_reach_row_{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let planned = plan(
         &[PathBuf::from("tests/batch/reach_row.jam")],

@@ -1,0 +1,5 @@
+//! Slurm job arrays: the plan, the scripts, a local cluster.
+
+mod injection;
+mod local;
+mod plan;

@@ -27,7 +27,7 @@ pub struct Program {
     pub experiment: String,
     /// The file as the user named it.
     pub source_file: String,
-    /// FNV-1a 64-bit hash of the source text, 16 hex digits: outputs record it so that a result
+    /// BLAKE3 hash of the source text, 64 hex digits: outputs record it so that a result
     /// can be traced to the exact text that produced it.
     pub source_hash: String,
     /// The runs of the sweep (one run, id `base`, when nothing is swept).
@@ -295,14 +295,9 @@ fn default_w2_noise() -> f64 {
     crate::criteria::detect::second_order_work::DEFAULT_NOISE
 }
 
-/// FNV-1a, 64 bits, of `text`, as 16 lowercase hex digits.
+/// BLAKE3 of `text`, as 64 lowercase hex digits (the content hash of the whole tool).
 pub fn source_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    blake3::hash(text.as_bytes()).to_hex().to_string()
 }
 
 #[cfg(test)]
@@ -310,10 +305,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fnv1a_matches_the_reference_vectors() {
-        // Published FNV-1a 64 test vectors (Fowler/Noll/Vo): "" and "a".
-        assert_eq!(source_hash(""), "cbf29ce484222325");
-        assert_eq!(source_hash("a"), "af63dc4c8601ec8c");
-        assert_eq!(source_hash("foobar"), "85944171f73967e8");
+    fn source_hash_is_blake3() {
+        // The BLAKE3 reference vector of the empty input (BLAKE3 specification, test vectors).
+        assert_eq!(
+            source_hash(""),
+            "af1349b9f5f9a1a6a0404dea36dcc9499bcb25c9adc112b7cc9a93cae41f3262"
+        );
+        assert_ne!(source_hash("a"), source_hash("b"));
     }
 }

@@ -1,10 +1,9 @@
 //! The one error type of the criteria: a record or a context that the quantities cannot be
 //! computed from. Every message names the offending field so that the caller can fix its input.
 
-use std::fmt;
-
 /// Why a series row could not be computed.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("criteria: {message}")]
 pub struct CriteriaError {
     /// Human-readable explanation, naming the field and the value that is wrong.
     pub message: String,
@@ -18,11 +17,3 @@ impl CriteriaError {
         }
     }
 }
-
-impl fmt::Display for CriteriaError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "criteria: {}", self.message)
-    }
-}
-
-impl std::error::Error for CriteriaError {}

@@ -2,14 +2,18 @@
 //! checkpoint. Every failure of the engine is one of these, with a message that names the cause
 //! and, for instabilities, the likely fix. The engine never panics on user input.
 
-use std::fmt;
-
 /// Everything that can go wrong in the engine.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EngineError {
     /// The packing, material or parameters are not usable (message says which value and why).
+    #[error("invalid engine input: {0}")]
     InvalidInput(String),
     /// The cell became thinner than the safe multiple of the largest particle diameter.
+    #[error(
+        "the cell width along {axis} ({width_m:.6e} m) fell below the safe minimum \
+         ({min_width_m:.6e} m = 4 x the largest particle diameter): the path compresses \
+         or shears the cell too far for this sample; use more particles or a shorter path"
+    )]
     CellTooSmall {
         /// Axis (`x`, `y` or `z`) along which the cell width is too small.
         axis: char,
@@ -19,6 +23,7 @@ pub enum EngineError {
         min_width_m: f64,
     },
     /// The run became numerically unstable and was stopped.
+    #[error("the simulation became unstable: {cause}; fix: {fix}")]
     Unstable {
         /// What was detected (NaN, runaway overlap, time step too large).
         cause: String,
@@ -26,29 +31,6 @@ pub enum EngineError {
         fix: String,
     },
     /// A checkpoint could not be read.
+    #[error("cannot read checkpoint: {0}")]
     Checkpoint(String),
 }
-
-impl fmt::Display for EngineError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            EngineError::InvalidInput(m) => write!(f, "invalid engine input: {m}"),
-            EngineError::CellTooSmall {
-                axis,
-                width_m,
-                min_width_m,
-            } => write!(
-                f,
-                "the cell width along {axis} ({width_m:.6e} m) fell below the safe minimum \
-                 ({min_width_m:.6e} m = 4 x the largest particle diameter): the path compresses \
-                 or shears the cell too far for this sample; use more particles or a shorter path"
-            ),
-            EngineError::Unstable { cause, fix } => {
-                write!(f, "the simulation became unstable: {cause}; fix: {fix}")
-            }
-            EngineError::Checkpoint(m) => write!(f, "cannot read checkpoint: {m}"),
-        }
-    }
-}
-
-impl std::error::Error for EngineError {}

@@ -1,16 +1,21 @@
 //! The one error type of the figures module: every failure says which file and what went wrong.
 
-use std::fmt;
 use std::path::PathBuf;
 
 /// Why a figure, a run's figures or a whole `render` call could not be made.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum FigureError {
     /// The path given to `render` does not exist.
+    #[error("{}: no such file or folder", .0.display())]
     NotFound(PathBuf),
     /// The path exists but holds no run folder (no `series.parquet` at depth 0, 1 or 2).
+    #[error(
+        "{}: no run found (a run folder holds series.parquet; give a run, an experiment or a results folder)",
+        .0.display()
+    )]
     NoRuns(PathBuf),
     /// A file could not be read, created or written.
+    #[error("{}: {source}", path.display())]
     Io {
         /// The file or folder concerned.
         path: PathBuf,
@@ -18,6 +23,7 @@ pub enum FigureError {
         source: std::io::Error,
     },
     /// A Parquet file could not be decoded.
+    #[error("{}: cannot read Parquet: {message}", path.display())]
     Parquet {
         /// The file concerned.
         path: PathBuf,
@@ -25,6 +31,7 @@ pub enum FigureError {
         message: String,
     },
     /// A column the figures cannot do without is missing or has the wrong type.
+    #[error("{}: column `{column}`: {message}", path.display())]
     Column {
         /// The file concerned.
         path: PathBuf,
@@ -34,6 +41,7 @@ pub enum FigureError {
         message: String,
     },
     /// The plotting backend failed while drawing a figure.
+    #[error("{}: drawing failed: {message}", path.display())]
     Draw {
         /// The figure file being drawn.
         path: PathBuf,
@@ -41,42 +49,18 @@ pub enum FigureError {
         message: String,
     },
     /// The embedded font could not be registered with the plotting library.
+    #[error("embedded font: {0}")]
     Font(String),
     /// Some runs of a batch failed; the others were drawn.
+    #[error("{}", runs_failed(.0))]
     Runs(Vec<(PathBuf, FigureError)>),
 }
 
-impl fmt::Display for FigureError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            FigureError::NotFound(p) => write!(f, "{}: no such file or folder", p.display()),
-            FigureError::NoRuns(p) => write!(
-                f,
-                "{}: no run found (a run folder holds series.parquet; give a run, an experiment or a results folder)",
-                p.display()
-            ),
-            FigureError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            FigureError::Parquet { path, message } => {
-                write!(f, "{}: cannot read Parquet: {message}", path.display())
-            }
-            FigureError::Column {
-                path,
-                column,
-                message,
-            } => write!(f, "{}: column `{column}`: {message}", path.display()),
-            FigureError::Draw { path, message } => {
-                write!(f, "{}: drawing failed: {message}", path.display())
-            }
-            FigureError::Font(m) => write!(f, "embedded font: {m}"),
-            FigureError::Runs(failures) => {
-                write!(f, "{} run(s) failed:", failures.len())?;
-                for (run, e) in failures {
-                    write!(f, "\n  {}: {e}", run.display())?;
-                }
-                Ok(())
-            }
-        }
+/// The message of [`FigureError::Runs`]: how many runs failed, then one line per run.
+fn runs_failed(failures: &[(PathBuf, FigureError)]) -> String {
+    let mut text = format!("{} run(s) failed:", failures.len());
+    for (run, e) in failures {
+        text.push_str(&format!("\n  {}: {e}", run.display()));
     }
+    text
 }
-
-impl std::error::Error for FigureError {}

@@ -4,7 +4,8 @@ use std::fmt;
 use std::path::Path;
 
 /// Writing or reading an output failed.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
 pub struct OutputError {
     message: String,
 }
@@ -27,14 +28,6 @@ impl OutputError {
         &self.message
     }
 }
-
-impl fmt::Display for OutputError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
-    }
-}
-
-impl std::error::Error for OutputError {}
 
 impl From<std::io::Error> for OutputError {
     fn from(e: std::io::Error) -> Self {

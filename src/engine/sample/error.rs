@@ -4,18 +4,19 @@
 //! Every variant carries a message written for the user: what was wrong and, where there is one,
 //! what to do about it. Nothing in this module panics on bad input.
 
-use std::fmt;
-
 /// What went wrong while building, reading or writing a sample.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SampleError {
     /// A size distribution with impossible parameters (negative diameter, fraction outside
     /// [0, 1], a sieve table that is not increasing, ...).
+    #[error("invalid size distribution: {0}")]
     InvalidPsd(String),
     /// A request the generator cannot honour (phi0 outside (0, 0.74), too few particles for the
     /// cell, a solid fraction that the overlap removal could not reach).
+    #[error("sample generation failed: {0}")]
     Generation(String),
     /// A file that could not be opened, read or written.
+    #[error("{path}: {message}")]
     Io {
         /// The file.
         path: String,
@@ -23,6 +24,7 @@ pub enum SampleError {
         message: String,
     },
     /// A file whose content is not what was expected.
+    #[error("{path}:{line}: {message}")]
     Parse {
         /// The file (or the name given to an in-memory text).
         path: String,
@@ -33,6 +35,7 @@ pub enum SampleError {
     },
     /// A packing that cannot be written in the requested format (e.g. a cell that LAMMPS cannot
     /// represent).
+    #[error("cannot write this packing: {0}")]
     Unrepresentable(String),
 }
 
@@ -54,21 +57,3 @@ impl SampleError {
         }
     }
 }
-
-impl fmt::Display for SampleError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SampleError::InvalidPsd(m) => write!(f, "invalid size distribution: {m}"),
-            SampleError::Generation(m) => write!(f, "sample generation failed: {m}"),
-            SampleError::Io { path, message } => write!(f, "{path}: {message}"),
-            SampleError::Parse {
-                path,
-                line,
-                message,
-            } => write!(f, "{path}:{line}: {message}"),
-            SampleError::Unrepresentable(m) => write!(f, "cannot write this packing: {m}"),
-        }
-    }
-}
-
-impl std::error::Error for SampleError {}

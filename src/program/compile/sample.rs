@@ -1,0 +1,338 @@
+//! The `sample` block: a generated sample's keys and its size distribution, or the file a
+//! sample is read from.
+
+use super::*;
+
+/// Densest packing of equal spheres (Kepler), the upper bound of `phi0`.
+pub(super) const PHI_MAX: f64 = 0.74;
+
+impl Compiler {
+    pub(super) fn sample(
+        &mut self,
+        env: &Env,
+        src: &ast::SampleSource,
+        start_phi: Option<f64>,
+    ) -> Option<(SampleSpec, Option<f64>)> {
+        match src {
+            ast::SampleSource::FromSave { file, label } => Some((
+                SampleSpec::FromSave {
+                    file: join_clean(&self.dir, &file.value).display().to_string(),
+                    label: label.value.clone(),
+                },
+                start_phi,
+            )),
+            ast::SampleSource::FromLammps(p) => {
+                let path = join_clean(&self.dir, &p.value);
+                if !path.is_file() {
+                    self.err_main(
+                        p.span,
+                        format!("the LAMMPS data file '{}' does not exist", path.display()),
+                    )
+                    .hint = Some("the path is relative to this .jam file".into());
+                    return None;
+                }
+                Some((
+                    SampleSpec::FromLammps {
+                        path: path.display().to_string(),
+                    },
+                    None,
+                ))
+            }
+            ast::SampleSource::Generate(block) => {
+                self.unknown_keys(block, SAMPLE_KEYS, "sample");
+                let b = Some(block);
+                let missing = |c: &mut Self, key: &str, example: &str| {
+                    c.err_main(block.span, format!("the sample does not say '{key}'"))
+                        .hint = Some(format!("add '{key} = {example}'"));
+                };
+                let particles = match self.key_value(env, b, "particles") {
+                    Some(v) => {
+                        let (x, _, sv) = self.number_of(env, "particles", &v, DIMLESS)?;
+                        self.integer("particles", &sv, x, 2.0, 1e8)?
+                    }
+                    None => {
+                        missing(self, "particles", "2000");
+                        return None;
+                    }
+                };
+                let psd = match self.key_value(env, b, "psd") {
+                    Some(v) => self.psd(env, &v)?,
+                    None => {
+                        missing(self, "psd", "mono(0.2 mm)");
+                        return None;
+                    }
+                };
+                let density = match self.key_value(env, b, "density") {
+                    Some(v) => {
+                        let (x, _, sv) = self.number_of(env, "density", &v, DENSITY)?;
+                        if x <= 0.0 {
+                            self.range_err("density", &sv, x, "positive");
+                            return None;
+                        }
+                        x
+                    }
+                    None => 2650.0,
+                };
+                let phi0 = match self.key_value(env, b, "phi0") {
+                    Some(v) => {
+                        let (x, _, sv) = self.number_of(env, "phi0", &v, DIMLESS)?;
+                        if !(x > 0.0 && x < PHI_MAX) {
+                            self.range_err(
+                                "phi0",
+                                &sv,
+                                x,
+                                "between 0 and 0.74 (the densest packing of spheres)",
+                            );
+                            self.hint("phi0 is a solid fraction, e.g. 'phi0 = 0.5'");
+                            return None;
+                        }
+                        x
+                    }
+                    None => {
+                        missing(self, "phi0", "0.5");
+                        return None;
+                    }
+                };
+                let seed = match self.key_value(env, b, "seed") {
+                    Some(v) => {
+                        let (x, _, sv) = self.number_of(env, "seed", &v, DIMLESS)?;
+                        self.integer("seed", &sv, x, 0.0, 9.007_199_254_740_992e15)?
+                    }
+                    None => 1,
+                };
+                Some((
+                    SampleSpec::Generate {
+                        particles,
+                        psd,
+                        density_kg_per_m3: density,
+                        phi0,
+                        seed,
+                    },
+                    Some(phi0),
+                ))
+            }
+        }
+    }
+
+    pub(super) fn psd(&mut self, env: &Env, val: &Val) -> Option<Psd> {
+        let v = self.resolve(env, val)?;
+        let origin = v.origin.clone();
+        let forms = "mono(d), uniform(dmin, dmax), bidisperse(d_small, d_large, fraction_small), lognormal(median, sigma) or table \"file.csv\"";
+        match &v.value {
+            Value::Call { name, args, span } => {
+                let arity = match name.name.as_str() {
+                    "mono" => 1,
+                    "uniform" | "lognormal" => 2,
+                    "bidisperse" => 3,
+                    other => {
+                        let s = closest(
+                            other,
+                            ["mono", "uniform", "bidisperse", "lognormal", "table"],
+                        );
+                        self.err(
+                            &origin,
+                            name.span,
+                            format!("unknown size distribution '{other}'"),
+                        );
+                        self.hint(match s {
+                            Some(s) => format!("did you mean '{s}'? psd is {forms}"),
+                            None => format!("psd is {forms}"),
+                        });
+                        return None;
+                    }
+                };
+                if args.len() != arity {
+                    self.err(
+                        &origin,
+                        *span,
+                        format!(
+                            "'{}' takes {arity} value(s), {} given",
+                            name.name,
+                            args.len()
+                        ),
+                    )
+                    .hint = Some(format!("psd is {forms}"));
+                    return None;
+                }
+                let mut lengths = Vec::new();
+                for (i, a) in args.iter().enumerate() {
+                    let lognormal_sigma = name.name == "lognormal" && i == 1;
+                    let bidisperse_fraction = name.name == "bidisperse" && i == 2;
+                    let expect = if lognormal_sigma || bidisperse_fraction {
+                        DIMLESS
+                    } else {
+                        LENGTH
+                    };
+                    let (x, sv) = self.scalar_number(env, "psd", a, &origin, expect)?;
+                    if bidisperse_fraction && !(x > 0.0 && x < 1.0) {
+                        self.range_err("psd", &sv, x, "a number fraction between 0 and 1");
+                        return None;
+                    }
+                    if x <= 0.0 {
+                        self.range_err("psd", &sv, x, "positive");
+                        return None;
+                    }
+                    if lognormal_sigma && x >= LOGNORMAL_SIGMA_MAX {
+                        let what = format!(
+                            "a standard deviation of ln d in (0, {LOGNORMAL_SIGMA_MAX}) (e.g. 0.25)"
+                        );
+                        self.range_err("psd", &sv, x, &what);
+                        return None;
+                    }
+                    lengths.push(x);
+                }
+                Some(match name.name.as_str() {
+                    "mono" => Psd::Mono { d_m: lengths[0] },
+                    "uniform" => {
+                        if lengths[0] > lengths[1] {
+                            self.err(&origin, *span, "uniform(dmin, dmax) needs dmin ≤ dmax");
+                            return None;
+                        }
+                        Psd::Uniform {
+                            dmin_m: lengths[0],
+                            dmax_m: lengths[1],
+                        }
+                    }
+                    "bidisperse" => Psd::Bidisperse {
+                        d_small_m: lengths[0],
+                        d_large_m: lengths[1],
+                        number_fraction_small: lengths[2],
+                    },
+                    _ => Psd::Lognormal {
+                        median_m: lengths[0],
+                        sigma: lengths[1],
+                    },
+                })
+            }
+            Value::Tagged { terms, span } if terms.len() == 1 && terms[0].tag.name == "table" => {
+                let Scalar::Str(s) = &terms[0].value else {
+                    self.err(
+                        &origin,
+                        *span,
+                        "table needs a file name in quotes: table \"psd.csv\"",
+                    );
+                    return None;
+                };
+                let path = join_clean(&self.dir, &s.value);
+                match self
+                    .tables
+                    .entry(path.clone())
+                    .or_insert_with(|| read_psd_table(&path))
+                    .clone()
+                {
+                    Ok(rows) => Some(Psd::Table {
+                        path: path.display().to_string(),
+                        rows,
+                    }),
+                    Err(msg) => {
+                        self.err(&origin, s.span, msg).hint = Some("the path is relative to this .jam file; the table has a header 'diameter_mm,percent_passing_by_mass' and one row per sieve".into());
+                        None
+                    }
+                }
+            }
+            other => {
+                self.err(&origin, other.span(), "psd expects a size distribution")
+                    .hint = Some(format!("psd is {forms}"));
+                None
+            }
+        }
+    }
+}
+
+/// Reads a grading table: `#` comments, a header whose first column names the diameter unit
+/// (`diameter_mm`, `diameter_um` or `diameter_m`), then `diameter,percent_passing` rows with
+/// diameters increasing and percentages non-decreasing from 0 to 100.
+pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
+    let shown = path.display();
+    let text = crate::lang::input_file::read_text(
+        path,
+        crate::lang::input_file::MAX_TABLE_BYTES,
+        "a size table",
+    )
+    .map_err(|e| {
+        let e = e
+            .trim_start_matches(&format!("cannot read {shown}: "))
+            .to_string();
+        format!("cannot read the size table '{shown}': {e}")
+    })?;
+    let mut exp10 = None;
+    let mut rows: Vec<PsdRow> = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        let at = || format!("'{}' line {}", path.display(), i + 1);
+        if exp10.is_none() {
+            exp10 = Some(match cols.first().copied() {
+                Some(h) if h.ends_with("_mm") => -3,
+                Some(h) if h.ends_with("_um") => -6,
+                Some(h) if h.ends_with("_m") => 0,
+                _ => return Err(format!("{}: the header's first column must name the diameter's unit (diameter_mm, diameter_um or diameter_m)", at())),
+            });
+            continue;
+        }
+        if cols.len() < 2 {
+            return Err(format!("{}: expected 'diameter,percent_passing'", at()));
+        }
+        let d = units::scale_decimal(cols[0], exp10.unwrap_or(0)).filter(|d| *d > 0.0);
+        let pct = cols[1]
+            .parse::<f64>()
+            .ok()
+            .filter(|p| (0.0..=100.0).contains(p));
+        let (Some(d), Some(pct)) = (d, pct) else {
+            return Err(format!(
+                "{}: expected a positive diameter and a percentage in [0, 100]",
+                at()
+            ));
+        };
+        if let Some(last) = rows.last() {
+            if d <= last.diameter_m || pct < last.percent_passing {
+                return Err(format!(
+                    "{}: diameters must increase and percentages must not decrease",
+                    at()
+                ));
+            }
+        }
+        rows.push(PsdRow {
+            diameter_m: d,
+            percent_passing: pct,
+        });
+    }
+    match rows.last() {
+        Some(r) if rows.len() >= 2 && r.percent_passing == 100.0 => Ok(rows),
+        _ => Err(format!(
+            "the size table '{}' needs at least two rows and must end at 100 % passing",
+            path.display()
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grading_table_reader_checks_units_and_order() {
+        let dir = std::env::temp_dir().join(format!("jam_psd_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.csv");
+        std::fs::write(&f, "# c\ndiameter_um,percent\n100,0\n200,50\n300,100\n").unwrap();
+        let rows = read_psd_table(&f).unwrap();
+        assert_eq!(
+            rows[1],
+            PsdRow {
+                diameter_m: 0.0002,
+                percent_passing: 50.0
+            }
+        );
+        std::fs::write(&f, "diameter_mm,percent\n0.2,0\n0.1,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("increase"));
+        std::fs::write(&f, "diameter,percent\n0.1,0\n0.2,100\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("unit"));
+        std::fs::write(&f, "diameter_mm,percent\n0.1,0\n0.2,90\n").unwrap();
+        assert!(read_psd_table(&f).unwrap_err().contains("100"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -7,6 +7,8 @@ use super::*;
 pub(super) const MAX_DEPENDENCY_DEPTH: usize = 8;
 
 impl Compiler {
+    /// The producing experiment of `sample from "<file>" save "<label>"`: compiled with the
+    /// files that led to it on `stack`, and its runs, each of which must save `label`.
     pub(super) fn producer(
         &mut self,
         file: &ast::Str,
@@ -31,7 +33,40 @@ impl Compiler {
                 return None;
             }
         };
-        if stack.contains(&canonical) {
+        self.chain_fits(file, stack, &canonical)?;
+        stack.push(canonical);
+        let compiled = compile_inner(&source, &path, &Overrides::default(), stack);
+        stack.pop();
+        let (_program, runs) = match compiled {
+            Ok(x) => x,
+            Err(ds) => {
+                let first = ds
+                    .first()
+                    .map(|d| format!(" ({}:{}:{}: {})", d.file, d.line, d.column, d.message))
+                    .unwrap_or_default();
+                self.err_main(
+                    file.span,
+                    format!("the experiment '{shown}' does not compile{first}"),
+                )
+                .hint = Some(format!("run 'jam check {shown}'"));
+                return None;
+            }
+        };
+        self.saves_label(label, &shown, &runs)?;
+        Some((
+            Dependency {
+                file: shown,
+                save_label: label.value.clone(),
+                run_id: String::new(),
+            },
+            runs,
+        ))
+    }
+
+    /// The producer is not already on the chain (a cycle), and the chain is at most
+    /// [`MAX_DEPENDENCY_DEPTH`] deep.
+    fn chain_fits(&mut self, file: &ast::Str, stack: &[PathBuf], canonical: &Path) -> Option<()> {
+        if stack.iter().any(|p| p == canonical) {
             self.err_main(
                 file.span,
                 "experiments that start from each other's saves form a cycle",
@@ -52,61 +87,40 @@ impl Compiler {
             .hint = Some("start a deep chain from a LAMMPS data file or a shorter chain".into());
             return None;
         }
-        stack.push(canonical);
-        let compiled = compile_inner(&source, &path, &Overrides::default(), stack);
-        stack.pop();
-        let (_program, runs) = match compiled {
-            Ok(x) => x,
-            Err(ds) => {
-                let first = ds
-                    .first()
-                    .map(|d| format!(" ({}:{}:{}: {})", d.file, d.line, d.column, d.message))
-                    .unwrap_or_default();
-                self.err_main(
-                    file.span,
-                    format!("the experiment '{shown}' does not compile{first}"),
-                )
-                .hint = Some(format!("run 'jam check {shown}'"));
-                return None;
-            }
-        };
-        let labels: Vec<&String> = runs
-            .first()
-            .map(|(_, s)| s.keys().collect())
-            .unwrap_or_default();
-        if !runs.iter().all(|(_, s)| s.contains_key(&label.value)) {
-            let mut labels: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
-            labels.sort();
-            self.err_main(
-                label.span,
-                format!("the experiment '{shown}' has no 'save \"{}\"'", label.value),
-            )
-            .hint = Some(if labels.is_empty() {
-                format!(
-                    "'{shown}' saves nothing: add 'save \"{}\"' to its path",
-                    label.value
-                )
-            } else {
-                let s = closest(&label.value, labels.iter().copied());
-                let list = labels
-                    .iter()
-                    .map(|l| format!("\"{l}\""))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                match s {
-                    Some(s) => format!("did you mean \"{s}\"? it saves {list}"),
-                    None => format!("it saves {list}"),
-                }
-            });
-            return None;
+        Some(())
+    }
+
+    /// Every run of the producer `shown` saves `label`; the error lists the labels it saves.
+    fn saves_label(&mut self, label: &ast::Str, shown: &str, runs: &ProducerRuns) -> Option<()> {
+        if runs.iter().all(|(_, s)| s.contains_key(&label.value)) {
+            return Some(());
         }
-        Some((
-            Dependency {
-                file: shown,
-                save_label: label.value.clone(),
-                run_id: String::new(),
-            },
-            runs,
-        ))
+        let mut labels: Vec<&str> = runs
+            .first()
+            .map(|(_, s)| s.keys().map(String::as_str).collect())
+            .unwrap_or_default();
+        labels.sort();
+        self.err_main(
+            label.span,
+            format!("the experiment '{shown}' has no 'save \"{}\"'", label.value),
+        )
+        .hint = Some(if labels.is_empty() {
+            format!(
+                "'{shown}' saves nothing: add 'save \"{}\"' to its path",
+                label.value
+            )
+        } else {
+            let s = closest(&label.value, labels.iter().copied());
+            let list = labels
+                .iter()
+                .map(|l| format!("\"{l}\""))
+                .collect::<Vec<_>>()
+                .join(", ");
+            match s {
+                Some(s) => format!("did you mean \"{s}\"? it saves {list}"),
+                None => format!("it saves {list}"),
+            }
+        });
+        None
     }
 }

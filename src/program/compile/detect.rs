@@ -27,6 +27,7 @@ impl Compiler {
         Some(Some(x))
     }
 
+    /// The `detect` block, each key in its range; the defaults where it is silent.
     pub(super) fn detect(&mut self, env: &Env, block: Option<&ast::Block>) -> Option<DetectSpec> {
         let mut d = DetectSpec::default();
         let Some(b) = block else {
@@ -40,14 +41,7 @@ impl Compiler {
         if let Some(v) = self.key_value(env, block, "q_tol") {
             d.q_tol_pa = self.positive(env, "q_tol", &v, STRESS)?;
         }
-        if let Some(e) = b.entries.iter().find(|e| e.key.name == RETIRED_W_TOL) {
-            self.err_main(
-                e.key.span,
-                "'w_tol' is retired: the W2 detectors now use the sign of W2, held over \
-                 'w2_hold' of the stage coordinate, with 'w2_noise' setting which increments count",
-            );
-            self.hint("write for example 'w2_hold = 0.1 %' and 'w2_noise = 0.1' (or drop the line for the defaults)");
-        }
+        self.retired_w_tol(b);
         if let Some(x) = self.detect_number(
             env,
             block,
@@ -89,34 +83,51 @@ impl Compiler {
             d.persist = self.integer("persist", &sv, x, 1.0, 1e6)? as u32;
         }
         if let Some(v) = self.key_value(env, block, "percolation") {
-            let v = self.resolve(env, &v)?;
-            let items = match &v.value {
-                Value::List { items, .. } => items.clone(),
-                Value::Scalar(s) => vec![s.clone()],
-                other => {
-                    self.err(
-                        &v.origin,
-                        other.span(),
-                        "percolation expects a list of k values such as '[1.0, 1.5, 2.2]'",
-                    );
-                    return None;
-                }
-            };
-            d.percolation_k.clear();
-            for s in &items {
-                let (x, sv) = self.scalar_number(env, "percolation", s, &v.origin, DIMLESS)?;
-                if x <= 0.0 {
-                    self.range_err("percolation", &sv, x, "positive");
-                    return None;
-                }
-                self.percolation_k_fits(&d.percolation_k, x, &sv)?;
-                d.percolation_k.push(x);
-            }
+            d.percolation_k = self.percolation(env, &v)?;
         }
         Some(d)
     }
 
-    /// Reports `value` outside a range at the value's span.
+    /// `w_tol`, replaced by `w2_hold` and `w2_noise`: an error that says so.
+    fn retired_w_tol(&mut self, b: &ast::Block) {
+        if let Some(e) = b.entries.iter().find(|e| e.key.name == RETIRED_W_TOL) {
+            self.err_main(
+                e.key.span,
+                "'w_tol' is retired: the W2 detectors now use the sign of W2, held over \
+             'w2_hold' of the stage coordinate, with 'w2_noise' setting which increments count",
+            );
+            self.hint("write for example 'w2_hold = 0.1 %' and 'w2_noise = 0.1' (or drop the line for the defaults)");
+        }
+    }
+
+    /// `percolation = [k, …]`: positive thresholds, each once, at most [`MAX_PERCOLATION_KS`].
+    fn percolation(&mut self, env: &Env, v: &Val) -> Option<Vec<f64>> {
+        let v = self.resolve(env, v)?;
+        let items = match &v.value {
+            Value::List { items, .. } => items.clone(),
+            Value::Scalar(s) => vec![s.clone()],
+            other => {
+                self.err(
+                    &v.origin,
+                    other.span(),
+                    "percolation expects a list of k values such as '[1.0, 1.5, 2.2]'",
+                );
+                return None;
+            }
+        };
+        let mut ks = Vec::new();
+        for s in &items {
+            let (x, sv) = self.scalar_number(env, "percolation", s, &v.origin, DIMLESS)?;
+            if x <= 0.0 {
+                self.range_err("percolation", &sv, x, "positive");
+                return None;
+            }
+            self.percolation_k_fits(&ks, x, &sv)?;
+            ks.push(x);
+        }
+        Some(ks)
+    }
+
     /// A further percolation threshold `k`: refused when one before it names the same columns
     /// (`1` and `1.0`) or when there are already [`MAX_PERCOLATION_KS`].
     pub(super) fn percolation_k_fits(&mut self, before: &[f64], k: f64, sv: &Sv) -> Option<()> {

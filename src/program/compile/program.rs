@@ -1,12 +1,16 @@
-//! A whole file: its variables and overrides, its sweep, its producer, and one run per point
-//! of the sweep.
+//! A whole file: its declarations, variables and overrides, its sweep and producer, and one
+//! run per point of the sweep.
 
 use super::*;
 
 /// Most runs one experiment may expand to.
 pub(super) const MAX_RUNS: usize = 100_000;
 
+/// The producing experiment: the dependency (without a run id) and its runs.
+type Producer = Option<(Dependency, ProducerRuns)>;
+
 impl Compiler {
+    /// The whole file, phase by phase: declarations, variables, sweep axes, producer, runs.
     pub(super) fn program(
         &mut self,
         file: &ast::File,
@@ -14,6 +18,43 @@ impl Compiler {
         stack: &mut Vec<PathBuf>,
     ) -> Option<(Program, ProducerRuns)> {
         let it = self.items(file);
+        let experiment = self.declarations(&it);
+        let sample_is_generated = matches!(it.sample, Some((ast::SampleSource::Generate(_), _)));
+        let mut env = self.lets(&it);
+        let let_names: Vec<String> = it.lets.iter().map(|l| l.key.name.clone()).collect();
+        let set_keys = self.set_overrides(&mut env, overrides, &let_names, sample_is_generated);
+        let groups = self.sweep_groups(&it, overrides, &let_names, &set_keys, sample_is_generated);
+        let producer = match it.sample {
+            Some((ast::SampleSource::FromSave { file, label }, _)) => {
+                Some(self.producer(file, label, stack)?)
+            }
+            _ => None,
+        };
+        if !self.errors.is_empty() {
+            return None;
+        }
+        let (Some(_), Some(_)) = (it.sample, it.path) else {
+            return None;
+        };
+        self.run_count_fits(&it, &groups, &producer)?;
+        let (runs, saves_out) = self.runs(&env, &it, &groups, &producer, &let_names);
+        if !self.errors.is_empty() {
+            return None;
+        }
+        Some((
+            Program {
+                experiment,
+                source_file: self.main.file.clone(),
+                source_hash: source_hash(&self.main.text),
+                runs,
+            },
+            saves_out,
+        ))
+    }
+
+    /// The experiment's name, and errors for a missing `sample`, `path` or `material` and for
+    /// keys set twice in a block.
+    fn declarations(&mut self, it: &Items) -> String {
         let end = Span::new(self.main.text.len(), self.main.text.len());
         let experiment = match it.experiment {
             Some(s) => s.value.clone(),
@@ -35,15 +76,17 @@ impl Compiler {
             self.err_main(end, "this experiment has no 'material'").hint =
                 Some("add 'material { kn = 1e8 N/m; friction = 0.25 }'".into());
         }
-        let sample_is_generated = matches!(it.sample, Some((ast::SampleSource::Generate(_), _)));
         for block in [it.material, it.detect].into_iter().flatten() {
             self.check_duplicate_keys(block);
         }
         if let Some((ast::SampleSource::Generate(b), _)) = it.sample {
             self.check_duplicate_keys(b);
         }
+        experiment
+    }
 
-        // Variables and command-line values.
+    /// The `let` variables, each refused where it takes the name of a sample or material key.
+    fn lets(&mut self, it: &Items) -> Env {
         let mut env = Env::default();
         for l in &it.lets {
             if SAMPLE_KEYS.contains(&l.key.name.as_str())
@@ -66,150 +109,18 @@ impl Compiler {
                 },
             );
         }
-        let let_names: Vec<String> = it.lets.iter().map(|l| l.key.name.clone()).collect();
-        let mut set_keys = Vec::new();
-        for (key, text) in &overrides.set {
-            let label = format!("--set {key}={text}");
-            let Some(val) = self.override_value(&label, text) else {
-                continue;
-            };
-            if !self.sweepable(
-                key,
-                &let_names,
-                sample_is_generated,
-                &val.origin,
-                Span::default(),
-            ) {
-                continue;
-            }
-            set_keys.push(key.clone());
-            if let_names.contains(key) {
-                env.vars.insert(key.clone(), val);
-            } else {
-                env.keys.insert(key.clone(), val.clone());
-                env.vars.insert(key.clone(), val);
-            }
-        }
+        env
+    }
 
-        // Sweep axes, grouped: a plain sweep gives one group per key, a zip sweep one group.
-        let mut groups: Vec<Vec<Axis>> = Vec::new();
-        for (zip, block) in &it.sweeps {
-            let mut zipped = Vec::new();
-            for e in &block.entries {
-                if !self.sweepable(
-                    &e.key.name,
-                    &let_names,
-                    sample_is_generated,
-                    &self.main.clone(),
-                    e.key.span,
-                ) {
-                    continue;
-                }
-                if set_keys.contains(&e.key.name) {
-                    continue;
-                }
-                let Some(axis) = self.axis(&e.key.name, e.key.span, &e.value, &self.main.clone())
-                else {
-                    continue;
-                };
-                if *zip {
-                    zipped.push((axis, e.span));
-                } else {
-                    groups.push(vec![axis]);
-                }
-            }
-            if let Some(((first, _), rest)) = zipped.split_first() {
-                let n = first.values.len();
-                for (a, span) in rest {
-                    if a.values.len() != n {
-                        self.err_main(
-                            *span,
-                            format!(
-                                "'sweep zip' pairs lists of equal length: '{}' has {} values, '{}' has {}",
-                                a.key,
-                                a.values.len(),
-                                first.key,
-                                n
-                            ),
-                        )
-                        .hint = Some("give every list of a 'sweep zip' the same number of values, or use 'sweep' for a product".into());
-                    }
-                }
-            }
-            if !zipped.is_empty() {
-                groups.push(zipped.into_iter().map(|(a, _)| a).collect());
-            }
-        }
-        for (key, text) in &overrides.sweep {
-            let label = format!("--sweep {key}={text}");
-            let Some(val) = self.override_value(&label, text) else {
-                continue;
-            };
-            if !self.sweepable(
-                key,
-                &let_names,
-                sample_is_generated,
-                &val.origin.clone(),
-                Span::default(),
-            ) {
-                continue;
-            }
-            let origin = val.origin.clone();
-            let Some(axis) = self.axis(
-                key,
-                Span::new(0, val.origin.text.len()),
-                &val.value,
-                &origin,
-            ) else {
-                continue;
-            };
-            // The command line replaces the file's axis of the same key, in its place when it
-            // sweeps alone, so that repeating the file's values keeps its run ids (and cache).
-            if let Some(g) = groups.iter_mut().find(|g| g.len() == 1 && g[0].key == *key) {
-                g[0] = axis;
-                continue;
-            }
-            for g in &mut groups {
-                g.retain(|a| a.key != *key);
-            }
-            groups.retain(|g| !g.is_empty());
-            groups.push(vec![axis]);
-        }
-        let mut seen_keys = Vec::new();
-        let mut twice = Vec::new();
-        for g in &groups {
-            for a in g {
-                if seen_keys.contains(&a.key) {
-                    twice.push((a.origin.clone(), a.key_span, a.key.clone()));
-                }
-                seen_keys.push(a.key.clone());
-            }
-        }
-        for (origin, span, key) in twice {
-            self.err(&origin, span, format!("'{key}' is swept twice"))
-                .hint =
-                Some("sweep each key in one place; 'sweep zip' and 'sweep' axes multiply".into());
-        }
-
-        // The producing experiment.
-        let producer = match it.sample {
-            Some((ast::SampleSource::FromSave { file, label }, _)) => {
-                Some(self.producer(file, label, stack)?)
-            }
-            _ => None,
-        };
-
-        if !self.errors.is_empty() {
-            return None;
-        }
-        let (sample_src, _) = it.sample?;
-        let (statements, _) = it.path?;
-        let lengths: Vec<(usize, usize)> = groups
-            .iter()
-            .map(|g| (g.len(), g.first().map_or(0, |a| a.values.len())))
-            .collect();
+    /// The number of runs the sweep makes (times the producer's runs), at most [`MAX_RUNS`].
+    fn run_count_fits(
+        &mut self,
+        it: &Items,
+        groups: &[Vec<Axis>],
+        producer: &Producer,
+    ) -> Option<()> {
         let producer_count = producer.as_ref().map_or(1, |(_, runs)| runs.len().max(1));
-        let count = lengths
+        let count = group_lengths(groups)
             .iter()
             .fold(producer_count, |n, (_, len)| n.saturating_mul(*len));
         if count > MAX_RUNS {
@@ -221,9 +132,22 @@ impl Compiler {
             .hint = Some("sweep fewer values, or split the study into several experiments".into());
             return None;
         }
+        Some(())
+    }
+
+    /// One run per producer run and point of the sweep, with the saves of each; two points
+    /// whose ids are the same are an error.
+    fn runs(
+        &mut self,
+        env: &Env,
+        it: &Items,
+        groups: &[Vec<Axis>],
+        producer: &Producer,
+        let_names: &[String],
+    ) -> (Vec<Run>, ProducerRuns) {
         let axes: Vec<&Axis> = groups.iter().flatten().collect();
-        let points = expand(&lengths);
-        let producer_runs: ProducerRuns = match &producer {
+        let points = expand(&group_lengths(groups));
+        let producer_runs: ProducerRuns = match producer {
             Some((_, runs)) => runs.clone(),
             None => vec![("base".to_string(), Saves::new())],
         };
@@ -233,25 +157,8 @@ impl Compiler {
             // Each run id names a folder: two points of the sweep may not share one.
             let mut ids_seen: HashMap<String, Vec<usize>> = HashMap::new();
             for point in &points {
-                let mut env = env.clone();
-                let mut id_parts = Vec::new();
-                if producer.is_some() && producer_id != "base" {
-                    id_parts.push(producer_id.clone());
-                }
-                for (axis, &i) in axes.iter().zip(point) {
-                    let (val, text) = &axis.values[i];
-                    // A run id names a folder: the `/` of a unit (`N/m`, `m/s`) is written `_`.
-                    id_parts.push(format!("{}={}", axis.key, text.replace('/', "_")));
-                    env.vars.insert(axis.key.clone(), val.clone());
-                    if !let_names.contains(&axis.key) {
-                        env.keys.insert(axis.key.clone(), val.clone());
-                    }
-                }
-                let id = if id_parts.is_empty() {
-                    "base".to_string()
-                } else {
-                    id_parts.join(",")
-                };
+                let prefix = (producer.is_some() && producer_id != "base").then_some(producer_id);
+                let (env, id) = point_env(env, &axes, point, prefix, let_names);
                 if let Some(first) = ids_seen.insert(id.clone(), point.clone()) {
                     self.same_run_id(&axes, &first, point, &id);
                     continue;
@@ -260,20 +167,11 @@ impl Compiler {
                     run_id: producer_id.clone(),
                     ..dep.clone()
                 });
-                let start_phi = match (&depends_on, sample_src) {
-                    (Some(d), _) => producer_saves.get(&d.save_label).copied().flatten(),
-                    _ => None,
-                };
+                let start_phi = depends_on
+                    .as_ref()
+                    .and_then(|d| producer_saves.get(&d.save_label).copied().flatten());
                 let before = self.errors.len();
-                let run = self.run(
-                    &env,
-                    &it,
-                    sample_src,
-                    statements,
-                    id.clone(),
-                    depends_on,
-                    start_phi,
-                );
+                let run = self.run(&env, it, id.clone(), depends_on, start_phi);
                 if self.errors.len() > before {
                     continue;
                 }
@@ -283,17 +181,42 @@ impl Compiler {
                 }
             }
         }
-        if !self.errors.is_empty() {
-            return None;
-        }
-        Some((
-            Program {
-                experiment,
-                source_file: self.main.file.clone(),
-                source_hash: source_hash(&self.main.text),
-                runs,
-            },
-            saves_out,
-        ))
+        (runs, saves_out)
     }
+}
+
+/// For each group of axes, how many axes it has and how many values each takes.
+fn group_lengths(groups: &[Vec<Axis>]) -> Vec<(usize, usize)> {
+    groups
+        .iter()
+        .map(|g| (g.len(), g.first().map_or(0, |a| a.values.len())))
+        .collect()
+}
+
+/// A point of the sweep: the run's values (its swept keys set in `env`) and its id, made of
+/// the producer's run id (`prefix`) and the swept values in written order.
+fn point_env(
+    env: &Env,
+    axes: &[&Axis],
+    point: &[usize],
+    prefix: Option<&String>,
+    let_names: &[String],
+) -> (Env, String) {
+    let mut env = env.clone();
+    let mut id_parts: Vec<String> = prefix.into_iter().cloned().collect();
+    for (axis, &i) in axes.iter().zip(point) {
+        let (val, text) = &axis.values[i];
+        // A run id names a folder: the `/` of a unit (`N/m`, `m/s`) is written `_`.
+        id_parts.push(format!("{}={}", axis.key, text.replace('/', "_")));
+        env.vars.insert(axis.key.clone(), val.clone());
+        if !let_names.contains(&axis.key) {
+            env.keys.insert(axis.key.clone(), val.clone());
+        }
+    }
+    let id = if id_parts.is_empty() {
+        "base".to_string()
+    } else {
+        id_parts.join(",")
+    };
+    (env, id)
 }

@@ -4,17 +4,17 @@
 use super::*;
 
 impl Compiler {
-    #[allow(clippy::too_many_arguments)]
+    /// One run of the sweep: the sample, material and settings with its values, then the
+    /// path's stages, then the checks that need them all.
     pub(super) fn run(
         &mut self,
         env: &Env,
         it: &Items,
-        sample_src: &ast::SampleSource,
-        statements: &[ast::Statement],
         id: String,
         depends_on: Option<Dependency>,
         start_phi: Option<f64>,
     ) -> Option<(Run, Saves)> {
+        let ((sample_src, _), (statements, _)) = (it.sample?, it.path?);
         let (sample, phi0) = self.sample(env, sample_src, start_phi)?;
         let material = self.material(env, it.material)?;
         let record = self.record(env, it.record)?;
@@ -40,28 +40,7 @@ impl Compiler {
             self.check_strain_per_step(env, it, &stages, dt_s);
         }
         self.check_fire_friction(statements, &stages, material.friction);
-        if let (RecordRule::Cycles { .. }, Some(decl)) = (record, it.record) {
-            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
-                self.err_main(decl.span, "'record every … cycles' counts load cycles, but no stage of the path is cyclic")
-                    .hint = Some("record every … steps, phi, strain or a time instead".into());
-            }
-        }
-        if let (
-            Some(DumpRule {
-                every: RecordRule::Cycles { .. },
-                ..
-            }),
-            Some(decl),
-        ) = (&dump, it.dump)
-        {
-            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
-                self.err_main(
-                    decl.span,
-                    "'dump every … cycles' counts load cycles, but no stage of the path is cyclic",
-                )
-                .hint = Some("dump every … steps, phi, strain or a time instead".into());
-            }
-        }
+        self.check_cycle_counters(it, record, &dump, &stages);
         if statements.is_empty() {
             if let Some((_, span)) = it.path {
                 self.err_main(span, "the path is empty").hint =
@@ -81,6 +60,39 @@ impl Compiler {
             },
             saves,
         ))
+    }
+
+    /// `record every … cycles` and `dump every … cycles` count load cycles: a path without a
+    /// cyclic stage has none.
+    fn check_cycle_counters(
+        &mut self,
+        it: &Items,
+        record: RecordRule,
+        dump: &Option<DumpRule>,
+        stages: &[Stage],
+    ) {
+        if let (RecordRule::Cycles { .. }, Some(decl)) = (record, it.record) {
+            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
+                self.err_main(decl.span, "'record every … cycles' counts load cycles, but no stage of the path is cyclic")
+                    .hint = Some("record every … steps, phi, strain or a time instead".into());
+            }
+        }
+        if let (
+            Some(DumpRule {
+                every: RecordRule::Cycles { .. },
+                ..
+            }),
+            Some(decl),
+        ) = (dump, it.dump)
+        {
+            if !stages.iter().any(|s| s.kind == StageKind::Cyclic) {
+                self.err_main(
+                    decl.span,
+                    "'dump every … cycles' counts load cycles, but no stage of the path is cyclic",
+                )
+                .hint = Some("dump every … steps, phi, strain or a time instead".into());
+            }
+        }
     }
 
     /// The engine's time-step rule where it can be known before the run (a generated sample):

@@ -6,7 +6,12 @@ use super::*;
 /// Densest packing of equal spheres (Kepler), the upper bound of `phi0`.
 pub(super) const PHI_MAX: f64 = 0.74;
 
+/// The forms of `psd`, for the messages.
+const PSD_FORMS: &str = "mono(d), uniform(dmin, dmax), bidisperse(d_small, d_large, fraction_small), lognormal(median, sigma) or table \"file.csv\"";
+
 impl Compiler {
+    /// The sample a run starts from, and its solid fraction when it is known (a generated
+    /// sample's `phi0`, a producer's save).
     pub(super) fn sample(
         &mut self,
         env: &Env,
@@ -38,201 +43,225 @@ impl Compiler {
                     None,
                 ))
             }
-            ast::SampleSource::Generate(block) => {
-                self.unknown_keys(block, SAMPLE_KEYS, "sample");
-                let b = Some(block);
-                let missing = |c: &mut Self, key: &str, example: &str| {
-                    c.err_main(block.span, format!("the sample does not say '{key}'"))
-                        .hint = Some(format!("add '{key} = {example}'"));
-                };
-                let particles = match self.key_value(env, b, "particles") {
-                    Some(v) => {
-                        let (x, _, sv) = self.number_of(env, "particles", &v, DIMLESS)?;
-                        self.integer("particles", &sv, x, 2.0, 1e8)?
-                    }
-                    None => {
-                        missing(self, "particles", "2000");
-                        return None;
-                    }
-                };
-                let psd = match self.key_value(env, b, "psd") {
-                    Some(v) => self.psd(env, &v)?,
-                    None => {
-                        missing(self, "psd", "mono(0.2 mm)");
-                        return None;
-                    }
-                };
-                let density = match self.key_value(env, b, "density") {
-                    Some(v) => {
-                        let (x, _, sv) = self.number_of(env, "density", &v, DENSITY)?;
-                        if x <= 0.0 {
-                            self.range_err("density", &sv, x, "positive");
-                            return None;
-                        }
-                        x
-                    }
-                    None => 2650.0,
-                };
-                let phi0 = match self.key_value(env, b, "phi0") {
-                    Some(v) => {
-                        let (x, _, sv) = self.number_of(env, "phi0", &v, DIMLESS)?;
-                        if !(x > 0.0 && x < PHI_MAX) {
-                            self.range_err(
-                                "phi0",
-                                &sv,
-                                x,
-                                "between 0 and 0.74 (the densest packing of spheres)",
-                            );
-                            self.hint("phi0 is a solid fraction, e.g. 'phi0 = 0.5'");
-                            return None;
-                        }
-                        x
-                    }
-                    None => {
-                        missing(self, "phi0", "0.5");
-                        return None;
-                    }
-                };
-                let seed = match self.key_value(env, b, "seed") {
-                    Some(v) => {
-                        let (x, _, sv) = self.number_of(env, "seed", &v, DIMLESS)?;
-                        self.integer("seed", &sv, x, 0.0, 9.007_199_254_740_992e15)?
-                    }
-                    None => 1,
-                };
-                Some((
-                    SampleSpec::Generate {
-                        particles,
-                        psd,
-                        density_kg_per_m3: density,
-                        phi0,
-                        seed,
-                    },
-                    Some(phi0),
-                ))
+            ast::SampleSource::Generate(block) => self.generated_sample(env, block),
+        }
+    }
+
+    /// `sample { particles = …; psd = …; density = …; phi0 = …; seed = … }`.
+    fn generated_sample(
+        &mut self,
+        env: &Env,
+        block: &ast::Block,
+    ) -> Option<(SampleSpec, Option<f64>)> {
+        self.unknown_keys(block, SAMPLE_KEYS, "sample");
+        let b = Some(block);
+        let missing = |c: &mut Self, key: &str, example: &str| {
+            c.err_main(block.span, format!("the sample does not say '{key}'"))
+                .hint = Some(format!("add '{key} = {example}'"));
+        };
+        let Some(v) = self.key_value(env, b, "particles") else {
+            missing(self, "particles", "2000");
+            return None;
+        };
+        let (x, _, sv) = self.number_of(env, "particles", &v, DIMLESS)?;
+        let particles = self.integer("particles", &sv, x, 2.0, 1e8)?;
+        let Some(v) = self.key_value(env, b, "psd") else {
+            missing(self, "psd", "mono(0.2 mm)");
+            return None;
+        };
+        let psd = self.psd(env, &v)?;
+        let density = match self.key_value(env, b, "density") {
+            Some(v) => self.positive(env, "density", &v, DENSITY)?,
+            None => 2650.0,
+        };
+        let Some(v) = self.key_value(env, b, "phi0") else {
+            missing(self, "phi0", "0.5");
+            return None;
+        };
+        let phi0 = self.phi0(env, &v)?;
+        let seed = match self.key_value(env, b, "seed") {
+            Some(v) => {
+                let (x, _, sv) = self.number_of(env, "seed", &v, DIMLESS)?;
+                self.integer("seed", &sv, x, 0.0, 9.007_199_254_740_992e15)?
+            }
+            None => 1,
+        };
+        Some((
+            SampleSpec::Generate {
+                particles,
+                psd,
+                density_kg_per_m3: density,
+                phi0,
+                seed,
+            },
+            Some(phi0),
+        ))
+    }
+
+    /// `phi0`: a solid fraction below the densest packing of spheres.
+    fn phi0(&mut self, env: &Env, v: &Val) -> Option<f64> {
+        let (x, _, sv) = self.number_of(env, "phi0", v, DIMLESS)?;
+        if !(x > 0.0 && x < PHI_MAX) {
+            self.range_err(
+                "phi0",
+                &sv,
+                x,
+                "between 0 and 0.74 (the densest packing of spheres)",
+            );
+            self.hint("phi0 is a solid fraction, e.g. 'phi0 = 0.5'");
+            return None;
+        }
+        Some(x)
+    }
+
+    /// `psd = …`: one of the size distributions.
+    pub(super) fn psd(&mut self, env: &Env, val: &Val) -> Option<Psd> {
+        let v = self.resolve(env, val)?;
+        let origin = v.origin.clone();
+        match &v.value {
+            Value::Call { name, args, span } => self.psd_call(env, &origin, name, args, *span),
+            Value::Tagged { terms, span } if terms.len() == 1 && terms[0].tag.name == "table" => {
+                self.psd_table(&origin, &terms[0].value, *span)
+            }
+            other => {
+                self.err(&origin, other.span(), "psd expects a size distribution")
+                    .hint = Some(format!("psd is {PSD_FORMS}"));
+                None
             }
         }
     }
 
-    pub(super) fn psd(&mut self, env: &Env, val: &Val) -> Option<Psd> {
-        let v = self.resolve(env, val)?;
-        let origin = v.origin.clone();
-        let forms = "mono(d), uniform(dmin, dmax), bidisperse(d_small, d_large, fraction_small), lognormal(median, sigma) or table \"file.csv\"";
-        match &v.value {
-            Value::Call { name, args, span } => {
-                let arity = match name.name.as_str() {
-                    "mono" => 1,
-                    "uniform" | "lognormal" => 2,
-                    "bidisperse" => 3,
-                    other => {
-                        let s = closest(
-                            other,
-                            ["mono", "uniform", "bidisperse", "lognormal", "table"],
-                        );
-                        self.err(
-                            &origin,
-                            name.span,
-                            format!("unknown size distribution '{other}'"),
-                        );
-                        self.hint(match s {
-                            Some(s) => format!("did you mean '{s}'? psd is {forms}"),
-                            None => format!("psd is {forms}"),
-                        });
-                        return None;
-                    }
-                };
-                if args.len() != arity {
-                    self.err(
-                        &origin,
-                        *span,
-                        format!(
-                            "'{}' takes {arity} value(s), {} given",
-                            name.name,
-                            args.len()
-                        ),
-                    )
-                    .hint = Some(format!("psd is {forms}"));
-                    return None;
-                }
-                let mut lengths = Vec::new();
-                for (i, a) in args.iter().enumerate() {
-                    let lognormal_sigma = name.name == "lognormal" && i == 1;
-                    let bidisperse_fraction = name.name == "bidisperse" && i == 2;
-                    let expect = if lognormal_sigma || bidisperse_fraction {
-                        DIMLESS
-                    } else {
-                        LENGTH
-                    };
-                    let (x, sv) = self.scalar_number(env, "psd", a, &origin, expect)?;
-                    if bidisperse_fraction && !(x > 0.0 && x < 1.0) {
-                        self.range_err("psd", &sv, x, "a number fraction between 0 and 1");
-                        return None;
-                    }
-                    if x <= 0.0 {
-                        self.range_err("psd", &sv, x, "positive");
-                        return None;
-                    }
-                    if lognormal_sigma && x >= LOGNORMAL_SIGMA_MAX {
-                        let what = format!(
-                            "a standard deviation of ln d in (0, {LOGNORMAL_SIGMA_MAX}) (e.g. 0.25)"
-                        );
-                        self.range_err("psd", &sv, x, &what);
-                        return None;
-                    }
-                    lengths.push(x);
-                }
-                Some(match name.name.as_str() {
-                    "mono" => Psd::Mono { d_m: lengths[0] },
-                    "uniform" => {
-                        if lengths[0] > lengths[1] {
-                            self.err(&origin, *span, "uniform(dmin, dmax) needs dmin ≤ dmax");
-                            return None;
-                        }
-                        Psd::Uniform {
-                            dmin_m: lengths[0],
-                            dmax_m: lengths[1],
-                        }
-                    }
-                    "bidisperse" => Psd::Bidisperse {
-                        d_small_m: lengths[0],
-                        d_large_m: lengths[1],
-                        number_fraction_small: lengths[2],
-                    },
-                    _ => Psd::Lognormal {
-                        median_m: lengths[0],
-                        sigma: lengths[1],
-                    },
-                })
-            }
-            Value::Tagged { terms, span } if terms.len() == 1 && terms[0].tag.name == "table" => {
-                let Scalar::Str(s) = &terms[0].value else {
-                    self.err(
-                        &origin,
-                        *span,
-                        "table needs a file name in quotes: table \"psd.csv\"",
-                    );
-                    return None;
-                };
-                let path = join_clean(&self.dir, &s.value);
-                match self
-                    .tables
-                    .entry(path.clone())
-                    .or_insert_with(|| read_psd_table(&path))
-                    .clone()
-                {
-                    Ok(rows) => Some(Psd::Table {
-                        path: path.display().to_string(),
-                        rows,
-                    }),
-                    Err(msg) => {
-                        self.err(&origin, s.span, msg).hint = Some("the path is relative to this .jam file; the table has a header 'diameter_mm,percent_passing_by_mass' and one row per sieve".into());
-                        None
-                    }
-                }
-            }
+    /// `mono(d)`, `uniform(dmin, dmax)`, `bidisperse(d_small, d_large, fraction_small)` or
+    /// `lognormal(median, sigma)`.
+    fn psd_call(
+        &mut self,
+        env: &Env,
+        origin: &Rc<Origin>,
+        name: &ast::Ident,
+        args: &[Scalar],
+        span: Span,
+    ) -> Option<Psd> {
+        let arity = match name.name.as_str() {
+            "mono" => 1,
+            "uniform" | "lognormal" => 2,
+            "bidisperse" => 3,
             other => {
-                self.err(&origin, other.span(), "psd expects a size distribution")
-                    .hint = Some(format!("psd is {forms}"));
+                let s = closest(
+                    other,
+                    ["mono", "uniform", "bidisperse", "lognormal", "table"],
+                );
+                self.err(
+                    origin,
+                    name.span,
+                    format!("unknown size distribution '{other}'"),
+                );
+                self.hint(match s {
+                    Some(s) => format!("did you mean '{s}'? psd is {PSD_FORMS}"),
+                    None => format!("psd is {PSD_FORMS}"),
+                });
+                return None;
+            }
+        };
+        if args.len() != arity {
+            self.err(
+                origin,
+                span,
+                format!(
+                    "'{}' takes {arity} value(s), {} given",
+                    name.name,
+                    args.len()
+                ),
+            )
+            .hint = Some(format!("psd is {PSD_FORMS}"));
+            return None;
+        }
+        let lengths = self.psd_arguments(env, origin, &name.name, args)?;
+        Some(match name.name.as_str() {
+            "mono" => Psd::Mono { d_m: lengths[0] },
+            "uniform" => {
+                if lengths[0] > lengths[1] {
+                    self.err(origin, span, "uniform(dmin, dmax) needs dmin ≤ dmax");
+                    return None;
+                }
+                Psd::Uniform {
+                    dmin_m: lengths[0],
+                    dmax_m: lengths[1],
+                }
+            }
+            "bidisperse" => Psd::Bidisperse {
+                d_small_m: lengths[0],
+                d_large_m: lengths[1],
+                number_fraction_small: lengths[2],
+            },
+            _ => Psd::Lognormal {
+                median_m: lengths[0],
+                sigma: lengths[1],
+            },
+        })
+    }
+
+    /// The values of a size distribution `form`: lengths, but for the lognormal's sigma and
+    /// the bidisperse fraction (dimensionless), each in its range.
+    fn psd_arguments(
+        &mut self,
+        env: &Env,
+        origin: &Rc<Origin>,
+        form: &str,
+        args: &[Scalar],
+    ) -> Option<Vec<f64>> {
+        let mut values = Vec::new();
+        for (i, a) in args.iter().enumerate() {
+            let lognormal_sigma = form == "lognormal" && i == 1;
+            let bidisperse_fraction = form == "bidisperse" && i == 2;
+            let expect = if lognormal_sigma || bidisperse_fraction {
+                DIMLESS
+            } else {
+                LENGTH
+            };
+            let (x, sv) = self.scalar_number(env, "psd", a, origin, expect)?;
+            if bidisperse_fraction && !(x > 0.0 && x < 1.0) {
+                self.range_err("psd", &sv, x, "a number fraction between 0 and 1");
+                return None;
+            }
+            if x <= 0.0 {
+                self.range_err("psd", &sv, x, "positive");
+                return None;
+            }
+            if lognormal_sigma && x >= LOGNORMAL_SIGMA_MAX {
+                let what = format!(
+                    "a standard deviation of ln d in (0, {LOGNORMAL_SIGMA_MAX}) (e.g. 0.25)"
+                );
+                self.range_err("psd", &sv, x, &what);
+                return None;
+            }
+            values.push(x);
+        }
+        Some(values)
+    }
+
+    /// `table "file.csv"`: a sieve table, read once per compilation.
+    fn psd_table(&mut self, origin: &Rc<Origin>, file: &Scalar, span: Span) -> Option<Psd> {
+        let Scalar::Str(s) = file else {
+            self.err(
+                origin,
+                span,
+                "table needs a file name in quotes: table \"psd.csv\"",
+            );
+            return None;
+        };
+        let path = join_clean(&self.dir, &s.value);
+        match self
+            .tables
+            .entry(path.clone())
+            .or_insert_with(|| read_psd_table(&path))
+            .clone()
+        {
+            Ok(rows) => Some(Psd::Table {
+                path: path.display().to_string(),
+                rows,
+            }),
+            Err(msg) => {
+                self.err(origin, s.span, msg).hint = Some("the path is relative to this .jam file; the table has a header 'diameter_mm,percent_passing_by_mass' and one row per sieve".into());
                 None
             }
         }

@@ -131,201 +131,243 @@ impl Compiler {
         ctx: StageContext,
         axial_compression: Option<bool>,
     ) -> Option<StopCondition> {
-        let mut any = Vec::new();
-        let origin = self.main.clone();
-        for atom in &stop.atoms {
-            let (quantity, abs, op, value, span) = match atom {
-                ast::StopAtom::Jammed(_) => {
-                    any.push(stage::StopAtom::Jammed);
-                    continue;
-                }
-                ast::StopAtom::Unjammed(_) => {
-                    any.push(stage::StopAtom::Unjammed);
-                    continue;
-                }
-                ast::StopAtom::Compare {
-                    quantity,
-                    abs,
-                    op,
-                    value,
-                    span,
-                } => (quantity, *abs, *op, value, *span),
-            };
-            let Some((column, expect)) = stop_quantity(&quantity.name) else {
-                let s = closest(&quantity.name, STOP_NAMES.iter().copied());
-                self.err_main(
-                    quantity.span,
-                    format!("'{}' is not a quantity a stage can stop on", quantity.name),
-                );
-                self.hint(match s {
-                    Some(s) => format!("did you mean '{s}'?"),
-                    None => "stop on phi, p, q, eps_a, eps_v, gamma, cycles, time, steps, a criteria column such as coord_cr or energy_ratio, jammed or unjammed".into(),
-                });
-                continue;
-            };
-            let Some((x, sv)) = self.scalar_number(env, &quantity.name, value, &origin, expect)
-            else {
-                continue;
-            };
-            let kind_name = kind.name();
-            let never = |c: &mut Self, why: String| {
-                c.err_main(
-                    span,
-                    format!("this stop condition can never be reached: {why}"),
-                );
-            };
-            match column {
-                "cycle" if kind != StageKind::Cyclic => {
-                    never(
-                        self,
-                        format!(
-                            "'{}' counts load cycles, and only a cyclic stage has them",
-                            quantity.name
-                        ),
-                    );
-                    self.hint("use 'time = …' or 'steps = …', or a strain, to bound this stage");
-                    continue;
-                }
-                "gamma_stage" if kind != StageKind::Shear => {
-                    never(self, format!("'gamma' is the simple-shear strain, and a {kind_name} stage does not shear the cell"));
-                    continue;
-                }
-                "phi" | "eps_v_stage" if ctx != StageContext::Free => {
-                    let why = if ctx == StageContext::FixedCell {
-                        "the cell is held fixed"
-                    } else {
-                        "the volume is held constant"
-                    };
-                    never(
-                        self,
-                        format!(
-                            "'{}' does not change in a {kind_name} stage: {why}",
-                            quantity.name
-                        ),
-                    );
-                    continue;
-                }
-                "phi" if !(x > 0.0 && x < 1.0) => {
-                    self.range_err("phi", &sv, x, "a solid fraction between 0 and 1");
-                    continue;
-                }
-                _ if x < 0.0 && (abs || NON_NEGATIVE.contains(&column)) => {
-                    let written = if abs {
-                        format!("abs({})", quantity.name)
-                    } else {
-                        quantity.name.clone()
-                    };
-                    let what = match op {
-                        CmpOp::Greater => "holds from the start",
-                        _ => "can never be reached",
-                    };
-                    self.err(
-                        &sv.origin,
-                        sv.scalar.span(),
-                        format!("'{written}' is never negative, so this stop condition {what}"),
-                    )
-                    .hint = Some(format!("the threshold is a size: write {}", -x));
-                    continue;
-                }
-                _ => {}
-            }
-            // Direction checks: compress only increases phi and eps_v, decompress decreases.
-            let grows = match kind {
-                StageKind::Compress => Some(true),
-                StageKind::Decompress => Some(false),
-                _ => None,
-            };
-            if let (Some(grows), "phi", Some(p0), false) = (grows, column, start_phi, abs) {
-                let unreachable = match (op, grows) {
-                    (CmpOp::Reach | CmpOp::Greater, true) => x <= p0,
-                    (CmpOp::Reach | CmpOp::Less, false) => x >= p0,
-                    _ => false,
-                };
-                let at_once = match (op, grows) {
-                    (CmpOp::Less, true) => x > p0,
-                    (CmpOp::Greater, false) => x < p0,
-                    _ => false,
-                };
-                if at_once {
-                    self.err_main(
-                        span,
-                        format!(
-                            "this stop condition already holds when the stage starts (phi = {p0}), so the stage would stop at once"
-                        ),
-                    )
-                    .hint = Some(format!("did you mean 'phi {} {x}'?", if grows { '>' } else { '<' }));
-                    continue;
-                }
-                if unreachable {
-                    never(
-                        self,
-                        format!(
-                            "this stage starts at phi = {p0} and {kind_name} {} phi",
-                            if grows {
-                                "only increases"
-                            } else {
-                                "only decreases"
-                            }
-                        ),
-                    );
-                    self.hint(if grows {
-                        format!("use 'decompress' to go down to phi = {x}, or a target above {p0}")
-                    } else {
-                        format!("use 'compress' to go up to phi = {x}, or a target below {p0}")
-                    });
-                    continue;
-                }
-            }
-            let signed_growth = match (column, kind) {
-                ("eps_v_stage", StageKind::Compress) => Some(true),
-                ("eps_v_stage", StageKind::Decompress) => Some(false),
-                ("eps_a_stage", StageKind::Triaxial) => axial_compression,
-                _ => None,
-            };
-            if let (Some(g), false) = (signed_growth, abs) {
-                let unreachable = match (op, g) {
-                    (CmpOp::Reach | CmpOp::Greater, true) => x <= 0.0,
-                    (CmpOp::Reach | CmpOp::Less, false) => x >= 0.0,
-                    _ => false,
-                };
-                if unreachable {
-                    never(self, format!("'{}' counts from 0 at the start of the stage and {} in this stage (compression positive)", quantity.name, if g { "grows" } else { "decreases" }));
-                    self.hint(if g {
-                        "give a positive strain, e.g. '15%'"
-                    } else {
-                        "give a negative strain, e.g. '-5%', or use abs(…)"
-                    });
-                    continue;
-                }
-            }
-            if abs && op != CmpOp::Greater && x <= 0.0 {
-                never(self, "an absolute value is never below zero".to_string());
-                continue;
-            }
-            any.push(match op {
-                CmpOp::Reach => stage::StopAtom::Reach {
-                    quantity: column.to_string(),
-                    value: x,
-                },
-                CmpOp::Less => stage::StopAtom::Compare {
-                    quantity: column.to_string(),
-                    op: Compare::Less,
-                    value: x,
-                    abs,
-                },
-                CmpOp::Greater => stage::StopAtom::Compare {
-                    quantity: column.to_string(),
-                    op: Compare::Greater,
-                    value: x,
-                    abs,
-                },
-            });
-        }
+        let scope = StopScope {
+            kind,
+            start_phi,
+            ctx,
+            axial_compression,
+        };
+        let any: Vec<stage::StopAtom> = stop
+            .atoms
+            .iter()
+            .filter_map(|atom| self.stop_atom(env, atom, &scope))
+            .collect();
         if any.len() != stop.atoms.len() {
             return None;
         }
         Some(StopCondition { any })
     }
+
+    /// One atom of a stop condition; `None` after an error when it names no quantity or cannot
+    /// be reached in the stage.
+    fn stop_atom(
+        &mut self,
+        env: &Env,
+        atom: &ast::StopAtom,
+        scope: &StopScope,
+    ) -> Option<stage::StopAtom> {
+        let (quantity, abs, op, value, span) = match atom {
+            ast::StopAtom::Jammed(_) => return Some(stage::StopAtom::Jammed),
+            ast::StopAtom::Unjammed(_) => return Some(stage::StopAtom::Unjammed),
+            ast::StopAtom::Compare {
+                quantity,
+                abs,
+                op,
+                value,
+                span,
+            } => (quantity, *abs, *op, value, *span),
+        };
+        let Some((column, expect)) = stop_quantity(&quantity.name) else {
+            let s = closest(&quantity.name, STOP_NAMES.iter().copied());
+            self.err_main(
+                quantity.span,
+                format!("'{}' is not a quantity a stage can stop on", quantity.name),
+            );
+            self.hint(match s {
+                Some(s) => format!("did you mean '{s}'?"),
+                None => "stop on phi, p, q, eps_a, eps_v, gamma, cycles, time, steps, a criteria column such as coord_cr or energy_ratio, jammed or unjammed".into(),
+            });
+            return None;
+        };
+        let origin = self.main.clone();
+        let (x, sv) = self.scalar_number(env, &quantity.name, value, &origin, expect)?;
+        let c = Comparison {
+            quantity,
+            abs,
+            op,
+            span,
+            column,
+            x,
+            sv,
+        };
+        self.stop_fits_stage(&c, scope)?;
+        self.stop_phi_direction(&c, scope)?;
+        self.stop_strain_sign(&c, scope)?;
+        if abs && op != CmpOp::Greater && x <= 0.0 {
+            self.never(span, "an absolute value is never below zero".to_string());
+            return None;
+        }
+        Some(compiled_atom(column, op, x, abs))
+    }
+
+    /// "This stop condition can never be reached: `why`", at `span`.
+    fn never(&mut self, span: Span, why: String) {
+        self.err_main(
+            span,
+            format!("this stop condition can never be reached: {why}"),
+        );
+    }
+
+    /// The quantity changes in this kind of stage (cycles, shear strain, volume), a solid
+    /// fraction is one, and a quantity that is never negative is not compared with a negative.
+    fn stop_fits_stage(&mut self, c: &Comparison, scope: &StopScope) -> Option<()> {
+        let (kind, ctx, x, sv) = (scope.kind, scope.ctx, c.x, &c.sv);
+        let kind_name = kind.name();
+        let name = &c.quantity.name;
+        match c.column {
+            "cycle" if kind != StageKind::Cyclic => {
+                self.never(
+                    c.span,
+                    format!("'{name}' counts load cycles, and only a cyclic stage has them"),
+                );
+                self.hint("use 'time = …' or 'steps = …', or a strain, to bound this stage");
+                None
+            }
+            "gamma_stage" if kind != StageKind::Shear => {
+                self.never(c.span, format!("'gamma' is the simple-shear strain, and a {kind_name} stage does not shear the cell"));
+                None
+            }
+            "phi" | "eps_v_stage" if ctx != StageContext::Free => {
+                let why = if ctx == StageContext::FixedCell {
+                    "the cell is held fixed"
+                } else {
+                    "the volume is held constant"
+                };
+                self.never(
+                    c.span,
+                    format!("'{name}' does not change in a {kind_name} stage: {why}"),
+                );
+                None
+            }
+            "phi" if !(x > 0.0 && x < 1.0) => {
+                self.range_err("phi", sv, x, "a solid fraction between 0 and 1");
+                None
+            }
+            _ if x < 0.0 && (c.abs || NON_NEGATIVE.contains(&c.column)) => {
+                let written = if c.abs {
+                    format!("abs({name})")
+                } else {
+                    name.clone()
+                };
+                let what = match c.op {
+                    CmpOp::Greater => "holds from the start",
+                    _ => "can never be reached",
+                };
+                self.err(
+                    &sv.origin,
+                    sv.scalar.span(),
+                    format!("'{written}' is never negative, so this stop condition {what}"),
+                )
+                .hint = Some(format!("the threshold is a size: write {}", -x));
+                None
+            }
+            _ => Some(()),
+        }
+    }
+
+    /// `compress` only increases phi and `decompress` only decreases it: a target on the wrong
+    /// side of the starting phi is never reached, or holds at once.
+    fn stop_phi_direction(&mut self, c: &Comparison, scope: &StopScope) -> Option<()> {
+        let grows = match scope.kind {
+            StageKind::Compress => true,
+            StageKind::Decompress => false,
+            _ => return Some(()),
+        };
+        let (Some(p0), "phi", false) = (scope.start_phi, c.column, c.abs) else {
+            return Some(());
+        };
+        let (x, op, kind_name) = (c.x, c.op, scope.kind.name());
+        let unreachable = match (op, grows) {
+            (CmpOp::Reach | CmpOp::Greater, true) => x <= p0,
+            (CmpOp::Reach | CmpOp::Less, false) => x >= p0,
+            _ => false,
+        };
+        let at_once = match (op, grows) {
+            (CmpOp::Less, true) => x > p0,
+            (CmpOp::Greater, false) => x < p0,
+            _ => false,
+        };
+        if at_once {
+            self.err_main(
+                c.span,
+                format!(
+                    "this stop condition already holds when the stage starts (phi = {p0}), so the stage would stop at once"
+                ),
+            )
+            .hint = Some(format!("did you mean 'phi {} {x}'?", if grows { '>' } else { '<' }));
+            return None;
+        }
+        if unreachable {
+            self.never(
+                c.span,
+                format!(
+                    "this stage starts at phi = {p0} and {kind_name} {} phi",
+                    if grows {
+                        "only increases"
+                    } else {
+                        "only decreases"
+                    }
+                ),
+            );
+            self.hint(if grows {
+                format!("use 'decompress' to go down to phi = {x}, or a target above {p0}")
+            } else {
+                format!("use 'compress' to go up to phi = {x}, or a target below {p0}")
+            });
+            return None;
+        }
+        Some(())
+    }
+
+    /// A stage strain counts from 0 with a known sign in `compress`, `decompress` and
+    /// `triaxial`: a target of the other sign is never reached.
+    fn stop_strain_sign(&mut self, c: &Comparison, scope: &StopScope) -> Option<()> {
+        let signed_growth = match (c.column, scope.kind) {
+            ("eps_v_stage", StageKind::Compress) => Some(true),
+            ("eps_v_stage", StageKind::Decompress) => Some(false),
+            ("eps_a_stage", StageKind::Triaxial) => scope.axial_compression,
+            _ => None,
+        };
+        let (Some(g), false) = (signed_growth, c.abs) else {
+            return Some(());
+        };
+        let unreachable = match (c.op, g) {
+            (CmpOp::Reach | CmpOp::Greater, true) => c.x <= 0.0,
+            (CmpOp::Reach | CmpOp::Less, false) => c.x >= 0.0,
+            _ => false,
+        };
+        if unreachable {
+            self.never(c.span, format!("'{}' counts from 0 at the start of the stage and {} in this stage (compression positive)", c.quantity.name, if g { "grows" } else { "decreases" }));
+            self.hint(if g {
+                "give a positive strain, e.g. '15%'"
+            } else {
+                "give a negative strain, e.g. '-5%', or use abs(…)"
+            });
+            return None;
+        }
+        Some(())
+    }
+}
+
+/// What a stage can do, for the reachability of its stop conditions.
+struct StopScope {
+    kind: StageKind,
+    /// The solid fraction at the start of the stage, when it is known.
+    start_phi: Option<f64>,
+    ctx: StageContext,
+    /// For triaxial stages, whether ε_a grows (`Some(true)`) or shrinks.
+    axial_compression: Option<bool>,
+}
+
+/// A comparison atom as written, with its column and its value in SI.
+struct Comparison<'a> {
+    quantity: &'a ast::Ident,
+    abs: bool,
+    op: CmpOp,
+    span: Span,
+    column: &'static str,
+    x: f64,
+    sv: Sv,
 }
 
 /// The phi of a `phi = X` atom.
@@ -356,6 +398,26 @@ pub(super) fn eps_target(c: &StopCondition, column: &str) -> Option<f64> {
             _ => None,
         })
         .reduce(f64::max)
+}
+
+/// The stage's form of a checked comparison on `column`.
+fn compiled_atom(column: &str, op: CmpOp, x: f64, abs: bool) -> stage::StopAtom {
+    let quantity = column.to_string();
+    match op {
+        CmpOp::Reach => stage::StopAtom::Reach { quantity, value: x },
+        CmpOp::Less => stage::StopAtom::Compare {
+            quantity,
+            op: Compare::Less,
+            value: x,
+            abs,
+        },
+        CmpOp::Greater => stage::StopAtom::Compare {
+            quantity,
+            op: Compare::Greater,
+            value: x,
+            abs,
+        },
+    }
 }
 
 #[cfg(test)]

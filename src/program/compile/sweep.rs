@@ -13,6 +13,185 @@ pub(super) struct Axis {
 }
 
 impl Compiler {
+    /// `--set key=value`: each value in `env` (a variable, and a key unless a `let` has that
+    /// name); returns the keys set, which the file's sweeps then leave alone.
+    pub(super) fn set_overrides(
+        &mut self,
+        env: &mut Env,
+        overrides: &Overrides,
+        let_names: &[String],
+        sample_is_generated: bool,
+    ) -> Vec<String> {
+        let mut set_keys = Vec::new();
+        for (key, text) in &overrides.set {
+            let label = format!("--set {key}={text}");
+            let Some(val) = self.override_value(&label, text) else {
+                continue;
+            };
+            if !self.sweepable(
+                key,
+                let_names,
+                sample_is_generated,
+                &val.origin,
+                Span::default(),
+            ) {
+                continue;
+            }
+            set_keys.push(key.clone());
+            if let_names.contains(key) {
+                env.vars.insert(key.clone(), val);
+            } else {
+                env.keys.insert(key.clone(), val.clone());
+                env.vars.insert(key.clone(), val);
+            }
+        }
+        set_keys
+    }
+
+    /// The sweep axes in groups (a plain sweep gives one group per key, a zip sweep one
+    /// group), `--sweep` axes in place of or after the file's; a key swept twice is an error.
+    pub(super) fn sweep_groups(
+        &mut self,
+        it: &Items,
+        overrides: &Overrides,
+        let_names: &[String],
+        set_keys: &[String],
+        sample_is_generated: bool,
+    ) -> Vec<Vec<Axis>> {
+        let mut groups = self.file_sweeps(it, let_names, set_keys, sample_is_generated);
+        self.command_line_sweeps(&mut groups, overrides, let_names, sample_is_generated);
+        self.swept_twice(&groups);
+        groups
+    }
+
+    /// The file's `sweep` and `sweep zip` blocks, less the keys `--set` fixes.
+    fn file_sweeps(
+        &mut self,
+        it: &Items,
+        let_names: &[String],
+        set_keys: &[String],
+        sample_is_generated: bool,
+    ) -> Vec<Vec<Axis>> {
+        let mut groups: Vec<Vec<Axis>> = Vec::new();
+        for (zip, block) in &it.sweeps {
+            let mut zipped = Vec::new();
+            for e in &block.entries {
+                if !self.sweepable(
+                    &e.key.name,
+                    let_names,
+                    sample_is_generated,
+                    &self.main.clone(),
+                    e.key.span,
+                ) {
+                    continue;
+                }
+                if set_keys.contains(&e.key.name) {
+                    continue;
+                }
+                let Some(axis) = self.axis(&e.key.name, e.key.span, &e.value, &self.main.clone())
+                else {
+                    continue;
+                };
+                if *zip {
+                    zipped.push((axis, e.span));
+                } else {
+                    groups.push(vec![axis]);
+                }
+            }
+            self.zip_lengths_match(&zipped);
+            if !zipped.is_empty() {
+                groups.push(zipped.into_iter().map(|(a, _)| a).collect());
+            }
+        }
+        groups
+    }
+
+    /// The lists of a `sweep zip` have the same length.
+    fn zip_lengths_match(&mut self, zipped: &[(Axis, Span)]) {
+        if let Some(((first, _), rest)) = zipped.split_first() {
+            let n = first.values.len();
+            for (a, span) in rest {
+                if a.values.len() != n {
+                    self.err_main(
+                        *span,
+                        format!(
+                            "'sweep zip' pairs lists of equal length: '{}' has {} values, '{}' has {}",
+                            a.key,
+                            a.values.len(),
+                            first.key,
+                            n
+                        ),
+                    )
+                    .hint = Some("give every list of a 'sweep zip' the same number of values, or use 'sweep' for a product".into());
+                }
+            }
+        }
+    }
+
+    /// `--sweep key=values`: replaces the file's axis of the same key, or adds one.
+    fn command_line_sweeps(
+        &mut self,
+        groups: &mut Vec<Vec<Axis>>,
+        overrides: &Overrides,
+        let_names: &[String],
+        sample_is_generated: bool,
+    ) {
+        for (key, text) in &overrides.sweep {
+            let label = format!("--sweep {key}={text}");
+            let Some(val) = self.override_value(&label, text) else {
+                continue;
+            };
+            if !self.sweepable(
+                key,
+                let_names,
+                sample_is_generated,
+                &val.origin.clone(),
+                Span::default(),
+            ) {
+                continue;
+            }
+            let origin = val.origin.clone();
+            let Some(axis) = self.axis(
+                key,
+                Span::new(0, val.origin.text.len()),
+                &val.value,
+                &origin,
+            ) else {
+                continue;
+            };
+            // The command line replaces the file's axis of the same key, in its place when it
+            // sweeps alone, so that repeating the file's values keeps its run ids (and cache).
+            if let Some(g) = groups.iter_mut().find(|g| g.len() == 1 && g[0].key == *key) {
+                g[0] = axis;
+                continue;
+            }
+            for g in groups.iter_mut() {
+                g.retain(|a| a.key != *key);
+            }
+            groups.retain(|g| !g.is_empty());
+            groups.push(vec![axis]);
+        }
+    }
+
+    /// A key in two axes (of the file, of a zip, of the command line) is an error.
+    fn swept_twice(&mut self, groups: &[Vec<Axis>]) {
+        let mut seen_keys = Vec::new();
+        let mut twice = Vec::new();
+        for g in groups {
+            for a in g {
+                if seen_keys.contains(&a.key) {
+                    twice.push((a.origin.clone(), a.key_span, a.key.clone()));
+                }
+                seen_keys.push(a.key.clone());
+            }
+        }
+        for (origin, span, key) in twice {
+            self.err(&origin, span, format!("'{key}' is swept twice"))
+                .hint =
+                Some("sweep each key in one place; 'sweep zip' and 'sweep' axes multiply".into());
+        }
+    }
+
     /// Two sweep points whose values write the same run id (`a b` and `ab`, `a/b` and `a_b`):
     /// an error at the first value where they differ, naming both.
     pub(super) fn same_run_id(
@@ -145,32 +324,11 @@ impl Compiler {
                     .map(|s| mk(s.clone(), self.text(origin, s.span())))
                     .collect()
             }
-            Value::Range { start, end, span } => {
-                if end < start {
-                    self.err(origin, *span, format!("the range {start}..{end} is empty"))
-                        .hint = Some("ranges are inclusive and increasing, e.g. '1..4'".into());
-                    return None;
-                }
-                if end.saturating_sub(*start) >= 10_000 {
-                    self.err(
-                        origin,
-                        *span,
-                        "a range of more than 10000 values is not a sweep a person means",
-                    );
-                    return None;
-                }
-                (*start..=*end)
-                    .map(|i| {
-                        let q = ast::Quantity {
-                            number: i.to_string(),
-                            pi: false,
-                            unit: None,
-                            span: *span,
-                        };
-                        mk(Scalar::Quantity(q), i.to_string())
-                    })
-                    .collect()
-            }
+            Value::Range { start, end, span } => self
+                .range_values(*start, *end, *span, origin)?
+                .into_iter()
+                .map(|(s, text)| mk(s, text))
+                .collect(),
             Value::Scalar(s) => vec![mk(s.clone(), self.text(origin, s.span()))],
             other => vec![(
                 Val {
@@ -186,5 +344,41 @@ impl Compiler {
             origin: origin.clone(),
             values,
         })
+    }
+
+    /// The integers of `start..end` (inclusive, at most 10000 of them) as quantities, with
+    /// their texts.
+    fn range_values(
+        &mut self,
+        start: i64,
+        end: i64,
+        span: Span,
+        origin: &Rc<Origin>,
+    ) -> Option<Vec<(Scalar, String)>> {
+        if end < start {
+            self.err(origin, span, format!("the range {start}..{end} is empty"))
+                .hint = Some("ranges are inclusive and increasing, e.g. '1..4'".into());
+            return None;
+        }
+        if end.saturating_sub(start) >= 10_000 {
+            self.err(
+                origin,
+                span,
+                "a range of more than 10000 values is not a sweep a person means",
+            );
+            return None;
+        }
+        let values = (start..=end)
+            .map(|i| {
+                let q = ast::Quantity {
+                    number: i.to_string(),
+                    pi: false,
+                    unit: None,
+                    span,
+                };
+                (Scalar::Quantity(q), i.to_string())
+            })
+            .collect();
+        Some(values)
     }
 }

@@ -103,45 +103,9 @@ impl Compiler {
         let (v, dim) = match units::to_si(&q.number, q.pi, unit) {
             Ok(x) => x,
             Err(msg) => {
-                let uspan = match &q.unit {
-                    Some(u) if msg.starts_with("unknown unit") => u.span,
-                    _ => span,
-                };
-                self.err(&origin, uspan, format!("{msg} in '{key}'"));
-                let hint = if unit == Some("pi") {
-                    Some(format!(
-                        "π is written right after its number, without a space: '{}pi'",
-                        q.number
-                    ))
-                } else {
-                    unit.filter(|u| units::lookup(u).is_none())
-                        .and_then(units::suggest)
-                        .map(|s| format!("did you mean '{s}'?"))
-                };
-                let all: Vec<String> = expect
-                    .dims
-                    .iter()
-                    .flat_map(|d| d.unit_names())
-                    .map(String::from)
-                    .collect();
-                let units_text = if all.is_empty() {
-                    String::new()
-                } else {
-                    format!("'{key}' takes {}", all.join(", "))
-                };
-                self.hint(match hint {
-                    Some(h) => format!("{h}; {units_text}"),
-                    None => units_text,
-                });
+                self.unit_error(key, &origin, span, q, expect, &msg);
                 return None;
             }
-        };
-        let expected_units = || {
-            let mut names: Vec<&str> = expect.dims.iter().flat_map(|d| d.unit_names()).collect();
-            if expect.bare_ok && !expect.dims.contains(&Dimension::Dimensionless) {
-                names.push("a bare number");
-            }
-            names.join(", ")
         };
         if unit.is_none() && !expect.bare_ok {
             self.err(
@@ -153,37 +117,93 @@ impl Compiler {
                     expect.example
                 ),
             )
-            .hint = Some(format!("units of '{key}': {}", expected_units()));
+            .hint = Some(format!("units of '{key}': {}", expected_units(expect)));
             return None;
         }
-        let ok = unit.is_none() || expect.dims.contains(&dim);
-        if !ok {
-            let u = unit.unwrap_or("");
-            let uspan = q.unit.as_ref().map_or(span, |u| u.span);
-            let what = expect
-                .dims
-                .iter()
-                .map(|d| d.describe())
-                .collect::<Vec<_>>()
-                .join(" or ");
-            self.err(
-                &origin,
-                uspan,
-                if dim == Dimension::Dimensionless {
-                    format!("'{key}' expects {what}, but '{u}' makes a plain number")
-                } else {
-                    format!(
-                        "'{key}' expects {what}, but '{u}' is a unit of {}",
-                        dim.describe()
-                            .trim_start_matches("a ")
-                            .trim_start_matches("an ")
-                    )
-                },
-            )
-            .hint = Some(format!("units of '{key}': {}", expected_units()));
+        if unit.is_some() && !expect.dims.contains(&dim) {
+            self.dimension_error(key, &origin, span, q, expect, dim);
             return None;
         }
         Some(v)
+    }
+
+    /// A unit that is not known, or a number too large: the error `msg` and a hint with the
+    /// units of `key`.
+    fn unit_error(
+        &mut self,
+        key: &str,
+        origin: &Rc<Origin>,
+        span: Span,
+        q: &ast::Quantity,
+        expect: Expect,
+        msg: &str,
+    ) {
+        let unit = q.unit.as_ref().map(|u| u.name.as_str());
+        let uspan = match &q.unit {
+            Some(u) if msg.starts_with("unknown unit") => u.span,
+            _ => span,
+        };
+        self.err(origin, uspan, format!("{msg} in '{key}'"));
+        let hint = if unit == Some("pi") {
+            Some(format!(
+                "π is written right after its number, without a space: '{}pi'",
+                q.number
+            ))
+        } else {
+            unit.filter(|u| units::lookup(u).is_none())
+                .and_then(units::suggest)
+                .map(|s| format!("did you mean '{s}'?"))
+        };
+        let all: Vec<String> = expect
+            .dims
+            .iter()
+            .flat_map(|d| d.unit_names())
+            .map(String::from)
+            .collect();
+        let units_text = if all.is_empty() {
+            String::new()
+        } else {
+            format!("'{key}' takes {}", all.join(", "))
+        };
+        self.hint(match hint {
+            Some(h) => format!("{h}; {units_text}"),
+            None => units_text,
+        });
+    }
+
+    /// A unit of another dimension than `key` takes (`dim`, the unit's).
+    fn dimension_error(
+        &mut self,
+        key: &str,
+        origin: &Rc<Origin>,
+        span: Span,
+        q: &ast::Quantity,
+        expect: Expect,
+        dim: Dimension,
+    ) {
+        let u = q.unit.as_ref().map_or("", |u| u.name.as_str());
+        let uspan = q.unit.as_ref().map_or(span, |u| u.span);
+        let what = expect
+            .dims
+            .iter()
+            .map(|d| d.describe())
+            .collect::<Vec<_>>()
+            .join(" or ");
+        self.err(
+            origin,
+            uspan,
+            if dim == Dimension::Dimensionless {
+                format!("'{key}' expects {what}, but '{u}' makes a plain number")
+            } else {
+                format!(
+                    "'{key}' expects {what}, but '{u}' is a unit of {}",
+                    dim.describe()
+                        .trim_start_matches("a ")
+                        .trim_start_matches("an ")
+                )
+            },
+        )
+        .hint = Some(format!("units of '{key}': {}", expected_units(expect)));
     }
 
     pub(super) fn number_of(
@@ -303,4 +323,13 @@ impl Compiler {
             }
         }
     }
+}
+
+/// The units `expect` takes, for the hints (and "a bare number" where one will do).
+fn expected_units(expect: Expect) -> String {
+    let mut names: Vec<&str> = expect.dims.iter().flat_map(|d| d.unit_names()).collect();
+    if expect.bare_ok && !expect.dims.contains(&Dimension::Dimensionless) {
+        names.push("a bare number");
+    }
+    names.join(", ")
 }

@@ -3,6 +3,41 @@
 use super::*;
 
 impl Compiler {
+    /// `minimize [ftol = F] [max N steps]`: FIRE to a local minimum of the potential energy.
+    pub(super) fn minimize(
+        &mut self,
+        env: &Env,
+        stage: &mut Stage,
+        st: &ast::Statement,
+        (ftol, repeated): (&Option<Scalar>, &Option<Span>),
+    ) -> Option<()> {
+        stage.kind = StageKind::Minimize;
+        self.fire_repeated(*repeated)?;
+        stage.fire = Some(self.fire_spec(env, st, ftol.as_ref(), None)?);
+        Some(())
+    }
+
+    /// `find phi_J [p = P] [tol = T] [ftol = F]`: the jamming point by FIRE minimisations.
+    pub(super) fn find_phi_j(
+        &mut self,
+        env: &Env,
+        stage: &mut Stage,
+        phi: &mut Option<f64>,
+        st: &ast::Statement,
+        (p, tol, ftol, repeated): (
+            &Option<Scalar>,
+            &Option<Scalar>,
+            &Option<Scalar>,
+            &Option<Span>,
+        ),
+    ) -> Option<()> {
+        stage.kind = StageKind::FindPhiJ;
+        self.fire_repeated(*repeated)?;
+        stage.fire = Some(self.fire_spec(env, st, ftol.as_ref(), Some((p, tol)))?);
+        *phi = None;
+        Some(())
+    }
+
     /// The FIRE settings of `minimize` (`find` `None`) or `find phi_J` (its `p` and `tol`):
     /// positive dimensionless numbers, defaults from the engine, and a bound in steps only.
     pub(super) fn fire_spec(

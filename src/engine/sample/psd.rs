@@ -130,9 +130,10 @@ impl Psd {
     }
 
     /// Read a sieve table from a CSV file: `#` comments, a header line whose first column names
-    /// the diameter unit (`diameter_mm`, `diameter_um` or `diameter_m`) and whose second is the
-    /// percentage passing by mass, then one `diameter,percent` row per sieve. Errors name the
-    /// file and line.
+    /// the diameter unit by its ending (`diameter_mm`, `diameter_um` or `diameter_m`) and whose
+    /// second is the percentage passing by mass, then one `diameter,percent` row per sieve (a
+    /// further column is ignored). The one reader of size tables, the compiler's included.
+    /// Errors name the file and line.
     pub fn from_table_csv(path: &Path) -> Result<Psd, SampleError> {
         let name = path.display().to_string();
         let text = crate::lang::input_file::read_text(
@@ -163,43 +164,17 @@ impl Psd {
                 continue;
             }
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-            if cols.len() != 2 {
-                return Err(SampleError::parse(
-                    source,
-                    line_no,
-                    format!(
-                        "expected 2 comma-separated columns (diameter, percent passing by mass), found {}",
-                        cols.len()
-                    ),
-                ));
-            }
             match unit_exponent {
-                None => {
-                    let unit = match cols[0].to_ascii_lowercase().as_str() {
-                        "diameter_mm" => -3,
-                        "diameter_um" | "diameter_µm" => -6,
-                        "diameter_m" => 0,
-                        other => {
-                            return Err(SampleError::parse(
-                                source,
-                                line_no,
-                                format!(
-                                    "expected a header `diameter_mm,percent_passing_by_mass` (or diameter_um / diameter_m), found `{other}` as the first column"
-                                ),
-                            ))
-                        }
-                    };
-                    if !cols[1].to_ascii_lowercase().contains("passing") {
-                        return Err(SampleError::parse(
-                            source,
-                            line_no,
-                            format!(
-                                "expected the second header column to be the percent passing by mass (e.g. `percent_passing_by_mass`), found `{}`",
-                                cols[1]
-                            ),
-                        ));
-                    }
-                    unit_exponent = Some(unit);
+                None => unit_exponent = Some(header_unit_exponent(cols[0], source, line_no)?),
+                Some(_) if cols.len() < 2 => {
+                    return Err(SampleError::parse(
+                        source,
+                        line_no,
+                        format!(
+                            "expected 2 comma-separated columns (diameter, percent passing by mass), found {}",
+                            cols.len()
+                        ),
+                    ));
                 }
                 Some(unit) => {
                     let num = |s: &str, what: &str| -> Result<f64, SampleError> {
@@ -529,6 +504,27 @@ fn power_integral(a: f64, b: f64, p: f64) -> f64 {
         (b / a).ln()
     } else {
         (b.powf(p + 1.0) - a.powf(p + 1.0)) / (p + 1.0)
+    }
+}
+
+/// The decimal exponent of the diameter unit a header's first column names by its ending
+/// (`…_mm`, `…_um` or `…_µm`, `…_m`).
+fn header_unit_exponent(first: &str, source: &str, line_no: usize) -> Result<i32, SampleError> {
+    let first_lower = first.to_ascii_lowercase();
+    if first_lower.ends_with("_mm") {
+        Ok(-3)
+    } else if first_lower.ends_with("_um") || first_lower.ends_with("_µm") {
+        Ok(-6)
+    } else if first_lower.ends_with("_m") {
+        Ok(0)
+    } else {
+        Err(SampleError::parse(
+            source,
+            line_no,
+            format!(
+                "the header's first column must name the diameter's unit (diameter_mm, diameter_um or diameter_m), found `{first}`; the header is e.g. `diameter_mm,percent_passing_by_mass`"
+            ),
+        ))
     }
 }
 

@@ -3,7 +3,8 @@
 //! thing compiled (sample, material, stop conditions, each statement kind, ...).
 //!
 //! Owns: the key tables (which key expects which dimension and range), the defaults, and
-//! every check made before anything runs. May not touch: the engine.
+//! every check made before anything runs. May not touch: the engine (it reads only the
+//! engine's bounds and its size-table reader).
 //!
 //! Defaults (documented in `docs/language.md`): sample `density = 2650 kg/m^3`, `seed = 1`;
 //! material `ks = kn`, `friction = 0`, `damping = local 0.1`, `timestep = auto 0.2`,

@@ -268,73 +268,31 @@ impl Compiler {
     }
 }
 
-/// Reads a grading table: `#` comments, a header whose first column names the diameter unit
-/// (`diameter_mm`, `diameter_um` or `diameter_m`), then `diameter,percent_passing` rows with
-/// diameters increasing and percentages non-decreasing from 0 to 100.
+/// Reads a grading table with the engine's reader ([`crate::engine::sample::Psd::from_table_csv`]:
+/// `#` comments, a header whose first column names the diameter unit, then
+/// `diameter,percent_passing` rows with diameters increasing and percentages non-decreasing
+/// from 0 to 100); its errors as the compiler writes them, the file and line first.
 pub fn read_psd_table(path: &Path) -> Result<Vec<PsdRow>, String> {
-    let shown = path.display();
-    let text = crate::lang::input_file::read_text(
-        path,
-        crate::lang::input_file::MAX_TABLE_BYTES,
-        "a size table",
-    )
-    .map_err(|e| {
-        let e = e
-            .trim_start_matches(&format!("cannot read {shown}: "))
-            .to_string();
-        format!("cannot read the size table '{shown}': {e}")
-    })?;
-    let mut exp10 = None;
-    let mut rows: Vec<PsdRow> = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-        let at = || format!("'{}' line {}", path.display(), i + 1);
-        if exp10.is_none() {
-            exp10 = Some(match cols.first().copied() {
-                Some(h) if h.ends_with("_mm") => -3,
-                Some(h) if h.ends_with("_um") => -6,
-                Some(h) if h.ends_with("_m") => 0,
-                _ => return Err(format!("{}: the header's first column must name the diameter's unit (diameter_mm, diameter_um or diameter_m)", at())),
-            });
-            continue;
-        }
-        if cols.len() < 2 {
-            return Err(format!("{}: expected 'diameter,percent_passing'", at()));
-        }
-        let d = units::scale_decimal(cols[0], exp10.unwrap_or(0)).filter(|d| *d > 0.0);
-        let pct = cols[1]
-            .parse::<f64>()
-            .ok()
-            .filter(|p| (0.0..=100.0).contains(p));
-        let (Some(d), Some(pct)) = (d, pct) else {
-            return Err(format!(
-                "{}: expected a positive diameter and a percentage in [0, 100]",
-                at()
-            ));
-        };
-        if let Some(last) = rows.last() {
-            if d <= last.diameter_m || pct < last.percent_passing {
-                return Err(format!(
-                    "{}: diameters must increase and percentages must not decrease",
-                    at()
-                ));
-            }
-        }
-        rows.push(PsdRow {
-            diameter_m: d,
-            percent_passing: pct,
-        });
-    }
-    match rows.last() {
-        Some(r) if rows.len() >= 2 && r.percent_passing == 100.0 => Ok(rows),
-        _ => Err(format!(
-            "the size table '{}' needs at least two rows and must end at 100 % passing",
-            path.display()
+    use crate::engine::sample::{Psd as Sieve, SampleError};
+    match Sieve::from_table_csv(path) {
+        Ok(Sieve::Table { rows }) => Ok(rows
+            .into_iter()
+            .map(|(diameter_m, percent_passing)| PsdRow {
+                diameter_m,
+                percent_passing,
+            })
+            .collect()),
+        Err(SampleError::Io { path, message }) => Err(format!(
+            "cannot read the size table '{path}': {}",
+            message.trim_start_matches(&format!("cannot read {path}: "))
         )),
+        Err(SampleError::Parse {
+            path,
+            line,
+            message,
+        }) => Err(format!("'{path}' line {line}: {message}")),
+        Ok(_) => Err(format!("'{}' is not a sieve table", path.display())),
+        Err(other) => Err(format!("the size table '{}': {other}", path.display())),
     }
 }
 
@@ -362,6 +320,29 @@ mod tests {
         assert!(read_psd_table(&f).unwrap_err().contains("unit"));
         std::fs::write(&f, "diameter_mm,percent\n0.1,0\n0.2,90\n").unwrap();
         assert!(read_psd_table(&f).unwrap_err().contains("100"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn size_table_errors_name_the_line_and_what_was_found() {
+        let dir = std::env::temp_dir().join(format!("jam_psd_lines_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("t.csv");
+        std::fs::write(&f, "diameter_mm,percent_passing_by_mass\n0.1,0\n0.2,x\n").unwrap();
+        assert_eq!(
+            read_psd_table(&f).unwrap_err(),
+            format!(
+                "'{}' line 3: expected a number for the percent passing, found `x`",
+                f.display()
+            )
+        );
+        // A table that does not start at 0 % is refused here, not when the run generates it.
+        std::fs::write(&f, "diameter_mm,percent\n0.1,10\n0.2,100\n").unwrap();
+        let e = read_psd_table(&f).unwrap_err();
+        assert!(e.contains("line 3") && e.contains("start at 0 %"), "{e}");
+        // Comments after a row, and a third column, are read past.
+        std::fs::write(&f, "# c\nsize_mm,percent,note\n0.1,0 # a\n0.2,100,x\n").unwrap();
+        assert_eq!(read_psd_table(&f).unwrap().len(), 2);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -5,7 +5,8 @@
 //! `.jam` text → [`lang`] (grammar, syntax tree with spans, diagnostics) → [`program`] (typed
 //! stages in SI units) → [`engine`] (cell, particles, contacts, forces, integrator, servos) →
 //! [`criteria`] (quantities and detectors over the engine's read-only records) → [`output`]
-//! (Parquet, manifests) → [`batch`] (sweeps, dependencies, parallel runs) → [`cli`].
+//! (Parquet, manifests) → [`run`] (one run driven stage by stage into its folder) → [`batch`]
+//! (sweeps, dependencies, parallel runs) → [`cli`].
 //!
 //! Engine code never knows about the language; criteria never mutate the engine; output never
 //! computes physics.
@@ -19,3 +20,4 @@ pub mod lang;
 pub mod math;
 pub mod output;
 pub mod program;
+pub mod run;

@@ -49,7 +49,7 @@ fn find_phi_j_writes_its_table_and_the_run_completes() {
     let table = find(&out, "phi_j.csv").expect("phi_j.csv");
     let text = std::fs::read_to_string(table).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some(jam::batch::fire_stage::PHI_J_HEADER));
+    assert_eq!(lines.next(), Some(jam::run::fire_stage::PHI_J_HEADER));
     let row: Vec<&str> = lines.next().expect("a row").split(',').collect();
     assert_eq!(row[0], "1");
     let (phi_j, phi_u): (f64, f64) = (row[1].parse().unwrap(), row[2].parse().unwrap());

@@ -3,12 +3,12 @@
 //! interrupted run leaves no `run.toml` and its rerun gives the series of an uninterrupted
 //! run bit for bit), and `jam status`'s verdicts.
 
-use jam::batch::progress::{Progress, RunProgress, UPDATE_INTERVAL_S};
 use jam::batch::status::{folder_state, report, verdict, FolderState, Verdict};
 use jam::batch::{execute_plan, execute_plan_with, plan, BatchOptions, Outcome, PlannedRun};
 use jam::output::manifest::Manifest;
 use jam::output::series::read_series;
 use jam::program::Overrides;
+use jam::run::progress::{Progress, RunProgress, UPDATE_INTERVAL_S};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;

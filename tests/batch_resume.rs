@@ -404,7 +404,8 @@ fn options(out: &Path, checkpoint_every: Option<Duration>) -> jam::batch::BatchO
 #[test]
 fn an_interrupted_run_keeps_its_checkpoint_and_resumes_from_it() {
     let x = &RESUME;
-    use jam::batch::{execute_plan, execute_plan_with, plan, progress::NoProgress, Outcome};
+    use jam::batch::{execute_plan, execute_plan_with, plan, Outcome};
+    use jam::run::progress::NoProgress;
     use std::sync::atomic::{AtomicBool, Ordering};
     let planned = plan(&[PathBuf::from(x.file)], &Default::default()).expect("plan");
     let straight = results_dir("flag-straight");

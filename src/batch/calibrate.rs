@@ -5,10 +5,10 @@
 //! Owns: the calibration. May not touch: the plan or the results folder (nothing is written).
 
 use super::estimate::Estimate;
-use super::runner::{build_engine, experiment_stem, RunTarget};
 use super::PlannedRun;
 use crate::engine::CellControl;
 use crate::program::{Run, SampleSpec};
+use crate::run::{build_engine, experiment_stem, RunTarget};
 use std::collections::HashMap;
 use std::time::Instant;
 

@@ -150,7 +150,7 @@ pub fn plan_estimates(plan: &[super::PlannedRun]) -> Vec<Option<Estimate>> {
     for r in plan {
         let size = sample_size(&r.run).or_else(|| {
             let dep = r.run.depends_on.as_ref()?;
-            let stem = super::runner::experiment_stem(&dep.file);
+            let stem = crate::run::experiment_stem(&dep.file);
             plan.iter()
                 .zip(&sizes)
                 .find(|(p, _)| p.experiment == stem && p.run.id == dep.run_id)

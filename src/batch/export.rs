@@ -4,13 +4,13 @@
 //! Owns: finding the frames a user asked for and turning a checkpoint into one. May not touch:
 //! the export formats ([`crate::output::export`]) or physics.
 
-use super::dump::frame_of;
 use crate::engine::Engine;
 use crate::output::checkpoint_file::read_checkpoint;
 use crate::output::frame::Frame;
 use crate::output::layout::{FINAL_STATE, FRAMES};
 use crate::output::particles::{frame_index, read_frames};
 use crate::program::DumpField;
+use crate::run::dump::frame_of;
 use std::path::Path;
 
 /// Which frames to export.

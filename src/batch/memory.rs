@@ -31,7 +31,7 @@ pub fn plan_particles(plan: &[PlannedRun]) -> Vec<Option<f64>> {
     for r in plan {
         let n = sample_size(&r.run).map(|s| s.particles).or_else(|| {
             let dep = r.run.depends_on.as_ref()?;
-            let stem = super::runner::experiment_stem(&dep.file);
+            let stem = crate::run::experiment_stem(&dep.file);
             plan.iter()
                 .zip(&out)
                 .find(|(p, _)| p.experiment == stem && p.run.id == dep.run_id)

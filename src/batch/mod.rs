@@ -1,25 +1,19 @@
 //! The batch runner: `.jam` files → their run matrix → runs in dependency order, in parallel,
 //! each into its own folder, with a summary per experiment.
 //!
-//! Owns: planning (which runs, in which order, which are already done), parallel execution and
-//! failure isolation. May not touch: physics or file formats ([`runner`] drives the engine,
-//! [`crate::output`] writes the files).
+//! Owns: planning (which runs, in which order, which are already done), scheduling, parallel
+//! execution, failure isolation and reporting. May not touch: driving a run (that is
+//! [`crate::run`]), physics or file formats ([`crate::output`] writes the files).
 
 pub mod calibrate;
 pub mod collect;
-pub mod dump;
 pub mod estimate;
 pub mod export;
-pub mod fire_stage;
 pub mod lock;
-pub mod log;
 pub mod memory;
 pub mod plan_file;
 pub mod progress;
-pub mod progress_checkpoint;
-pub mod runner;
 pub mod running;
-pub mod settle;
 pub mod slurm;
 pub mod status;
 
@@ -28,9 +22,9 @@ use crate::output::layout::RunFolder;
 use crate::output::summary::{RunTransitions, Summary};
 use crate::output::{Provenance, JAM_COMMIT, JAM_VERSION};
 use crate::program::{self, compile_file_with_overrides, Overrides, Program, Run};
-use progress::{NoProgress, Progress};
+use crate::run::progress::{NoProgress, Progress};
+use crate::run::{execute, experiment_stem, RunHooks, RunTarget};
 use rayon::prelude::*;
-use runner::{execute, experiment_stem, RunHooks, RunTarget};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -51,7 +45,7 @@ pub struct BatchOptions {
     /// Wait for another `jam run` writing one of the same run folders instead of failing.
     pub wait: bool,
     /// Wall time between two progress checkpoints of a run, from which a killed run resumes
-    /// (`--checkpoint-every`, [`progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL`] by
+    /// (`--checkpoint-every`, [`crate::run::progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL`] by
     /// default); `None`: none.
     pub checkpoint_every: Option<std::time::Duration>,
 }
@@ -75,7 +69,7 @@ pub struct PlannedRun {
 #[derive(Clone, Debug)]
 pub enum Outcome {
     /// Ran now.
-    Done(Box<runner::RunReport>),
+    Done(Box<crate::run::RunReport>),
     /// Up to date from an earlier `jam run`.
     Cached,
     /// Failed, with the message.
@@ -259,7 +253,7 @@ pub fn execute_plan(plan: &[PlannedRun], opts: &BatchOptions) -> Vec<(PlannedRun
 }
 
 /// [`execute_plan`] reporting to `progress` and listening to `stop`: once `stop` is set, the
-/// runs in flight stop within [`runner::RunHooks`]'s check interval and the runs not started
+/// runs in flight stop within [`RunHooks`]'s check interval and the runs not started
 /// are not started; all of them come back as [`Outcome::Interrupted`].
 pub fn execute_plan_with(
     plan: &[PlannedRun],

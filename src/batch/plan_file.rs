@@ -144,20 +144,21 @@ impl PlanFile {
         runs_per_task: usize,
     ) -> PlanFile {
         let k = runs_per_task.max(1);
-        let runs: Vec<PlanEntry> =
-            planned
-                .iter()
-                .map(|r| PlanEntry {
-                    experiment: r.experiment.clone(),
-                    run_id: r.run.id.clone(),
-                    input_hash: r.input_hash.clone(),
-                    level: r.level,
-                    depends_on: r.run.depends_on.as_ref().map(|d| {
-                        format!("{}/{}", super::runner::experiment_stem(&d.file), d.run_id)
-                    }),
-                    submitted: force || !is_up_to_date(results_dir, r),
-                })
-                .collect();
+        let runs: Vec<PlanEntry> = planned
+            .iter()
+            .map(|r| PlanEntry {
+                experiment: r.experiment.clone(),
+                run_id: r.run.id.clone(),
+                input_hash: r.input_hash.clone(),
+                level: r.level,
+                depends_on: r
+                    .run
+                    .depends_on
+                    .as_ref()
+                    .map(|d| format!("{}/{}", crate::run::experiment_stem(&d.file), d.run_id)),
+                submitted: force || !is_up_to_date(results_dir, r),
+            })
+            .collect();
         let mut plan = PlanFile {
             format: PLAN_FORMAT,
             jam_version: JAM_VERSION.to_string(),

@@ -11,7 +11,7 @@
 //! Owns: the marker's format and its lifetime around a run ([`MarkingProgress`]). May not
 //! touch: the run folder's other files.
 
-use super::progress::{Progress, RunProgress};
+use crate::run::progress::{Progress, RunProgress};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -126,7 +126,7 @@ impl Progress for MarkingProgress<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::batch::progress::NoProgress;
+    use crate::run::progress::NoProgress;
 
     #[test]
     fn a_marker_lives_exactly_from_run_start_to_run_end() {

@@ -17,11 +17,11 @@
 //! file, the scripts, Slurm's logs and the runs' folders all live under it.
 
 use super::plan_file::{PlanFile, TaskSpec, PLAN_DIR};
-use super::progress::Progress;
 use super::running::{MarkingProgress, RunningMarker};
 use super::status::{verdict, Verdict};
 use super::{execute_plan_with, is_up_to_date, BatchOptions, Outcome, PlannedRun};
 use crate::program::Overrides;
+use crate::run::progress::Progress;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
@@ -490,7 +490,7 @@ pub fn task_runs(
     let mut blocked = Vec::new();
     for r in mine {
         let producer = r.run.depends_on.as_ref().and_then(|d| {
-            let exp = super::runner::experiment_stem(&d.file);
+            let exp = crate::run::experiment_stem(&d.file);
             planned
                 .iter()
                 .find(|p| p.experiment == exp && p.run.id == d.run_id)

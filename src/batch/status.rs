@@ -92,7 +92,7 @@ fn file_name(p: &Path) -> String {
 pub fn folder_state(dir: &Path) -> FolderState {
     let path = dir.join("run.toml");
     if !path.exists() {
-        let resumes = if super::progress_checkpoint::checkpoint_path(dir).exists() {
+        let resumes = if crate::run::progress_checkpoint::checkpoint_path(dir).exists() {
             "; a progress checkpoint is there, which the next run of the same input resumes from"
         } else {
             ""

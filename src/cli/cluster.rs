@@ -5,12 +5,12 @@
 //! the runs ([`crate::batch::slurm`], [`crate::batch::plan_file`], [`crate::batch`]).
 
 use crate::batch::plan_file::{PlanFile, TaskSpec, PLAN_DIR};
-use crate::batch::progress::NoProgress;
 use crate::batch::slurm::{
     check_plan_words, execute_task, live_runs, task_runs, SlurmOptions, Submission,
 };
 use crate::batch::{plan, BatchOptions, Outcome};
 use crate::program::Overrides;
+use crate::run::progress::NoProgress;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
@@ -212,7 +212,7 @@ pub fn task(a: &RunArgs<'_>, only_task: &str, jobs: usize) -> ExitCode {
         jobs: jobs.max(1),
         echo: true,
         wait: false,
-        checkpoint_every: Some(crate::batch::progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL),
+        checkpoint_every: Some(crate::run::progress_checkpoint::DEFAULT_CHECKPOINT_INTERVAL),
     };
     let results = execute_task(&runs, &opts, &NoProgress, &AtomicBool::new(false));
     let mut interrupted = false;

@@ -388,7 +388,7 @@ fn diagram(
         let dir = if t.is_dir() {
             t.clone()
         } else if t.extension().is_some_and(|e| e == "jam") {
-            out.join(crate::batch::runner::experiment_stem(&t.to_string_lossy()))
+            out.join(crate::run::experiment_stem(&t.to_string_lossy()))
         } else {
             eprintln!(
                 "error: {}: neither a .jam file nor an experiment folder",
@@ -536,7 +536,7 @@ fn figures(
 struct CheckpointInterval(Option<std::time::Duration>);
 
 fn checkpoint_interval(text: &str) -> Result<CheckpointInterval, String> {
-    crate::batch::progress_checkpoint::parse_interval(text).map(CheckpointInterval)
+    crate::run::progress_checkpoint::parse_interval(text).map(CheckpointInterval)
 }
 
 /// `jam run`: plans, runs, summarises; exit 0 iff every run completed.
@@ -554,8 +554,9 @@ fn run(
     dry_run: bool,
     echo: Echo,
 ) -> ExitCode {
-    use crate::batch::progress::{Bars, NoProgress, Progress};
+    use crate::batch::progress::Bars;
     use crate::batch::{execute_plan_with_threads, plan, BatchOptions, Outcome};
+    use crate::run::progress::{NoProgress, Progress};
     use std::io::IsTerminal;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;

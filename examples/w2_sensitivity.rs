@@ -6,8 +6,9 @@
 //!
 //!   cargo run --release --example w2_sensitivity -- results/paper-quick
 
-use jam::criteria::detect::{detect_run, split_stages, DetectConfig, StageKind, Transition};
+use jam::criteria::detect::{detect_run, split_stages, DetectConfig, Transition};
 use jam::output::series::read_series;
+use jam::program::StageKind;
 use std::path::Path;
 
 fn value(ts: &[Transition], stage: u32, id: &str) -> Option<f64> {

@@ -4,10 +4,11 @@
 
 use jam::criteria::detect::pressure_fit::fit;
 use jam::criteria::detect::{
-    detect_run, detectors_for, split_stages, DetectConfig, Direction, PressureScale, StageKind,
-    StageSeries, Transition,
+    detect_run, detectors_for, split_stages, DetectConfig, Direction, PressureScale, StageSeries,
+    Transition,
 };
 use jam::criteria::series::{Percolation, SeriesRow};
+use jam::program::StageKind;
 
 mod common;
 use common::quiet_row;
@@ -542,7 +543,7 @@ fn each_stage_kind_gets_its_detectors_one_row_each() {
         "w2_micro",
         "w2_macro",
     ];
-    for kind in StageKind::ALL {
+    for kind in StageKind::RECORDED {
         let ids = detectors_for(kind, &cfg);
         for c in common {
             assert!(ids.iter().any(|i| i == c), "{kind}: {c}");

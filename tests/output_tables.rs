@@ -6,7 +6,7 @@
 use arrow_array::{
     Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
-use jam::criteria::detect::{Direction, StageKind, Transition};
+use jam::criteria::detect::{Direction, Transition};
 use jam::criteria::series::{Percolation, SeriesRow};
 use jam::output::layout::RunFolder;
 use jam::output::manifest::{Manifest, RunStatus};
@@ -15,6 +15,7 @@ use jam::output::series::{read_series, SeriesWriter};
 use jam::output::summary::{collect_runs, Focus, RunTransitions, Summary};
 use jam::output::transitions::{read_transitions, write_transitions};
 use jam::output::{Provenance, JAM_VERSION};
+use jam::program::StageKind;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::basic::Compression;
 use parquet::file::reader::FileReader;

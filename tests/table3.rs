@@ -4,10 +4,11 @@
 //! the right stage (GI: the last decompression that starts jammed) and the paper's values
 //! beside them; run by run, the differences from each group's reference.
 
-use jam::criteria::detect::{Direction, StageKind, Transition};
+use jam::criteria::detect::{Direction, Transition};
 use jam::output::table3::{Group, Table3};
 use jam::output::transitions::write_transitions;
 use jam::output::Provenance;
+use jam::program::StageKind;
 use std::fs;
 use std::path::Path;
 

@@ -6,6 +6,7 @@
 
 use super::error::CriteriaError;
 use crate::math::Matrix;
+use crate::program::StageKind;
 
 /// Which strain rate measures the deformation of a stage.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,9 +21,12 @@ pub enum RateMeasure {
 impl RateMeasure {
     /// The measure for a stage kind: volumetric for `compress`, `decompress`, `relax` and
     /// `consolidate`, deviatoric for every other (shearing) kind.
-    pub fn for_stage_kind(kind: &str) -> Self {
+    pub fn for_stage_kind(kind: StageKind) -> Self {
         match kind {
-            "compress" | "decompress" | "relax" | "consolidate" => Self::Volumetric,
+            StageKind::Compress
+            | StageKind::Decompress
+            | StageKind::Relax
+            | StageKind::Consolidate => Self::Volumetric,
             _ => Self::Deviatoric,
         }
     }

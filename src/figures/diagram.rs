@@ -308,8 +308,9 @@ fn stages_filter(all: Vec<u32>, wanted: Option<&[u32]>) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::criteria::detect::{Direction, StageKind, Transition};
+    use crate::criteria::detect::{Direction, Transition};
     use crate::output::summary::RunTransitions;
+    use crate::program::StageKind;
 
     fn run(id: &str, value: Option<f64>) -> RunTransitions {
         RunTransitions {

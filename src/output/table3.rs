@@ -20,7 +20,8 @@ use super::series::read_series;
 use super::transitions::read_transitions;
 use super::w2_correlation::{constant_volume_correlation, W2Correlation};
 use super::OutputError;
-use crate::criteria::detect::{Direction, StageKind, Transition};
+use crate::criteria::detect::{Direction, Transition};
+use crate::program::StageKind;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -6,7 +6,8 @@
 
 use super::parquet_io::{field, write_run_table};
 use super::{OutputError, Provenance};
-use crate::criteria::detect::{Direction, StageKind, Transition};
+use crate::criteria::detect::{Direction, Transition};
+use crate::program::StageKind;
 use arrow_array::{
     Array, ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };

@@ -7,8 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The kind of a stage, one per path statement (the `stage_kind` column).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// The kind of a stage, one per path statement (the `stage_kind` column); the kinds that
+/// record rows fix the stage's natural coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StageKind {
     /// Isotropic compression at a constant rate.
@@ -56,6 +57,54 @@ impl StageKind {
         }
     }
 
+    /// The kinds that record rows (every kind but the instants), in the spec's order.
+    pub const RECORDED: [StageKind; 7] = [
+        StageKind::Compress,
+        StageKind::Decompress,
+        StageKind::Relax,
+        StageKind::Consolidate,
+        StageKind::Triaxial,
+        StageKind::Cyclic,
+        StageKind::Shear,
+    ];
+
+    /// Reads a `stage_kind` column value: one of the kinds that record rows.
+    pub fn from_name(name: &str) -> Result<StageKind, String> {
+        StageKind::RECORDED
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                format!(
+                    "unknown stage kind `{name}` (expected one of: compress, decompress, relax, \
+                     consolidate, triaxial, cyclic, shear)"
+                )
+            })
+    }
+
+    /// The column the detectors report positions in: `phi`, `eps_a_stage` (%), `cycle`,
+    /// `gamma_stage` (`phi` for the instants, which record nothing).
+    pub fn coordinate(self) -> &'static str {
+        match self {
+            StageKind::Triaxial => "eps_a_stage",
+            StageKind::Cyclic => "cycle",
+            StageKind::Shear => "gamma_stage",
+            _ => "phi",
+        }
+    }
+
+    /// A shearing stage (`q_peak`, `yield_stress` apply).
+    pub fn is_shearing(self) -> bool {
+        matches!(self, StageKind::Triaxial | StageKind::Shear)
+    }
+
+    /// An isotropic stage whose φ changes (`pressure_fit` applies).
+    pub fn is_isotropic_path(self) -> bool {
+        matches!(
+            self,
+            StageKind::Compress | StageKind::Decompress | StageKind::Consolidate
+        )
+    }
+
     /// Whether the stage takes no simulated time.
     pub fn is_instant(self) -> bool {
         matches!(
@@ -66,6 +115,12 @@ impl StageKind {
                 | StageKind::Minimize
                 | StageKind::FindPhiJ
         )
+    }
+}
+
+impl std::fmt::Display for StageKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -326,5 +381,42 @@ impl std::fmt::Display for StopAtom {
             StopAtom::Unjammed => "unjammed".into(),
         };
         f.write_str(&text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorded_kinds_read_back_from_their_column_name_and_instants_do_not() {
+        for k in StageKind::RECORDED {
+            assert_eq!(StageKind::from_name(k.name()), Ok(k));
+            assert!(!k.is_instant(), "{k}");
+        }
+        use StageKind::*;
+        for k in [Quench, Set, Save, Minimize, FindPhiJ] {
+            assert!(k.is_instant(), "{k}");
+            assert!(StageKind::from_name(k.name()).is_err(), "{k}");
+        }
+        assert!(StageKind::from_name("stir").is_err());
+        assert_eq!(Triaxial.to_string(), "triaxial");
+        assert_eq!(FindPhiJ.name(), "find_phi_j");
+    }
+
+    #[test]
+    fn each_recorded_kind_has_its_natural_coordinate() {
+        use StageKind::*;
+        for k in [Compress, Decompress, Relax, Consolidate] {
+            assert_eq!(k.coordinate(), "phi", "{k}");
+        }
+        assert_eq!(Triaxial.coordinate(), "eps_a_stage");
+        assert_eq!(Cyclic.coordinate(), "cycle");
+        assert_eq!(Shear.coordinate(), "gamma_stage");
+        let shearing: Vec<_> = StageKind::RECORDED
+            .into_iter()
+            .filter(|k| k.is_shearing())
+            .collect();
+        assert_eq!(shearing, [Triaxial, Shear]);
     }
 }

@@ -62,7 +62,7 @@ impl Runner<'_> {
             percolation_k: self.run.detect.percolation_k.clone(),
             p_tol_pa: self.run.detect.p_tol_pa,
             d50_m: self.d50_m,
-            rate_measure: RateMeasure::for_stage_kind(stage.kind.name()),
+            rate_measure: RateMeasure::for_stage_kind(stage.kind),
         };
         let row = compute_row(&rec, prev, &ctx).map_err(|e| err(e.to_string()))?;
         if let Some(w) = self.writer.as_mut() {

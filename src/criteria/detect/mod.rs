@@ -31,6 +31,7 @@ pub mod stress;
 pub mod yield_stress;
 
 use crate::criteria::series::SeriesRow;
+use crate::program::StageKind;
 use crossing::{crossing_fraction, first_held_crossing, lerp, HeldCrossing};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -133,109 +134,15 @@ impl DetectConfig {
     }
 }
 
-/// What a path stage does; it fixes the stage's natural coordinate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum StageKind {
-    /// Isotropic compression at a strain rate (coordinate φ).
-    Compress,
-    /// Isotropic expansion (coordinate φ).
-    Decompress,
-    /// Cell held fixed (coordinate φ).
-    Relax,
-    /// Isotropic stress servo (coordinate φ).
-    Consolidate,
-    /// Axial strain-controlled shear (coordinate `eps_a_stage`, in %).
-    Triaxial,
-    /// Stress-controlled deviatoric cycles (coordinate `cycle`).
-    Cyclic,
-    /// Simple shear of the cell (coordinate `gamma_stage`).
-    Shear,
-}
-
-impl StageKind {
-    /// Every kind, in the spec's order.
-    pub const ALL: [StageKind; 7] = [
-        StageKind::Compress,
-        StageKind::Decompress,
-        StageKind::Relax,
-        StageKind::Consolidate,
-        StageKind::Triaxial,
-        StageKind::Cyclic,
-        StageKind::Shear,
-    ];
-
-    /// The name used in the `stage_kind` column.
-    pub fn name(self) -> &'static str {
-        match self {
-            StageKind::Compress => "compress",
-            StageKind::Decompress => "decompress",
-            StageKind::Relax => "relax",
-            StageKind::Consolidate => "consolidate",
-            StageKind::Triaxial => "triaxial",
-            StageKind::Cyclic => "cyclic",
-            StageKind::Shear => "shear",
-        }
-    }
-
-    /// Reads a `stage_kind` column value.
-    pub fn from_name(name: &str) -> Result<StageKind, String> {
-        StageKind::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                format!(
-                    "unknown stage kind `{name}` (expected one of: compress, decompress, relax, \
-                     consolidate, triaxial, cyclic, shear)"
-                )
-            })
-    }
-
-    /// The column the detectors report positions in: `phi`, `eps_a_stage` (%), `cycle`,
-    /// `gamma_stage`.
-    pub fn coordinate(self) -> &'static str {
-        match self {
-            StageKind::Compress
-            | StageKind::Decompress
-            | StageKind::Relax
-            | StageKind::Consolidate => "phi",
-            StageKind::Triaxial => "eps_a_stage",
-            StageKind::Cyclic => "cycle",
-            StageKind::Shear => "gamma_stage",
-        }
-    }
-
-    /// The natural coordinate of a row: φ, ε_a since the stage start in %, the cycle number,
-    /// or γ since the stage start. `None` only for a cyclic row without a cycle number.
-    pub fn coordinate_of(self, row: &SeriesRow) -> Option<f64> {
-        match self {
-            StageKind::Compress
-            | StageKind::Decompress
-            | StageKind::Relax
-            | StageKind::Consolidate => Some(row.phi),
-            StageKind::Triaxial => Some(100.0 * row.eps_a_stage),
-            StageKind::Cyclic => row.cycle,
-            StageKind::Shear => Some(row.gamma_stage),
-        }
-    }
-
-    /// A shearing stage (`q_peak`, `yield_stress` apply).
-    pub fn is_shearing(self) -> bool {
-        matches!(self, StageKind::Triaxial | StageKind::Shear)
-    }
-
-    /// An isotropic stage whose φ changes (`pressure_fit` applies).
-    pub fn is_isotropic_path(self) -> bool {
-        matches!(
-            self,
-            StageKind::Compress | StageKind::Decompress | StageKind::Consolidate
-        )
-    }
-}
-
-impl fmt::Display for StageKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+/// The natural coordinate of a row of a stage of `kind`: φ, ε_a since the stage start in %,
+/// the cycle number, or γ since the stage start. `None` only for a cyclic row without a cycle
+/// number.
+pub fn coordinate_of(kind: StageKind, row: &SeriesRow) -> Option<f64> {
+    match kind {
+        StageKind::Triaxial => Some(100.0 * row.eps_a_stage),
+        StageKind::Cyclic => row.cycle,
+        StageKind::Shear => Some(row.gamma_stage),
+        _ => Some(row.phi),
     }
 }
 
@@ -505,7 +412,7 @@ impl<'a> StageView<'a> {
             coords: stage
                 .rows
                 .iter()
-                .map(|r| stage.kind.coordinate_of(r))
+                .map(|r| coordinate_of(stage.kind, r))
                 .collect(),
             times: stage.rows.iter().map(|r| Some(r.time)).collect(),
         }

@@ -133,7 +133,8 @@ fn detect_one(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::criteria::detect::{test_row, StageKind, StageSeries};
+    use crate::criteria::detect::{test_row, StageSeries};
+    use crate::program::StageKind;
 
     /// A decompression of records 1e-4 apart in φ (ε_v steps of −1e-4): a linear contact
     /// network of stiffness `k` (W2μ = k Δε², so s = k) loses its contacts at φ* between records

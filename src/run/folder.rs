@@ -90,3 +90,40 @@ pub fn experiment_stem(file: &str) -> String {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "experiment".into())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_experiment_is_named_after_its_file_stem_and_a_save_after_its_label() {
+        assert_eq!(experiment_stem("experiments/giv_prep.jam"), "giv_prep");
+        assert_eq!(experiment_stem("a.b.jam"), "a.b");
+        assert_eq!(experiment_stem(""), "experiment");
+        let p = save_path(Path::new("results/e/base"), "jammed");
+        assert_eq!(p, Path::new("results/e/base/saves/jammed.ckpt"));
+    }
+
+    #[test]
+    fn a_killed_attempts_temporary_files_go_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("jam-run-folder-{}", std::process::id()));
+        let saves = dir.join("saves");
+        std::fs::create_dir_all(&saves).unwrap();
+        let tmp = [
+            dir.join(".series.parquet.tmp-12-0"),
+            saves.join(".a.ckpt.tmp-12-1"),
+        ];
+        let kept = [
+            dir.join("log.txt"),
+            saves.join("a.ckpt"),
+            dir.join(".running"),
+        ];
+        for p in tmp.iter().chain(&kept) {
+            std::fs::write(p, b"x").unwrap();
+        }
+        remove_partial_files(&dir);
+        assert!(tmp.iter().all(|p| !p.exists()));
+        assert!(kept.iter().all(|p| p.exists()));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -18,7 +18,7 @@ use super::stop::stop_target;
 use super::{err, RunError};
 use crate::criteria::series::SeriesRow;
 use crate::engine::record::Record;
-use crate::program::{AxisControl, Stage, StopAtom};
+use crate::program::{AxisControl, MaxBound, Stage, StopAtom};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
@@ -103,16 +103,13 @@ fn needs_energy(stop: &[StopAtom]) -> bool {
 }
 
 /// A stop atom or the bound reads the stress every step.
-fn stress_each_step(stop: &[StopAtom], stage: &Stage) -> bool {
+fn stress_each_step(stop: &[StopAtom], bound: Option<&MaxBound>) -> bool {
     stop.iter().any(|a| match a {
         StopAtom::Reach { quantity, .. } | StopAtom::Compare { quantity, .. } => {
             is_stress(quantity)
         }
         _ => false,
-    }) || stage
-        .max_bound
-        .as_ref()
-        .is_some_and(|b| is_stress(&b.quantity))
+    }) || bound.is_some_and(|b| is_stress(&b.quantity))
 }
 
 impl Runner<'_> {
@@ -156,7 +153,7 @@ impl Runner<'_> {
         // pass; any other (its stress read at its records, its energies every 16 steps) has
         // each pass leave it, and a read forms it (the same numbers).
         self.engine
-            .set_elastic_sums_every_step(stress_each_step(&stop, stage));
+            .set_elastic_sums_every_step(stress_each_step(&stop, stage.max_bound.as_ref()));
         let rule = RecordSpacing::new(self.run.record, stage.kind);
         let stop_start = self.stop_start(&stop, &clock);
         let mut s = StageLoop {
@@ -397,5 +394,59 @@ impl Runner<'_> {
             self.engine.step_count() - s.clock.start_step
         ));
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::Compare;
+
+    fn reach(q: &str) -> StopAtom {
+        StopAtom::Reach {
+            quantity: q.into(),
+            value: 1.0,
+        }
+    }
+
+    #[test]
+    fn energies_are_checked_for_settle_quantities_and_consolidate_only() {
+        assert!(!needs_energy(&[reach("phi"), StopAtom::Jammed]));
+        assert!(needs_energy(&[reach("phi"), reach("e_kin")]));
+        let below = StopAtom::Compare {
+            quantity: "unbalanced_force".into(),
+            op: Compare::Less,
+            value: 1e-4,
+            abs: false,
+        };
+        assert!(needs_energy(&[below]));
+        let settled = StopAtom::Settled {
+            p_target_pa: 1e5,
+            rel_tol: 0.01,
+            unbalanced_force_below: 1e-4,
+        };
+        assert!(needs_energy(std::slice::from_ref(&settled)));
+        // `consolidate`'s stop reads p from its rest test, not every step.
+        assert!(!stress_each_step(&[settled], None));
+    }
+
+    #[test]
+    fn the_stress_is_summed_every_step_for_a_stress_stop_or_bound() {
+        assert!(stress_each_step(&[reach("p")], None));
+        assert!(stress_each_step(&[reach("sigma_xz")], None));
+        assert!(!stress_each_step(
+            &[reach("phi"), reach("coord_star")],
+            None
+        ));
+        let bound = |q: &str| MaxBound {
+            quantity: q.into(),
+            value: 1e6,
+            max_steps: 1000,
+        };
+        assert!(stress_each_step(&[reach("phi")], Some(&bound("q"))));
+        assert!(!stress_each_step(
+            &[reach("phi")],
+            Some(&bound("eps_a_stage"))
+        ));
     }
 }

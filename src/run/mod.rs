@@ -145,19 +145,7 @@ pub fn execute(
     let log_path = folder.dir.join("log.txt");
     let log = RunLog::create(&log_path, &run.id, target.echo)
         .map_err(|e| err(format!("{}: {e}", log_path.display())))?;
-    let parameters = toml::Value::try_from(run).map_err(|e| err(format!("run.toml: {e}")))?;
-    let seed = match &run.sample {
-        SampleSpec::Generate { seed, .. } => *seed,
-        _ => 0,
-    };
-    let mut manifest = Manifest::new(
-        &run.id,
-        &target.experiment,
-        seed,
-        &target.input_hash,
-        parameters,
-        RunStatus::Completed,
-    );
+    let manifest = new_manifest(run, target)?;
     let result = Runner::new(program, run, target, &folder, log, hooks).and_then(|mut r| {
         let out = r.run_all();
         r.log.line(&match &out {
@@ -175,13 +163,41 @@ pub fn execute(
             return result;
         }
     }
+    finish_manifest(&folder, manifest, &result)?;
+    result
+}
+
+/// The manifest of a run about to start (status `completed` until it fails).
+fn new_manifest(run: &Run, target: &RunTarget) -> Result<Manifest, RunError> {
+    let parameters = toml::Value::try_from(run).map_err(|e| err(format!("run.toml: {e}")))?;
+    let seed = match &run.sample {
+        SampleSpec::Generate { seed, .. } => *seed,
+        _ => 0,
+    };
+    Ok(Manifest::new(
+        &run.id,
+        &target.experiment,
+        seed,
+        &target.input_hash,
+        parameters,
+        RunStatus::Completed,
+    ))
+}
+
+/// Writes the manifest of a finished run (completed or failed) with its files or its error,
+/// after removing its progress checkpoint.
+fn finish_manifest(
+    folder: &RunFolder,
+    mut manifest: Manifest,
+    result: &Result<RunReport, RunError>,
+) -> Result<(), RunError> {
     // A finished run (completed or failed) is not resumed: its progress checkpoint goes before
     // its manifest, so that no completed run leaves one.
     progress_checkpoint::remove(&folder.dir).map_err(err)?;
     if result.is_ok() {
-        manifest.files = folder::output_records(&folder).map_err(err)?;
+        manifest.files = folder::output_records(folder).map_err(err)?;
     }
-    match &result {
+    match result {
         Ok(rep) if !rep.warnings.is_empty() => manifest.message = Some(rep.warnings.join("; ")),
         Ok(_) => {}
         Err(e) => {
@@ -192,5 +208,5 @@ pub fn execute(
     manifest
         .write(folder.manifest())
         .map_err(|e| err(e.to_string()))?;
-    result
+    Ok(())
 }

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# A/B timing of two builds of examples/step_profile.rs on a noisy machine: RUNS back-to-back
+# A/B timing of two builds of the step_profile binary (bench/src/bin/step_profile.rs) on a noisy machine: RUNS back-to-back
 # pairs on one core (the order within a pair alternates), and the median and quartiles of the
 # per-pair ratio B/A of the step loops' wall times. On the VMs of docs/performance.md one
 # binary's wall time scatters by +-30 % from run to run, and two runs at the same moment on the
 # two cores by +-15 %; a pair run back to back on one core sees about the same machine.
 #
-#   cargo build --release --example step_profile && cp target/release/examples/step_profile /tmp/a
-#   (change, rebuild) && cp target/release/examples/step_profile /tmp/b
+#   cargo build -p jam-bench --release --bin step_profile && cp target/release/step_profile /tmp/a
+#   (change, rebuild) && cp target/release/step_profile /tmp/b
 #   bench/ab-pairs.sh 16 "10000 300 0.59 shear" /tmp/a /tmp/b
 #
 # With AB_CONCURRENT=1 each pair runs A and B at the same moment, one on each of cores 0 and 1

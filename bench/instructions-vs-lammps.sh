@@ -2,7 +2,7 @@
 # Instructions per particle-step of jam and of LAMMPS on the same packing, counted by callgrind
 # (exact and repeatable, where the wall time of this VM scatters by +-30 %). Both codes read
 # the same LAMMPS data file of 10,000 Toyoura spheres (mu = 0.25; the packings that
-# examples/step_profile.rs caches) with the same kn, ks, friction, normal dashpot (zeta = 0.3
+# the step_profile binary caches) with the same kn, ks, friction, normal dashpot (zeta = 0.3
 # of critical for the median pair), time step (0.1 sqrt(m_min/kn)) and skin (0.3 d_min), one
 # thread (LAMMPS's input is written by jam: `step_profile --lammps-input`), and run two workloads:
 #   dense: the packing generated at phi = 0.62 (about half the listed pairs touching), isotropic
@@ -28,8 +28,8 @@ if ! command -v valgrind >/dev/null 2>&1; then
     if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
     $SUDO apt-get update && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends valgrind
 fi
-cargo build --release --locked --quiet --example step_profile
-bin=target/release/examples/step_profile
+cargo build -p jam-bench --release --locked --quiet --bin step_profile
+bin=target/release/step_profile
 work=target/instructions-vs-lammps
 mkdir -p "$work"
 # The packings (generated once and cached by step_profile).
@@ -51,7 +51,7 @@ for kind in dense loose; do
     if [ "$kind" = dense ]; then jargs=""; else jargs="0.59 shear"; fi
     for s in 0 "$steps"; do
         # LAMMPS's input of the same workload, written by jam
-        # (jam::engine::testing::profile_lammps_input).
+        # (jam_bench::workload::profile_lammps_input).
         # shellcheck disable=SC2086
         $bin 10000 "$s" $jargs --lammps-input "$work/in.$kind.$s"
         valgrind --tool=callgrind --callgrind-out-file="$work/lammps.$kind.$s.out" \

@@ -28,7 +28,7 @@
 #                                          # the seeds (about 28 min); series kept in WORK/seed-k/
 #   bench/lammps-compare.sh --ensemble 40 --reanalyse   # the same checks from those series again
 #
-# Extra arguments go to the harness (examples/lammps_compare.rs), e.g. --n 20000, --no-lammps,
+# Extra arguments go to the harness (bench/src/bin/lammps_compare.rs), e.g. --n 20000, --no-lammps,
 # --scaling-n 0. Work files (packing.data, in.compare, log.lammps, *.csv): target/lammps-compare.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,7 +46,7 @@ fi
 ensemble=0
 for a in "$@"; do [ "$a" = "--ensemble" ] && ensemble=1; done
 if [ "$smoke" = 0 ] && [ "$ensemble" = 0 ]; then extra+=(--scaling-n 50000 --scaling-steps 400 --rounds 3 --together 3); fi
-cargo build --release --locked --quiet --example lammps_compare
+cargo build -p jam-bench --release --locked --quiet --bin lammps_compare
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; lmp: $(command -v lmp || echo none)"
 export OMP_NUM_THREADS=1
-exec target/release/examples/lammps_compare --work target/lammps-compare "${extra[@]}" "$@"
+exec target/release/lammps_compare --work target/lammps-compare "${extra[@]}" "$@"

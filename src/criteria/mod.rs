@@ -20,6 +20,6 @@ pub mod rattlers;
 pub mod second_order_work;
 pub mod series;
 pub mod stress_strain;
-#[doc(hidden)]
+#[cfg(any(test, feature = "testing"))]
 pub mod testing;
 pub mod unbalanced;

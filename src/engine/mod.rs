@@ -13,6 +13,8 @@
 
 mod adjust;
 pub mod balance;
+#[cfg(feature = "bench-hooks")]
+pub mod bench_hooks;
 pub mod cell;
 pub mod checkpoint;
 pub mod contact;
@@ -21,7 +23,6 @@ pub mod damping;
 pub mod error;
 pub mod fire;
 pub mod integrator;
-pub mod lammps_compare;
 pub mod material;
 pub mod neighbors;
 mod ordering;
@@ -32,7 +33,7 @@ pub mod record;
 pub mod sample;
 pub mod servo;
 pub mod stability;
-#[doc(hidden)]
+#[cfg(any(test, feature = "testing"))]
 pub mod testing;
 
 use crate::math::{Matrix, Vector};
@@ -114,7 +115,7 @@ pub struct Engine {
     /// engine is what [`Engine::step`] leaves, and what is saved and recorded.
     kick_pending: bool,
     /// The force pass of a step reads only the pairs that may touch (the store's reach
-    /// ladder). Not state: it changes no number ([`Engine::set_reach_ladder`]).
+    /// ladder). Not state: it changes no number (`Engine::set_reach_ladder`, a bench hook).
     reach_ladder: bool,
     /// Every step's force pass sums the elastic stress, energy and stiffness (the default).
     /// `false`: only the pass of a step whose servo reads the stress does; the others leave
@@ -474,30 +475,6 @@ impl Engine {
         );
     }
 
-    /// Benchmark hook (`benches/engine.rs`): one contact force pass on the current state,
-    /// without integrating. It advances the tangential histories as a step would.
-    #[doc(hidden)]
-    pub fn bench_force_pass(&mut self) {
-        self.settle_before_change();
-        self.compute_contact_forces();
-    }
-
-    /// Benchmark hook (`benches/engine.rs`): one neighbour-list build on the current state.
-    #[doc(hidden)]
-    pub fn bench_neighbor_rebuild(&mut self) -> Result<(), EngineError> {
-        self.settle_before_change();
-        self.neighbors
-            .rebuild(&mut self.particles, &self.cell, &mut self.store)
-    }
-
-    /// Test and benchmark hook: with `false`, every step's force pass screens every listed
-    /// pair, as a pass outside a step does, instead of only those the reach ladder keeps
-    /// (`contact::store`). The numbers are the same either way (`tests/engine_invariance.rs`).
-    #[doc(hidden)]
-    pub fn set_reach_ladder(&mut self, on: bool) {
-        self.reach_ladder = on;
-    }
-
     /// How many listed pairs the last step's force pass read (the reach ladder's active
     /// pairs), when it used the ladder; `None` when it screened all of them.
     pub fn n_pairs_read(&self) -> Option<usize> {
@@ -725,15 +702,6 @@ impl Engine {
         }
         self.dashpot_rate_per_s = gamma_n_per_s;
         Ok(())
-    }
-
-    /// Switches the contact law to LAMMPS's `gran/hooke/history` conventions (history
-    /// projected without keeping its magnitude, Coulomb cap on the total normal force, no
-    /// affine part in the contact velocity) or back to jam's, for side-by-side runs with
-    /// LAMMPS. Not part of the language and not saved in checkpoints.
-    pub fn set_conventions(&mut self, conventions: Conventions) {
-        self.settle_before_change();
-        self.conventions = conventions;
     }
 
     /// Changes the friction coefficient μ (histories above the new limit are capped at the

@@ -4,7 +4,7 @@
 //! `w2_micro` point of the group's stage is printed minus the group's reference (`stress`; for
 //! GV `q_peak`, the first held decrease of q).
 //!
-//!   cargo run --release --example w2_sensitivity -- results/paper-quick
+//!   cargo run -p jam-bench --release --bin w2_sensitivity -- results/paper-quick
 
 use jam::criteria::detect::{detect_run, split_stages, DetectConfig, StageKind, Transition};
 use jam::output::series::read_series;

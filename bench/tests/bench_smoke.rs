@@ -1,14 +1,14 @@
 //! Smoke of the side-by-side harness (`bench/lammps-compare.sh --smoke`, jam side only): the
 //! protocol runs, its physics is sane and 1 and 2 threads give the same bits.
 
-use jam::engine::lammps_compare::{lammps_input, run_jam, setup, CompareConfig};
 use jam::engine::sample::Psd;
+use jam_bench::lammps_compare::{lammps_input, run_jam, setup, CompareConfig};
 
 #[test]
 fn smoke_protocol_is_sane_and_independent_of_the_thread_count() {
     let psd = Psd::from_table_csv(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
+        "/../experiments/data/toyoura_psd.csv"
     )))
     .unwrap();
     let cfg = CompareConfig::smoke();
@@ -77,7 +77,7 @@ fn smoke_protocol_is_sane_and_independent_of_the_thread_count() {
 fn a_light_record_observes_what_a_full_record_does() {
     let psd = Psd::from_table_csv(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
+        "/../experiments/data/toyoura_psd.csv"
     )))
     .unwrap();
     let mut cfg = CompareConfig::smoke();
@@ -120,19 +120,4 @@ fn a_light_record_observes_what_a_full_record_does() {
         largest_dashpot_share > 1e-3,
         "the dashpot's part never mattered ({largest_dashpot_share:e}): nothing was compared"
     );
-}
-
-/// `jam run --threads N`: N wins; without it RAYON_NUM_THREADS, else the cores the runs in
-/// flight leave free (never fewer than one).
-#[test]
-fn threads_per_run_follow_the_flag_then_the_cores_left_free() {
-    use jam::batch::run_threads;
-    assert_eq!(run_threads(3, 8), 3);
-    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        assert_eq!(run_threads(0, 1), cores);
-        assert_eq!(run_threads(0, cores), 1);
-        assert_eq!(run_threads(0, 4 * cores), 1);
-        assert_eq!(run_threads(0, 0), cores);
-    }
 }

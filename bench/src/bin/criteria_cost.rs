@@ -8,7 +8,7 @@
 //! integration step of a DEM engine, which also integrates, updates tangential springs and
 //! maintains its neighbour lists.
 //!
-//! Run: `cargo run --release --example criteria_cost`.
+//! Run: `cargo run -p jam-bench --release --bin criteria_cost`.
 
 use jam::criteria::order::bond_order_q6;
 use jam::criteria::percolation::{contact_force_norms, percolation};

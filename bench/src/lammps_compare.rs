@@ -2,22 +2,22 @@
 //! damping, time step, skin, step counts and record interval in both codes.
 //!
 //! Protocol. A Toyoura packing of N spheres (ρ = 2650 kg/m³) is generated at φ0 by
-//! [`super::sample::generate`], then
+//! [`jam::engine::sample::generate`], then
 //! (a) compressed isotropically at a constant true strain rate ε̇ (per axis) until the reduced
 //!     pressure `p̃ = p d50 / k_n` reaches a target (1e-4), through jamming;
 //! (b) sheared in constant-volume triaxial compression (axial true strain rate on zz, both
 //!     laterals keeping V) for a fixed number of steps.
 //!
 //! The contact law is the linear spring–dashpot with an incremental Coulomb-capped tangential
-//! spring of both codes (jam: [`super::contact::linear_spring`]; LAMMPS: pair
+//! spring of both codes (jam: [`jam::engine::contact::linear_spring`]; LAMMPS: pair
 //! `gran/hooke/history kn kt γ_n 0 μ 0`). Damping is the viscous normal dashpot only, in
 //! LAMMPS's form `c = m_eff γ_n` (γ_n per unit effective mass, [`Engine::set_contact_dashpot_rate`]);
 //! γ_n is chosen for a normal restitution e of two smallest spheres; no tangential damping, no
 //! local damping. The same Δt, skin (m), step counts and record interval are given to both.
 //!
-//! By default jam runs LAMMPS's conventions of the law ([`super::Conventions::Lammps`],
+//! By default jam runs LAMMPS's conventions of the law ([`jam::engine::Conventions::Lammps`],
 //! `CompareConfig::lammps_conventions`), so that both codes integrate the same equations; the
-//! differences below are those of jam's own law (`--jam-law` in the example), which the
+//! differences below are those of jam's own law (`--jam-law` of the `lammps_compare` binary), which the
 //! comparison then measures:
 //! LAMMPS caps `|f_t|` at μ times the total normal force (damping included), jam at μ times the
 //! elastic one; LAMMPS projects the tangential history onto the tangent plane without keeping
@@ -29,12 +29,15 @@
 //!
 //! Owns: the protocol parameters, the jam side of the runs, the LAMMPS input text, the parser of
 //! LAMMPS's log and the agreement checks. May not touch: the engine's state beyond its public
-//! API; it never runs an external program (the `lammps_compare` example does).
+//! API; it never runs an external program (the `lammps_compare` binary does).
 
-use super::record::Record;
-use super::sample::{generate, Packing, Psd};
-use super::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};
-use crate::math::{Matrix, Vector};
+use jam::engine::bench_hooks::dashpot_term;
+use jam::engine::record::Record;
+use jam::engine::sample::{generate, Packing, Psd};
+use jam::engine::{
+    CellControl, Conventions, Damping, Engine, EngineError, EngineParams, Material, TimeStep,
+};
+use jam::math::Matrix;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -90,7 +93,7 @@ pub struct CompareConfig {
     /// store's order). The trajectory is the same either way; only the cost of a record and
     /// the round-off of the dashpot stress's sum differ.
     pub full_record: bool,
-    /// jam runs LAMMPS's conventions of the law ([`super::Conventions::Lammps`]): the same
+    /// jam runs LAMMPS's conventions of the law ([`jam::engine::Conventions::Lammps`]): the same
     /// physics in both codes. With jam's own law the known differences below remain.
     pub lammps_conventions: bool,
 }
@@ -334,24 +337,6 @@ pub fn dashpot_stress_pa(record: &Record, gamma_n_per_s: f64, affine: bool) -> M
     s / record.volume_m3()
 }
 
-/// One touching contact's `f_v ⊗ l` ([`dashpot_stress_pa`]): branch `l` from i to j, relative
-/// velocity `v_rel = v_j − v_i`, the affine part `L l` added where `velocity_gradient` is given.
-#[inline]
-fn dashpot_term(
-    l: Vector,
-    mut v_rel: Vector,
-    (mi, mj): (f64, f64),
-    gamma_n_per_s: f64,
-    velocity_gradient: Option<&Matrix>,
-) -> Matrix {
-    if let Some(grad) = velocity_gradient {
-        v_rel += grad * l;
-    }
-    let n = l / l.norm();
-    let f_v = n * (-(mi * mj / (mi + mj)) * gamma_n_per_s * v_rel.dot(&n));
-    f_v * l.transpose()
-}
-
 /// [`dashpot_stress_pa`] from the engine's own arrays, without a record: the same terms (each
 /// to the bit: a pair the record lists the other way round flips both `f_v` and `l`), summed
 /// over the touching contacts in the store's order instead of the packing's `(i, j)` order, so
@@ -360,21 +345,7 @@ fn dashpot_term(
 /// `compute pressure NULL pair` costs at a thermo line, where a full record reads every
 /// particle and contact out of order. The engine must be settled.
 pub fn dashpot_stress_of_engine_pa(e: &Engine, gamma_n_per_s: f64, affine: bool) -> Matrix {
-    e.assert_settled("dashpot stress");
-    let h = e.cell.h;
-    let p = &e.particles;
-    let mut s = Matrix::zeros();
-    for c in e.store.contacts.iter().filter(|c| c.touching()) {
-        let (i, j) = (c.i as usize, c.j as usize);
-        s += dashpot_term(
-            c.geometry(&h, &p.s, &p.r).branch,
-            p.v[j] - p.v[i],
-            (p.m[i], p.m[j]),
-            gamma_n_per_s,
-            affine.then_some(&e.cell.l),
-        );
-    }
-    s / e.cell.volume_m3()
+    e.dashpot_stress_pa(gamma_n_per_s, affine)
 }
 
 /// A point of jam's series: the elastic contact stress plus the dashpot's, as LAMMPS measures
@@ -414,7 +385,7 @@ pub fn compression_engine(setup: &Setup) -> Result<Engine, EngineError> {
     e.set_elastic_sums_every_step(false);
     e.set_contact_dashpot_rate(Some(setup.gamma_n_per_s))?;
     if c.lammps_conventions {
-        e.set_conventions(super::Conventions::Lammps);
+        e.set_conventions(Conventions::Lammps);
     }
     e.set_control(CellControl::isotropic_strain_rate(
         c.compress_strain_per_step / setup.dt_s,
@@ -523,7 +494,7 @@ fn run_jam_here(
 /// LAMMPS's model of a jam run: pair `gran/hooke/history`, the neighbour skin and the time
 /// step. [`LammpsModel::input_head`] writes the lines from `units` to `timestep` that every
 /// LAMMPS input of jam's benchmarks shares (this module's protocol and the instruction count of
-/// `bench/instructions-vs-lammps.sh`, through [`super::testing::profile_lammps_input`]).
+/// `bench/instructions-vs-lammps.sh`, through [`crate::workload::profile_lammps_input`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LammpsModel {
     /// Normal stiffness k_n (N/m).
@@ -554,7 +525,7 @@ impl LammpsModel {
     }
 
     /// The input from `units` to `timestep`: sphere atoms read from `data_file` (written by
-    /// [`super::sample::write_lammps_data`]) in a periodic cell, the contact law, a neighbour
+    /// [`jam::engine::sample::write_lammps_data`]) in a periodic cell, the contact law, a neighbour
     /// list checked every step, and `nve/sphere` with Δt. Numbers are written in Rust's
     /// shortest round-trip form, so LAMMPS reads jam's values to the last bit.
     pub fn input_head(&self, data_file: &str) -> String {
@@ -583,7 +554,7 @@ timestep {dt:e}
 
 /// The LAMMPS input of the same protocol: `compress_steps` steps of compression (the number
 /// jam needed), then the shear. `data_file` is the packing written by
-/// [`super::sample::write_lammps_data`]. Thermo lines are `step φ p p_xx p_yy p_zz` with the
+/// [`jam::engine::sample::write_lammps_data`]. Thermo lines are `step φ p p_xx p_yy p_zz` with the
 /// pressure of the pair virial only.
 pub fn lammps_input(setup: &Setup, compress_steps: u64, data_file: &str) -> String {
     let c = &setup.config;
@@ -990,6 +961,7 @@ pub fn compare_ensemble(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use jam::math::Vector;
 
     fn pt(step: u64, phi: f64, p_pa: f64) -> Point {
         Point {
@@ -1163,7 +1135,6 @@ Neighbor list builds = 2
     /// adds the approach `ε̇ |l|`.
     #[test]
     fn dashpot_stress_of_two_approaching_spheres() {
-        use crate::engine::sample::Packing;
         let (r, delta, u, gamma) = (1e-3, 1e-6, 0.02, 300.0);
         let side = 0.01;
         let l = 2.0 * r - delta;

@@ -1,8 +1,8 @@
 //! Side by side with LAMMPS: one Toyoura packing, the same protocol in jam (1 and 2
 //! threads) and in LAMMPS (serial), a table of particle-steps per second and a check that the
-//! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
+//! p–φ curves agree. See `jam_bench::lammps_compare` for the protocol.
 //!
-//! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
+//! `cargo run -p jam-bench --release --bin lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
 //!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
 //!  [--reanalyse] [--rounds K] [--together K] [--full-record]`
 //!
@@ -31,115 +31,80 @@
 //!
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
-use jam::engine::lammps_compare::{
+use clap::Parser;
+use jam::engine::sample::{generate, write_lammps_data, Psd};
+use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
+use jam_bench::lammps_compare::{
     compare_compression, compare_ensemble, compression_engine, fraction_at_pressure,
     jamming_branch, lammps_input, parse_lammps_log, run_jam, setup, Agreement, CompareConfig,
     JamRun, Phase, Point, Setup, UPPER_LEVEL_OF_TARGET,
 };
-use jam::engine::sample::{generate, write_lammps_data, Psd};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
+use jam_bench::workload::toyoura_psd;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+/// The harness's flags (see the module doc).
+#[derive(Parser)]
+#[command(name = "lammps_compare", about = "jam side by side with LAMMPS")]
 struct Args {
+    /// The small protocol of the smoke test.
+    #[arg(long)]
     smoke: bool,
+    /// Number of spheres N.
+    #[arg(long)]
     n: Option<usize>,
+    /// Work folder (packing, LAMMPS input and log, series CSVs).
+    #[arg(long, default_value = "target/lammps-compare")]
     work: PathBuf,
+    /// The LAMMPS executable.
+    #[arg(long, default_value = "lmp")]
     lmp: String,
+    /// Run jam only.
+    #[arg(long)]
     no_lammps: bool,
+    /// jam's own conventions of the contact law instead of LAMMPS's.
+    #[arg(long)]
     jam_law: bool,
+    /// N of the thread-scaling run (0: none).
+    #[arg(long, default_value_t = 0)]
     scaling_n: usize,
+    /// Steps of the thread-scaling run.
+    #[arg(long, default_value_t = 1000)]
     scaling_steps: u64,
+    /// Initial solid fraction φ0.
+    #[arg(long)]
     phi0: Option<f64>,
+    /// True strain per step of both phases.
+    #[arg(long = "strain-per-step")]
     rate: Option<f64>,
+    /// Steps between records.
+    #[arg(long = "record-every")]
     every: Option<u64>,
+    /// Seeds of the ensemble comparison (0: none).
+    #[arg(long, default_value_t = 0)]
     ensemble: usize,
+    /// The ensemble's checks of the kept CSVs again, without running.
+    #[arg(long)]
     reanalyse: bool,
+    /// Rounds of LAMMPS then jam (at least 1).
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     rounds: usize,
+    /// Rounds of LAMMPS and jam started together, one on each core.
+    #[arg(long, default_value_t = 0)]
     together: usize,
+    /// Every jam run takes full records.
+    #[arg(long)]
     full_record: bool,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = Args {
-        smoke: false,
-        n: None,
-        work: PathBuf::from("target/lammps-compare"),
-        lmp: "lmp".into(),
-        no_lammps: false,
-        jam_law: false,
-        scaling_n: 0,
-        scaling_steps: 1000,
-        phi0: None,
-        rate: None,
-        every: None,
-        ensemble: 0,
-        reanalyse: false,
-        rounds: 1,
-        together: 0,
-        full_record: false,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(x) = it.next() {
-        let mut val = |name: &str| it.next().ok_or(format!("{name} needs a value"));
-        match x.as_str() {
-            "--smoke" => a.smoke = true,
-            "--no-lammps" => a.no_lammps = true,
-            "--jam-law" => a.jam_law = true,
-            "--reanalyse" => a.reanalyse = true,
-            "--full-record" => a.full_record = true,
-            "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
-            "--work" => a.work = PathBuf::from(val("--work")?),
-            "--lmp" => a.lmp = val("--lmp")?,
-            "--scaling-n" => {
-                a.scaling_n = val("--scaling-n")?
-                    .parse()
-                    .map_err(|e| format!("--scaling-n: {e}"))?
-            }
-            "--phi0" => a.phi0 = Some(val("--phi0")?.parse().map_err(|e| format!("--phi0: {e}"))?),
-            "--strain-per-step" => {
-                a.rate = Some(
-                    val("--strain-per-step")?
-                        .parse()
-                        .map_err(|e| format!("--strain-per-step: {e}"))?,
-                )
-            }
-            "--record-every" => {
-                a.every = Some(
-                    val("--record-every")?
-                        .parse()
-                        .map_err(|e| format!("--record-every: {e}"))?,
-                )
-            }
-            "--ensemble" => {
-                a.ensemble = val("--ensemble")?
-                    .parse()
-                    .map_err(|e| format!("--ensemble: {e}"))?
-            }
-            "--scaling-steps" => {
-                a.scaling_steps = val("--scaling-steps")?
-                    .parse()
-                    .map_err(|e| format!("--scaling-steps: {e}"))?
-            }
-            "--rounds" => {
-                a.rounds = val("--rounds")?
-                    .parse()
-                    .map_err(|e| format!("--rounds: {e}"))?;
-                if a.rounds == 0 {
-                    return Err("--rounds: at least 1".into());
-                }
-            }
-            "--together" => {
-                a.together = val("--together")?
-                    .parse()
-                    .map_err(|e| format!("--together: {e}"))?
-            }
-            other => return Err(format!("unknown argument `{other}`")),
-        }
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("at least 1".into()),
+        Ok(k) => Ok(k),
+        Err(e) => Err(e.to_string()),
     }
-    Ok(a)
 }
 
 fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
@@ -559,7 +524,7 @@ fn main() {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args = parse_args()?;
+    let args = Args::parse();
     let mut cfg = if args.smoke {
         CompareConfig::smoke()
     } else {
@@ -581,10 +546,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     cfg.lammps_conventions = !args.jam_law;
     cfg.full_record = args.full_record;
     std::fs::create_dir_all(&args.work)?;
-    let psd = Psd::from_table_csv(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
-    )))?;
+    let psd = toyoura_psd()?;
     if args.ensemble > 0 {
         let pass = if args.reanalyse {
             reanalyse_ensemble(&args, &cfg, &psd)?

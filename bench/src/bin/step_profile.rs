@@ -4,8 +4,8 @@
 //! constant-volume triaxial compression at an axial strain of 1e-6 per step instead (a packing
 //! with few contacts, most listed pairs apart: the shear phase of `bench/lammps-compare.sh`).
 //!
-//! `cargo build --release --example step_profile && valgrind --tool=callgrind
-//!  target/release/examples/step_profile [N] [S] [PHI0] [shear]`
+//! `cargo build -p jam-bench --release --bin step_profile && valgrind --tool=callgrind
+//!  target/release/step_profile [N] [S] [PHI0] [shear]`
 //!
 //! With `--sums-at-records` the passes between records leave the elastic sums (stress, energy,
 //! stiffness) to the record that reads them (`Engine::set_elastic_sums_every_step(false)`):
@@ -15,11 +15,11 @@
 //! (the cached packing, the same law, Δt, skin, rate and S steps) to FILE, for
 //! `bench/instructions-vs-lammps.sh`.
 
-use jam::engine::testing::{
+use jam::engine::{CellControl, Engine};
+use jam_bench::workload::{
     cached_toyoura_packing_at, cached_toyoura_packing_path, profile_lammps_input, profile_setup,
     PROFILE_STRAIN_PER_STEP,
 };
-use jam::engine::{CellControl, Engine};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut all: Vec<String> = std::env::args().skip(1).collect();

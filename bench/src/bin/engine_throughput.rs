@@ -1,7 +1,7 @@
 //! Engine throughput on a dense, jammed packing of 10,000 spheres (φ ≈ 0.64, μ = 0.25):
 //! particle-steps per second with 1 and with 2 threads.
 //!
-//! `cargo run --release --example engine_throughput`
+//! `cargo run -p jam-bench --release --bin engine_throughput`
 
 use jam::engine::testing::{compress_frictionless, random_gas};
 use jam::engine::{CellControl, Damping, Engine, EngineError, EngineParams, Material, TimeStep};

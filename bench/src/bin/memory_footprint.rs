@@ -4,12 +4,12 @@
 //! engine is built on it and stepped S times under compression, with one record at the end.
 //! Measure with `/usr/bin/time -v` (maximum resident set size).
 //!
-//! `cargo run --release --example memory_footprint -- [N0] [k] [S]`
+//! `cargo run -p jam-bench --release --bin memory_footprint -- [N0] [k] [S]`
 
 use jam::engine::sample::Packing;
-use jam::engine::testing::{cached_toyoura_packing, profile_setup};
 use jam::engine::{CellControl, Engine};
 use jam::math::Vector;
+use jam_bench::workload::{cached_toyoura_packing, profile_setup};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -1,5 +1,5 @@
 //! Micro-benchmarks of the engine's hot paths and of the criteria (issue 7, item 4), so that
-//! regressions show: `cargo bench` (criterion; reports in target/criterion).
+//! regressions show: `cargo bench -p jam-bench` (criterion; reports in target/criterion).
 //!
 //! - `force_pass/10k`: one contact force pass (geometry, law, history, sums) over a loaded
 //!   packing of 10,000 Toyoura spheres just above jamming;
@@ -14,8 +14,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use jam::criteria::quantities::compute_row;
 use jam::criteria::testing::strained_record_pair;
 use jam::engine::sample::generate;
-use jam::engine::testing::{profile_setup, toyoura_psd};
 use jam::engine::{CellControl, Engine};
+use jam_bench::workload::{profile_setup, toyoura_psd};
 
 /// 10,000 Toyoura spheres generated at φ0 = 0.62 and compressed for 400 steps: loaded contacts.
 fn loaded_engine() -> Engine {

@@ -34,6 +34,8 @@ pub mod sample;
 pub mod servo;
 pub mod stability;
 #[cfg(any(test, feature = "testing"))]
+mod test_hooks;
+#[cfg(any(test, feature = "testing"))]
 pub mod testing;
 
 use crate::math::{Matrix, Vector};
@@ -356,14 +358,6 @@ impl Engine {
         Ok(())
     }
 
-    /// Test hook: sets the time step without the up-front check, so that a test can drive
-    /// the run into the instability the guard of [`stability`] must catch.
-    #[doc(hidden)]
-    pub fn set_time_step_unchecked(&mut self, dt_s: f64) {
-        self.settle_before_change();
-        self.dt_s = dt_s;
-    }
-
     /// The largest overlap `δ / min(r_i, r_j)` of the last force pass.
     pub fn max_overlap_ratio(&self) -> f64 {
         self.sums.max_overlap_ratio
@@ -513,15 +507,6 @@ impl Engine {
     /// (a caller that reads the stress every step would otherwise form it twice). Not state.
     pub fn set_elastic_sums_every_step(&mut self, every_step: bool) {
         self.elastic_sums_every_step = every_step;
-    }
-
-    /// Test hook: the last pass left its elastic sums to the read that asks for them
-    /// ([`Engine::set_elastic_sums_every_step`]) and no read has formed them yet.
-    #[doc(hidden)]
-    pub fn elastic_sums_left(&self) -> bool {
-        self.elastic_sums_left
-            .as_ref()
-            .is_some_and(|formed| formed.get().is_none())
     }
 
     /// The last pass's contact sums, with the elastic ones formed now if it left them.

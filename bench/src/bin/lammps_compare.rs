@@ -525,26 +525,7 @@ fn main() {
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let mut cfg = if args.smoke {
-        CompareConfig::smoke()
-    } else {
-        CompareConfig::full()
-    };
-    if let Some(n) = args.n {
-        cfg.n = n;
-    }
-    if let Some(x) = args.phi0 {
-        cfg.phi0 = x;
-    }
-    if let Some(x) = args.rate {
-        cfg.compress_strain_per_step = x;
-        cfg.shear_strain_per_step = x;
-    }
-    if let Some(x) = args.every {
-        cfg.record_every = x;
-    }
-    cfg.lammps_conventions = !args.jam_law;
-    cfg.full_record = args.full_record;
+    let cfg = config(&args);
     std::fs::create_dir_all(&args.work)?;
     let psd = toyoura_psd()?;
     if args.ensemble > 0 {
@@ -553,12 +534,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         } else {
             run_ensemble(&args, cfg, &psd)?
         };
-        println!();
-        println!("overall: {}", if pass { "PASS" } else { "FAIL" });
-        if !pass {
-            std::process::exit(1);
-        }
-        return Ok(());
+        return finish(pass);
     }
     let t = Instant::now();
     let s = setup(&cfg, &psd)?;
@@ -572,22 +548,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64(),
         data.display()
     );
-    println!(
-        "protocol: kn = {:e} N/m, ks = {:e} N/m, mu = {}, gamma_n = {:.6e} 1/s (e = {} for the smallest pair), dt = {:.6e} s, skin = {:.6e} m, record every {} steps",
-        cfg.kn_n_per_m, cfg.ks_n_per_m, cfg.friction, s.gamma_n_per_s, cfg.restitution_min_pair, s.dt_s, s.skin_m, cfg.record_every
-    );
-    println!(
-        "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
-        cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
-    );
-    println!(
-        "  jam's law: {}",
-        if cfg.lammps_conventions {
-            "LAMMPS gran/hooke/history conventions (history projected, cap on the total normal force, no affine contact velocity)"
-        } else {
-            "jam's own (history rotated keeping its magnitude, cap on the elastic normal force, affine contact velocity)"
-        }
-    );
+    print_protocol(&s);
 
     let jam1 = run_jam(&s, 1, None)?;
     if !jam1.reached_target {
@@ -613,15 +574,101 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         full.config.full_record = true;
         Some(run_jam(&full, 1, Some(steps_a))?)
     };
+    let lammps = run_lammps_if_present(&args, &s, steps_a)?;
+    print_speed_table(&s, lammps.as_deref(), [&jam1, &jam2], jam1_full.as_ref());
+    println!();
+    let mut pass = true;
+    println!(
+        "jam 1 vs 2 threads bit-identical (every record and the final state): {}",
+        if identical { "PASS" } else { "FAIL" }
+    );
+    pass &= identical;
+    if let Some(f) = &jam1_full {
+        let same = f.fingerprint == jam1.fingerprint;
+        println!(
+            "jam's records: LAMMPS's observables (phi, pair stress with the dashpot's) at each of them; a full record (every particle and contact, what a .jam run's criteria read) leaves the same final state: {}",
+            if same { "PASS" } else { "FAIL" }
+        );
+        pass &= same;
+    }
+    pass &= print_agreement(&args, &s, &jam1, lammps.as_deref())?;
+    if args.scaling_n > 0 {
+        pass &= print_scaling(&args, &s, &psd)?;
+    }
+    finish(pass)
+}
 
+/// `overall: PASS` or `FAIL`; exit status 1 on a failure.
+fn finish(pass: bool) -> Result<(), Box<dyn std::error::Error>> {
+    println!();
+    println!("overall: {}", if pass { "PASS" } else { "FAIL" });
+    if !pass {
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
+/// The protocol of the flags: the full one or the smoke test's, with the flags' changes.
+fn config(args: &Args) -> CompareConfig {
+    let mut cfg = if args.smoke {
+        CompareConfig::smoke()
+    } else {
+        CompareConfig::full()
+    };
+    if let Some(n) = args.n {
+        cfg.n = n;
+    }
+    if let Some(x) = args.phi0 {
+        cfg.phi0 = x;
+    }
+    if let Some(x) = args.rate {
+        cfg.compress_strain_per_step = x;
+        cfg.shear_strain_per_step = x;
+    }
+    if let Some(x) = args.every {
+        cfg.record_every = x;
+    }
+    cfg.lammps_conventions = !args.jam_law;
+    cfg.full_record = args.full_record;
+    cfg
+}
+
+/// The protocol's numbers and jam's conventions of the law.
+fn print_protocol(s: &Setup) {
+    let cfg = &s.config;
+    println!(
+        "protocol: kn = {:e} N/m, ks = {:e} N/m, mu = {}, gamma_n = {:.6e} 1/s (e = {} for the smallest pair), dt = {:.6e} s, skin = {:.6e} m, record every {} steps",
+        cfg.kn_n_per_m, cfg.ks_n_per_m, cfg.friction, s.gamma_n_per_s, cfg.restitution_min_pair, s.dt_s, s.skin_m, cfg.record_every
+    );
+    println!(
+        "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
+        cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
+    );
+    println!(
+        "  jam's law: {}",
+        if cfg.lammps_conventions {
+            "LAMMPS gran/hooke/history conventions (history projected, cap on the total normal force, no affine contact velocity)"
+        } else {
+            "jam's own (history rotated keeping its magnitude, cap on the elastic normal force, affine contact velocity)"
+        }
+    );
+}
+
+/// LAMMPS's two phases, with their series written to the work folder, or `None` (and why)
+/// where `--no-lammps` is given or `lmp` does not run.
+fn run_lammps_if_present(
+    args: &Args,
+    s: &Setup,
+    steps_a: u64,
+) -> Result<Option<Vec<Phase>>, Box<dyn std::error::Error>> {
     let lmp_ok = !args.no_lammps
         && Command::new(&args.lmp)
             .arg("-h")
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false);
-    let lammps: Option<Vec<Phase>> = if lmp_ok {
-        let phases = run_lammps(&args, &s, steps_a)?;
+    Ok(if lmp_ok {
+        let phases = run_lammps(args, s, steps_a)?;
         write_series(&args.work.join("lammps_compress.csv"), &phases[0].series)?;
         write_series(&args.work.join("lammps_shear.csv"), &phases[1].series)?;
         Some(phases)
@@ -636,15 +683,24 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
         );
         None
-    };
+    })
+}
 
+/// The speed table: each phase in LAMMPS, then jam on 1 and 2 threads (and with full records).
+fn print_speed_table(
+    s: &Setup,
+    lammps: Option<&[Phase]>,
+    [jam1, jam2]: [&JamRun; 2],
+    jam1_full: Option<&JamRun>,
+) {
+    let (n, cfg) = (s.packing.radii.len(), &s.config);
     println!();
     println!(
         "| phase | code | N | threads | steps | wall s | particle-steps/s | ratio jam/LAMMPS | neighbour builds | listed pairs read |"
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (name, pick) in [("compression", 0usize), ("triaxial shear", 1usize)] {
-        let lp = lammps.as_ref().map(|l| &l[pick]);
+        let lp = lammps.map(|l| &l[pick]);
         if let Some(l) = lp {
             println!(
                 "| {name} | LAMMPS gran/hooke/history | {n} | 1 | {} | {:.2} | {:.3e} | 1.00 | {} | all |",
@@ -656,9 +712,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         }
         const FULL: &str = "jam, full records";
         let code = if cfg.full_record { FULL } else { "jam" };
-        let runs = [(code, &jam1), (code, &jam2)]
+        let runs = [(code, jam1), (code, jam2)]
             .into_iter()
-            .chain(jam1_full.as_ref().map(|j| (FULL, j)));
+            .chain(jam1_full.map(|j| (FULL, j)));
         for (code, j) in runs {
             let ph = if pick == 0 { &j.compress } else { &j.shear };
             let ratio = lp.map_or("-".to_string(), |l| {
@@ -676,21 +732,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    println!();
+}
+
+/// The end states of both codes, and with LAMMPS the p–φ checks against it beside those
+/// against jam's twin, and the repeated rounds. Returns whether every check passed.
+fn print_agreement(
+    args: &Args,
+    s: &Setup,
+    jam1: &JamRun,
+    lammps: Option<&[Phase]>,
+) -> Result<bool, Box<dyn std::error::Error>> {
     let mut pass = true;
-    println!(
-        "jam 1 vs 2 threads bit-identical (every record and the final state): {}",
-        if identical { "PASS" } else { "FAIL" }
-    );
-    pass &= identical;
-    if let Some(f) = &jam1_full {
-        let same = f.fingerprint == jam1.fingerprint;
-        println!(
-            "jam's records: LAMMPS's observables (phi, pair stress with the dashpot's) at each of them; a full record (every particle and contact, what a .jam run's criteria read) leaves the same final state: {}",
-            if same { "PASS" } else { "FAIL" }
-        );
-        pass &= same;
-    }
+    let steps_a = jam1.compress.steps;
     let end = |ph: &Phase| ph.series.last().copied();
     if let (Some(a), Some(b)) = (end(&jam1.shear), end(&jam1.compress)) {
         println!(
@@ -698,7 +751,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             b.phi, b.p_pa, b.p_dashpot_pa, a.phi, a.p_pa, a.q_pa
         );
     }
-    if let Some(l) = &lammps {
+    if let Some(l) = lammps {
         if let (Some(a), Some(b)) = (end(&l[1]), end(&l[0])) {
             println!(
                 "LAMMPS: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa (shear compared for speed only)",
@@ -713,97 +766,95 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         twin.packing.positions[0].x += 1e-9 * s.d50_m;
         let jam_twin = run_jam(&twin, 1, Some(jam1.compress.steps))?;
         pass &= print_checks(
-            &compare_compression(&s, &jam1.compress.series, &l[0].series),
-            &compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series),
+            &compare_compression(s, &jam1.compress.series, &l[0].series),
+            &compare_compression(s, &jam1.compress.series, &jam_twin.compress.series),
         );
         println!(
             "dp/dphi and p: one realisation each, reported; their 5 % is checked on the paired means of an ensemble: bench/lammps-compare.sh --ensemble 40"
         );
         if args.rounds > 1 {
             let kind = RoundKind::OneAfterTheOther;
-            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
+            pass &= print_rounds(args, kind, s, (jam1, l), steps_a)?;
         }
         if args.together > 0 {
             let kind = RoundKind::Together;
-            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
+            pass &= print_rounds(args, kind, s, (jam1, l), steps_a)?;
         }
     }
+    Ok(pass)
+}
 
-    if args.scaling_n > 0 {
-        // Thread scaling on one large dense run: a packing generated at phi0 = 0.62, compressed
-        // slowly, with 1 and with 2 threads.
-        let t = Instant::now();
-        let big = generate(args.scaling_n, &psd, 2650.0, 0.62, 2)?;
-        println!();
-        println!(
-            "scaling: N = {}, phi0 = 0.62, generated in {:.1} s",
-            args.scaling_n,
-            t.elapsed().as_secs_f64()
-        );
-        let params = EngineParams {
-            time_step: TimeStep::Fixed(s.dt_s),
-            damping: Damping::default(),
-            skin_fraction: cfg.skin_fraction,
-            ..EngineParams::default()
-        };
-        // Three rounds of 1 then 2 threads: one pair of 400-step runs scatters by ±0.3 in
-        // the ratio on these VMs, the median of three by less.
-        let mut rates = Vec::new();
-        let mut prints = Vec::new();
-        for threads in [1, 2, 1, 2, 1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()?;
-            let (rate, fp) =
-                pool.install(|| -> Result<(f64, Vec<u64>), jam::engine::EngineError> {
-                    let mut e = Engine::new(&big, s.material, params)?;
-                    e.set_contact_dashpot_rate(Some(s.gamma_n_per_s))?;
-                    e.set_control(CellControl::isotropic_strain_rate(
-                        cfg.compress_strain_per_step / s.dt_s,
-                    ))?;
-                    let t = Instant::now();
-                    for k in 1..=args.scaling_steps {
-                        e.step()?;
-                        if k % cfg.record_every == 0 {
-                            std::hint::black_box(e.record());
-                        }
-                    }
-                    let w = t.elapsed().as_secs_f64();
-                    let r = e.record();
-                    let fp = r
-                        .positions
-                        .iter()
-                        .flat_map(|v| v.iter().map(|x| x.to_bits()))
-                        .collect();
-                    Ok((args.scaling_n as f64 * args.scaling_steps as f64 / w, fp))
-                })?;
-            println!(
-                "| compression | jam | {} | {threads} | {} | {:.2} | {rate:.3e} | |",
-                args.scaling_n,
-                args.scaling_steps,
-                args.scaling_n as f64 * args.scaling_steps as f64 / rate
-            );
-            rates.push(rate);
-            prints.push(fp);
-        }
-        let ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
-        let rounds = ratios
-            .iter()
-            .map(|r| format!("{r:.2}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        let identical = prints.iter().all(|p| *p == prints[0]);
-        println!(
-            "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
-            median(ratios),
-            if identical { "PASS" } else { "FAIL" }
-        );
-        pass &= identical;
-    }
+/// Thread scaling on one large dense run (`--scaling-n`): three rounds of 1 then 2 threads.
+/// Returns whether every run ended in the same bits.
+fn print_scaling(args: &Args, s: &Setup, psd: &Psd) -> Result<bool, Box<dyn std::error::Error>> {
+    let cfg = &s.config;
+    // Thread scaling on one large dense run: a packing generated at phi0 = 0.62, compressed
+    // slowly, with 1 and with 2 threads.
+    let t = Instant::now();
+    let big = generate(args.scaling_n, psd, 2650.0, 0.62, 2)?;
     println!();
-    println!("overall: {}", if pass { "PASS" } else { "FAIL" });
-    if !pass {
-        std::process::exit(1);
+    println!(
+        "scaling: N = {}, phi0 = 0.62, generated in {:.1} s",
+        args.scaling_n,
+        t.elapsed().as_secs_f64()
+    );
+    let params = EngineParams {
+        time_step: TimeStep::Fixed(s.dt_s),
+        damping: Damping::default(),
+        skin_fraction: cfg.skin_fraction,
+        ..EngineParams::default()
+    };
+    // Three rounds of 1 then 2 threads: one pair of 400-step runs scatters by ±0.3 in
+    // the ratio on these VMs, the median of three by less.
+    let mut rates = Vec::new();
+    let mut prints = Vec::new();
+    for threads in [1, 2, 1, 2, 1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        let (rate, fp) =
+            pool.install(|| -> Result<(f64, Vec<u64>), jam::engine::EngineError> {
+                let mut e = Engine::new(&big, s.material, params)?;
+                e.set_contact_dashpot_rate(Some(s.gamma_n_per_s))?;
+                e.set_control(CellControl::isotropic_strain_rate(
+                    cfg.compress_strain_per_step / s.dt_s,
+                ))?;
+                let t = Instant::now();
+                for k in 1..=args.scaling_steps {
+                    e.step()?;
+                    if k % cfg.record_every == 0 {
+                        std::hint::black_box(e.record());
+                    }
+                }
+                let w = t.elapsed().as_secs_f64();
+                let r = e.record();
+                let fp = r
+                    .positions
+                    .iter()
+                    .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                    .collect();
+                Ok((args.scaling_n as f64 * args.scaling_steps as f64 / w, fp))
+            })?;
+        println!(
+            "| compression | jam | {} | {threads} | {} | {:.2} | {rate:.3e} | |",
+            args.scaling_n,
+            args.scaling_steps,
+            args.scaling_n as f64 * args.scaling_steps as f64 / rate
+        );
+        rates.push(rate);
+        prints.push(fp);
     }
-    Ok(())
+    let ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
+    let rounds = ratios
+        .iter()
+        .map(|r| format!("{r:.2}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let identical = prints.iter().all(|p| *p == prints[0]);
+    println!(
+        "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
+        median(ratios),
+        if identical { "PASS" } else { "FAIL" }
+    );
+    Ok(identical)
 }

@@ -398,16 +398,35 @@ fn run_jam_here(
     threads: usize,
     compress_steps: Option<u64>,
 ) -> Result<JamRun, EngineError> {
-    let c = &setup.config;
     let mut e = compression_engine(setup)?;
+    // One record's memory, refilled at each record.
+    let mut record = Record::empty();
+    let (compress, reached_target) = compress_phase(&mut e, setup, &mut record, compress_steps)?;
+    let shear = shear_phase(&mut e, setup, &mut record)?;
+    Ok(JamRun {
+        threads,
+        compress,
+        reached_target,
+        shear,
+        fingerprint: fingerprint(&e.record()),
+    })
+}
+
+/// Phase (a) on `e`: until the target pressure after an unjammed record (or `compress_steps`
+/// exactly, when given). Returns the phase and whether it reached the target.
+fn compress_phase(
+    e: &mut Engine,
+    setup: &Setup,
+    record: &mut Record,
+    compress_steps: Option<u64>,
+) -> Result<(Phase, bool), EngineError> {
+    let c = &setup.config;
     let p_target = c.pressure_pa(c.target_reduced_pressure, setup.d50_m);
     let p_unjammed = c.pressure_pa(c.unjammed_reduced_pressure, setup.d50_m);
     let (gamma, affine) = (setup.gamma_n_per_s, !c.lammps_conventions);
     let mut was_unjammed = false;
     let full = c.full_record;
-    // One record's memory, refilled at each record.
-    let mut record = Record::empty();
-    let mut series = vec![observe(&e, full, &mut record, gamma, affine)];
+    let mut series = vec![observe(e, full, record, gamma, affine)];
     let builds0 = e.neighbor_builds();
     let mut reached_target = false;
     let max = compress_steps.unwrap_or(c.max_compress_steps);
@@ -430,10 +449,10 @@ fn run_jam_here(
             return Err(x);
         }
         steps += 1;
-        read.add(&e);
+        read.add(e);
         if steps % c.record_every == 0 || steps == max {
             e.settle()?;
-            let pt = observe(&e, full, &mut record, gamma, affine);
+            let pt = observe(e, full, record, gamma, affine);
             series.push(pt);
             was_unjammed |= pt.p_pa < p_unjammed;
             if was_unjammed && pt.p_pa >= p_target {
@@ -451,29 +470,39 @@ fn run_jam_here(
         pairs_read_fraction: read.fraction(),
         series,
     };
+    Ok((compress, reached_target))
+}
+
+/// Phase (b) on `e`, where phase (a) left it: the constant-volume triaxial shear.
+fn shear_phase(e: &mut Engine, setup: &Setup, record: &mut Record) -> Result<Phase, EngineError> {
+    let c = &setup.config;
+    let (gamma, affine, full) = (setup.gamma_n_per_s, !c.lammps_conventions, c.full_record);
     e.set_control(CellControl::constant_volume_triaxial(
         c.shear_strain_per_step / setup.dt_s,
     ))?;
     let builds0 = e.neighbor_builds();
-    let mut series = vec![observe(&e, full, &mut record, gamma, affine)];
+    let mut series = vec![observe(e, full, record, gamma, affine)];
     let t = Instant::now();
     let mut read = PairsRead::default();
     for k in 1..=c.shear_steps {
         e.advance()?;
-        read.add(&e);
+        read.add(e);
         if k % c.record_every == 0 || k == c.shear_steps {
             e.settle()?;
-            series.push(observe(&e, full, &mut record, gamma, affine));
+            series.push(observe(e, full, record, gamma, affine));
         }
     }
-    let shear = Phase {
+    Ok(Phase {
         steps: c.shear_steps,
         wall_s: t.elapsed().as_secs_f64(),
         neighbor_builds: e.neighbor_builds() - builds0,
         pairs_read_fraction: read.fraction(),
         series,
-    };
-    let r = e.record();
+    })
+}
+
+/// FNV-1a of a record's positions, velocities and spins: the final state, bit for bit.
+fn fingerprint(r: &Record) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for v in r.positions.iter().chain(&r.velocities).chain(&r.spins) {
         for x in v.iter() {
@@ -482,13 +511,7 @@ fn run_jam_here(
             }
         }
     }
-    Ok(JamRun {
-        threads,
-        compress,
-        reached_target,
-        shear,
-        fingerprint: h,
-    })
+    h
 }
 
 /// LAMMPS's model of a jam run: pair `gran/hooke/history`, the neighbour skin and the time

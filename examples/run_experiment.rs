@@ -1,21 +1,21 @@
-//! Builds and runs an experiment from Rust: a `.jam` text of 300 frictionless spheres,
-//! compressed isotropically through jamming to 2 MPa, then relaxed, run into a temporary
+//! Builds and runs an experiment from Rust: a `.jam` text of 250 frictionless spheres,
+//! compressed isotropically through jamming to 1 MPa, then relaxed, run into a temporary
 //! results folder as `jam run` would run it. Prints where the run's tables are.
 //!
-//! `cargo run --example run_experiment [RESULTS_DIR]`
+//! `cargo run --example run_experiment [RESULTS_DIR]` (under 15 s in a debug build)
 
 use jam::batch::{execute_plan, plan, BatchOptions, Outcome};
 use jam::program::Overrides;
 use std::path::PathBuf;
 
 const EXPERIMENT: &str = r#"experiment "from rust"
-sample   { particles = 300; psd = bidisperse(0.2 mm, 0.28 mm, 0.5); density = 2650 kg/m^3; phi0 = 0.5; seed = 1 }
+sample   { particles = 250; psd = bidisperse(0.2 mm, 0.28 mm, 0.5); density = 2650 kg/m^3; phi0 = 0.5; seed = 1 }
 material { kn = 1e5 N/m; ks = 6.67e4 N/m; friction = 0; damping = local 0.1; timestep = auto 0.2; density_scale = 1e3 }
 path {
-    compress rate 1/s until p > 2 MPa;
-    relax until energy_ratio < 1e-6 or steps = 20000;
+    compress rate 10/s until p > 1 MPa;
+    relax until energy_ratio < 1e-4 or steps = 1000;
 }
-record every 0.001 phi
+record every 0.002 phi
 "#;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -2,7 +2,7 @@
 //! damping, time step, skin, step counts and record interval in both codes.
 //!
 //! Protocol. A Toyoura packing of N spheres (ρ = 2650 kg/m³) is generated at φ0 by
-//! [`jam::engine::sample::generate`], then
+//! [`jam::engine::sample::generate()`], then
 //! (a) compressed isotropically at a constant true strain rate ε̇ (per axis) until the reduced
 //!     pressure `p̃ = p d50 / k_n` reaches a target (1e-4), through jamming;
 //! (b) sheared in constant-volume triaxial compression (axial true strain rate on zz, both

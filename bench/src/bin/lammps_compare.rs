@@ -140,6 +140,9 @@ enum RoundKind {
     Together,
 }
 
+/// One round's (LAMMPS, jam) wall seconds of the compression and of the shear.
+type RoundWalls = ((f64, f64), (f64, f64));
+
 /// The timing rounds of `--rounds K` (rounds 2..=K, round 1 being the main table's runs) or of
 /// `--together K` (K rounds), and the table of every round's ratio with their median. Returns
 /// whether every repeated jam run gave round 1's numbers bit for bit.
@@ -150,8 +153,7 @@ fn print_rounds(
     (jam1, lammps1): (&JamRun, &[Phase]),
     steps_a: u64,
 ) -> Result<bool, Box<dyn std::error::Error>> {
-    // Per round: (LAMMPS, jam) wall seconds of the compression and of the shear.
-    let mut rounds = Vec::new();
+    let mut rounds: Vec<RoundWalls> = Vec::new();
     let n_rounds = match kind {
         RoundKind::OneAfterTheOther => {
             rounds.push((
@@ -191,6 +193,12 @@ fn print_rounds(
             (l[1].wall_s, j.shear.wall_s),
         ));
     }
+    print_round_table(kind, &rounds, same);
+    Ok(same)
+}
+
+/// The rounds' table of wall times and jam/LAMMPS ratios, per phase, and their medians.
+fn print_round_table(kind: RoundKind, rounds: &[RoundWalls], same: bool) {
     // Particle-steps/s of jam over LAMMPS's: the same N and steps, so LAMMPS's wall over jam's.
     let ratio = |(l, j): (f64, f64)| l / j;
     println!();
@@ -230,7 +238,6 @@ fn print_rounds(
         median(rounds.iter().map(|r| ratio(r.1)).collect()),
         if same { "PASS" } else { "FAIL" }
     );
-    Ok(same)
 }
 
 /// Prints the checks of one packing as a Markdown table: jam against LAMMPS, and beside it

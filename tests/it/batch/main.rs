@@ -11,3 +11,4 @@ mod safety;
 mod settle;
 mod status;
 mod sweep;
+mod threads;

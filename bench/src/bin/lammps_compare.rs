@@ -1,8 +1,8 @@
 //! Side by side with LAMMPS: one Toyoura packing, the same protocol in jam (1 and 2
 //! threads) and in LAMMPS (serial), a table of particle-steps per second and a check that the
-//! p–φ curves agree. See `jam::engine::lammps_compare` for the protocol.
+//! p–φ curves agree. See `jam_bench::lammps_compare` for the protocol.
 //!
-//! `cargo run --release --example lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
+//! `cargo run -p jam-bench --release --bin lammps_compare -- [--smoke] [--n N] [--work DIR] [--lmp PATH]
 //!  [--no-lammps] [--jam-law] [--scaling-n N] [--scaling-steps S] [--ensemble K]
 //!  [--reanalyse] [--rounds K] [--together K] [--full-record]`
 //!
@@ -31,115 +31,80 @@
 //!
 //! Exit status 1 when a check fails (physics agreement or 1 vs 2 threads bit-identical).
 
-use jam::engine::lammps_compare::{
+use clap::Parser;
+use jam::engine::sample::{generate, write_lammps_data, Psd};
+use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
+use jam_bench::lammps_compare::{
     compare_compression, compare_ensemble, compression_engine, fraction_at_pressure,
     jamming_branch, lammps_input, parse_lammps_log, run_jam, setup, Agreement, CompareConfig,
     JamRun, Phase, Point, Setup, UPPER_LEVEL_OF_TARGET,
 };
-use jam::engine::sample::{generate, write_lammps_data, Psd};
-use jam::engine::{CellControl, Damping, Engine, EngineParams, TimeStep};
+use jam_bench::workload::toyoura_psd;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+/// The harness's flags (see the module doc).
+#[derive(Parser)]
+#[command(name = "lammps_compare", about = "jam side by side with LAMMPS")]
 struct Args {
+    /// The small protocol of the smoke test.
+    #[arg(long)]
     smoke: bool,
+    /// Number of spheres N.
+    #[arg(long)]
     n: Option<usize>,
+    /// Work folder (packing, LAMMPS input and log, series CSVs).
+    #[arg(long, default_value = "target/lammps-compare")]
     work: PathBuf,
+    /// The LAMMPS executable.
+    #[arg(long, default_value = "lmp")]
     lmp: String,
+    /// Run jam only.
+    #[arg(long)]
     no_lammps: bool,
+    /// jam's own conventions of the contact law instead of LAMMPS's.
+    #[arg(long)]
     jam_law: bool,
+    /// N of the thread-scaling run (0: none).
+    #[arg(long, default_value_t = 0)]
     scaling_n: usize,
+    /// Steps of the thread-scaling run.
+    #[arg(long, default_value_t = 1000)]
     scaling_steps: u64,
+    /// Initial solid fraction φ0.
+    #[arg(long)]
     phi0: Option<f64>,
+    /// True strain per step of both phases.
+    #[arg(long = "strain-per-step")]
     rate: Option<f64>,
+    /// Steps between records.
+    #[arg(long = "record-every")]
     every: Option<u64>,
+    /// Seeds of the ensemble comparison (0: none).
+    #[arg(long, default_value_t = 0)]
     ensemble: usize,
+    /// The ensemble's checks of the kept CSVs again, without running.
+    #[arg(long)]
     reanalyse: bool,
+    /// Rounds of LAMMPS then jam (at least 1).
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     rounds: usize,
+    /// Rounds of LAMMPS and jam started together, one on each core.
+    #[arg(long, default_value_t = 0)]
     together: usize,
+    /// Every jam run takes full records.
+    #[arg(long)]
     full_record: bool,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = Args {
-        smoke: false,
-        n: None,
-        work: PathBuf::from("target/lammps-compare"),
-        lmp: "lmp".into(),
-        no_lammps: false,
-        jam_law: false,
-        scaling_n: 0,
-        scaling_steps: 1000,
-        phi0: None,
-        rate: None,
-        every: None,
-        ensemble: 0,
-        reanalyse: false,
-        rounds: 1,
-        together: 0,
-        full_record: false,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(x) = it.next() {
-        let mut val = |name: &str| it.next().ok_or(format!("{name} needs a value"));
-        match x.as_str() {
-            "--smoke" => a.smoke = true,
-            "--no-lammps" => a.no_lammps = true,
-            "--jam-law" => a.jam_law = true,
-            "--reanalyse" => a.reanalyse = true,
-            "--full-record" => a.full_record = true,
-            "--n" => a.n = Some(val("--n")?.parse().map_err(|e| format!("--n: {e}"))?),
-            "--work" => a.work = PathBuf::from(val("--work")?),
-            "--lmp" => a.lmp = val("--lmp")?,
-            "--scaling-n" => {
-                a.scaling_n = val("--scaling-n")?
-                    .parse()
-                    .map_err(|e| format!("--scaling-n: {e}"))?
-            }
-            "--phi0" => a.phi0 = Some(val("--phi0")?.parse().map_err(|e| format!("--phi0: {e}"))?),
-            "--strain-per-step" => {
-                a.rate = Some(
-                    val("--strain-per-step")?
-                        .parse()
-                        .map_err(|e| format!("--strain-per-step: {e}"))?,
-                )
-            }
-            "--record-every" => {
-                a.every = Some(
-                    val("--record-every")?
-                        .parse()
-                        .map_err(|e| format!("--record-every: {e}"))?,
-                )
-            }
-            "--ensemble" => {
-                a.ensemble = val("--ensemble")?
-                    .parse()
-                    .map_err(|e| format!("--ensemble: {e}"))?
-            }
-            "--scaling-steps" => {
-                a.scaling_steps = val("--scaling-steps")?
-                    .parse()
-                    .map_err(|e| format!("--scaling-steps: {e}"))?
-            }
-            "--rounds" => {
-                a.rounds = val("--rounds")?
-                    .parse()
-                    .map_err(|e| format!("--rounds: {e}"))?;
-                if a.rounds == 0 {
-                    return Err("--rounds: at least 1".into());
-                }
-            }
-            "--together" => {
-                a.together = val("--together")?
-                    .parse()
-                    .map_err(|e| format!("--together: {e}"))?
-            }
-            other => return Err(format!("unknown argument `{other}`")),
-        }
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("at least 1".into()),
+        Ok(k) => Ok(k),
+        Err(e) => Err(e.to_string()),
     }
-    Ok(a)
 }
 
 fn write_series(path: &Path, s: &[Point]) -> std::io::Result<()> {
@@ -175,6 +140,9 @@ enum RoundKind {
     Together,
 }
 
+/// One round's (LAMMPS, jam) wall seconds of the compression and of the shear.
+type RoundWalls = ((f64, f64), (f64, f64));
+
 /// The timing rounds of `--rounds K` (rounds 2..=K, round 1 being the main table's runs) or of
 /// `--together K` (K rounds), and the table of every round's ratio with their median. Returns
 /// whether every repeated jam run gave round 1's numbers bit for bit.
@@ -185,8 +153,7 @@ fn print_rounds(
     (jam1, lammps1): (&JamRun, &[Phase]),
     steps_a: u64,
 ) -> Result<bool, Box<dyn std::error::Error>> {
-    // Per round: (LAMMPS, jam) wall seconds of the compression and of the shear.
-    let mut rounds = Vec::new();
+    let mut rounds: Vec<RoundWalls> = Vec::new();
     let n_rounds = match kind {
         RoundKind::OneAfterTheOther => {
             rounds.push((
@@ -226,6 +193,12 @@ fn print_rounds(
             (l[1].wall_s, j.shear.wall_s),
         ));
     }
+    print_round_table(kind, &rounds, same);
+    Ok(same)
+}
+
+/// The rounds' table of wall times and jam/LAMMPS ratios, per phase, and their medians.
+fn print_round_table(kind: RoundKind, rounds: &[RoundWalls], same: bool) {
     // Particle-steps/s of jam over LAMMPS's: the same N and steps, so LAMMPS's wall over jam's.
     let ratio = |(l, j): (f64, f64)| l / j;
     println!();
@@ -265,7 +238,6 @@ fn print_rounds(
         median(rounds.iter().map(|r| ratio(r.1)).collect()),
         if same { "PASS" } else { "FAIL" }
     );
-    Ok(same)
 }
 
 /// Prints the checks of one packing as a Markdown table: jam against LAMMPS, and beside it
@@ -559,44 +531,17 @@ fn main() {
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
-    let args = parse_args()?;
-    let mut cfg = if args.smoke {
-        CompareConfig::smoke()
-    } else {
-        CompareConfig::full()
-    };
-    if let Some(n) = args.n {
-        cfg.n = n;
-    }
-    if let Some(x) = args.phi0 {
-        cfg.phi0 = x;
-    }
-    if let Some(x) = args.rate {
-        cfg.compress_strain_per_step = x;
-        cfg.shear_strain_per_step = x;
-    }
-    if let Some(x) = args.every {
-        cfg.record_every = x;
-    }
-    cfg.lammps_conventions = !args.jam_law;
-    cfg.full_record = args.full_record;
+    let args = Args::parse();
+    let cfg = config(&args);
     std::fs::create_dir_all(&args.work)?;
-    let psd = Psd::from_table_csv(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/experiments/data/toyoura_psd.csv"
-    )))?;
+    let psd = toyoura_psd()?;
     if args.ensemble > 0 {
         let pass = if args.reanalyse {
             reanalyse_ensemble(&args, &cfg, &psd)?
         } else {
             run_ensemble(&args, cfg, &psd)?
         };
-        println!();
-        println!("overall: {}", if pass { "PASS" } else { "FAIL" });
-        if !pass {
-            std::process::exit(1);
-        }
-        return Ok(());
+        return finish(pass);
     }
     let t = Instant::now();
     let s = setup(&cfg, &psd)?;
@@ -610,22 +555,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64(),
         data.display()
     );
-    println!(
-        "protocol: kn = {:e} N/m, ks = {:e} N/m, mu = {}, gamma_n = {:.6e} 1/s (e = {} for the smallest pair), dt = {:.6e} s, skin = {:.6e} m, record every {} steps",
-        cfg.kn_n_per_m, cfg.ks_n_per_m, cfg.friction, s.gamma_n_per_s, cfg.restitution_min_pair, s.dt_s, s.skin_m, cfg.record_every
-    );
-    println!(
-        "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
-        cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
-    );
-    println!(
-        "  jam's law: {}",
-        if cfg.lammps_conventions {
-            "LAMMPS gran/hooke/history conventions (history projected, cap on the total normal force, no affine contact velocity)"
-        } else {
-            "jam's own (history rotated keeping its magnitude, cap on the elastic normal force, affine contact velocity)"
-        }
-    );
+    print_protocol(&s);
 
     let jam1 = run_jam(&s, 1, None)?;
     if !jam1.reached_target {
@@ -651,15 +581,101 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         full.config.full_record = true;
         Some(run_jam(&full, 1, Some(steps_a))?)
     };
+    let lammps = run_lammps_if_present(&args, &s, steps_a)?;
+    print_speed_table(&s, lammps.as_deref(), [&jam1, &jam2], jam1_full.as_ref());
+    println!();
+    let mut pass = true;
+    println!(
+        "jam 1 vs 2 threads bit-identical (every record and the final state): {}",
+        if identical { "PASS" } else { "FAIL" }
+    );
+    pass &= identical;
+    if let Some(f) = &jam1_full {
+        let same = f.fingerprint == jam1.fingerprint;
+        println!(
+            "jam's records: LAMMPS's observables (phi, pair stress with the dashpot's) at each of them; a full record (every particle and contact, what a .jam run's criteria read) leaves the same final state: {}",
+            if same { "PASS" } else { "FAIL" }
+        );
+        pass &= same;
+    }
+    pass &= print_agreement(&args, &s, &jam1, lammps.as_deref())?;
+    if args.scaling_n > 0 {
+        pass &= print_scaling(&args, &s, &psd)?;
+    }
+    finish(pass)
+}
 
+/// `overall: PASS` or `FAIL`; exit status 1 on a failure.
+fn finish(pass: bool) -> Result<(), Box<dyn std::error::Error>> {
+    println!();
+    println!("overall: {}", if pass { "PASS" } else { "FAIL" });
+    if !pass {
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
+/// The protocol of the flags: the full one or the smoke test's, with the flags' changes.
+fn config(args: &Args) -> CompareConfig {
+    let mut cfg = if args.smoke {
+        CompareConfig::smoke()
+    } else {
+        CompareConfig::full()
+    };
+    if let Some(n) = args.n {
+        cfg.n = n;
+    }
+    if let Some(x) = args.phi0 {
+        cfg.phi0 = x;
+    }
+    if let Some(x) = args.rate {
+        cfg.compress_strain_per_step = x;
+        cfg.shear_strain_per_step = x;
+    }
+    if let Some(x) = args.every {
+        cfg.record_every = x;
+    }
+    cfg.lammps_conventions = !args.jam_law;
+    cfg.full_record = args.full_record;
+    cfg
+}
+
+/// The protocol's numbers and jam's conventions of the law.
+fn print_protocol(s: &Setup) {
+    let cfg = &s.config;
+    println!(
+        "protocol: kn = {:e} N/m, ks = {:e} N/m, mu = {}, gamma_n = {:.6e} 1/s (e = {} for the smallest pair), dt = {:.6e} s, skin = {:.6e} m, record every {} steps",
+        cfg.kn_n_per_m, cfg.ks_n_per_m, cfg.friction, s.gamma_n_per_s, cfg.restitution_min_pair, s.dt_s, s.skin_m, cfg.record_every
+    );
+    println!(
+        "  (a) isotropic compression, true strain {:e} per step and axis, to p d50/kn = {:e}; (b) constant-volume triaxial, axial strain {:e} per step, {} steps",
+        cfg.compress_strain_per_step, cfg.target_reduced_pressure, cfg.shear_strain_per_step, cfg.shear_steps
+    );
+    println!(
+        "  jam's law: {}",
+        if cfg.lammps_conventions {
+            "LAMMPS gran/hooke/history conventions (history projected, cap on the total normal force, no affine contact velocity)"
+        } else {
+            "jam's own (history rotated keeping its magnitude, cap on the elastic normal force, affine contact velocity)"
+        }
+    );
+}
+
+/// LAMMPS's two phases, with their series written to the work folder, or `None` (and why)
+/// where `--no-lammps` is given or `lmp` does not run.
+fn run_lammps_if_present(
+    args: &Args,
+    s: &Setup,
+    steps_a: u64,
+) -> Result<Option<Vec<Phase>>, Box<dyn std::error::Error>> {
     let lmp_ok = !args.no_lammps
         && Command::new(&args.lmp)
             .arg("-h")
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false);
-    let lammps: Option<Vec<Phase>> = if lmp_ok {
-        let phases = run_lammps(&args, &s, steps_a)?;
+    Ok(if lmp_ok {
+        let phases = run_lammps(args, s, steps_a)?;
         write_series(&args.work.join("lammps_compress.csv"), &phases[0].series)?;
         write_series(&args.work.join("lammps_shear.csv"), &phases[1].series)?;
         Some(phases)
@@ -674,15 +690,24 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
         );
         None
-    };
+    })
+}
 
+/// The speed table: each phase in LAMMPS, then jam on 1 and 2 threads (and with full records).
+fn print_speed_table(
+    s: &Setup,
+    lammps: Option<&[Phase]>,
+    [jam1, jam2]: [&JamRun; 2],
+    jam1_full: Option<&JamRun>,
+) {
+    let (n, cfg) = (s.packing.radii.len(), &s.config);
     println!();
     println!(
         "| phase | code | N | threads | steps | wall s | particle-steps/s | ratio jam/LAMMPS | neighbour builds | listed pairs read |"
     );
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for (name, pick) in [("compression", 0usize), ("triaxial shear", 1usize)] {
-        let lp = lammps.as_ref().map(|l| &l[pick]);
+        let lp = lammps.map(|l| &l[pick]);
         if let Some(l) = lp {
             println!(
                 "| {name} | LAMMPS gran/hooke/history | {n} | 1 | {} | {:.2} | {:.3e} | 1.00 | {} | all |",
@@ -694,9 +719,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         }
         const FULL: &str = "jam, full records";
         let code = if cfg.full_record { FULL } else { "jam" };
-        let runs = [(code, &jam1), (code, &jam2)]
+        let runs = [(code, jam1), (code, jam2)]
             .into_iter()
-            .chain(jam1_full.as_ref().map(|j| (FULL, j)));
+            .chain(jam1_full.map(|j| (FULL, j)));
         for (code, j) in runs {
             let ph = if pick == 0 { &j.compress } else { &j.shear };
             let ratio = lp.map_or("-".to_string(), |l| {
@@ -714,21 +739,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
-    println!();
+}
+
+/// The end states of both codes, and with LAMMPS the p–φ checks against it beside those
+/// against jam's twin, and the repeated rounds. Returns whether every check passed.
+fn print_agreement(
+    args: &Args,
+    s: &Setup,
+    jam1: &JamRun,
+    lammps: Option<&[Phase]>,
+) -> Result<bool, Box<dyn std::error::Error>> {
     let mut pass = true;
-    println!(
-        "jam 1 vs 2 threads bit-identical (every record and the final state): {}",
-        if identical { "PASS" } else { "FAIL" }
-    );
-    pass &= identical;
-    if let Some(f) = &jam1_full {
-        let same = f.fingerprint == jam1.fingerprint;
-        println!(
-            "jam's records: LAMMPS's observables (phi, pair stress with the dashpot's) at each of them; a full record (every particle and contact, what a .jam run's criteria read) leaves the same final state: {}",
-            if same { "PASS" } else { "FAIL" }
-        );
-        pass &= same;
-    }
+    let steps_a = jam1.compress.steps;
     let end = |ph: &Phase| ph.series.last().copied();
     if let (Some(a), Some(b)) = (end(&jam1.shear), end(&jam1.compress)) {
         println!(
@@ -736,7 +758,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             b.phi, b.p_pa, b.p_dashpot_pa, a.phi, a.p_pa, a.q_pa
         );
     }
-    if let Some(l) = &lammps {
+    if let Some(l) = lammps {
         if let (Some(a), Some(b)) = (end(&l[1]), end(&l[0])) {
             println!(
                 "LAMMPS: end of compression phi = {:.5}, p = {:.4e} Pa; end of shear phi = {:.5}, p = {:.4e} Pa, q = {:.4e} Pa (shear compared for speed only)",
@@ -751,97 +773,95 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         twin.packing.positions[0].x += 1e-9 * s.d50_m;
         let jam_twin = run_jam(&twin, 1, Some(jam1.compress.steps))?;
         pass &= print_checks(
-            &compare_compression(&s, &jam1.compress.series, &l[0].series),
-            &compare_compression(&s, &jam1.compress.series, &jam_twin.compress.series),
+            &compare_compression(s, &jam1.compress.series, &l[0].series),
+            &compare_compression(s, &jam1.compress.series, &jam_twin.compress.series),
         );
         println!(
             "dp/dphi and p: one realisation each, reported; their 5 % is checked on the paired means of an ensemble: bench/lammps-compare.sh --ensemble 40"
         );
         if args.rounds > 1 {
             let kind = RoundKind::OneAfterTheOther;
-            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
+            pass &= print_rounds(args, kind, s, (jam1, l), steps_a)?;
         }
         if args.together > 0 {
             let kind = RoundKind::Together;
-            pass &= print_rounds(&args, kind, &s, (&jam1, l), steps_a)?;
+            pass &= print_rounds(args, kind, s, (jam1, l), steps_a)?;
         }
     }
+    Ok(pass)
+}
 
-    if args.scaling_n > 0 {
-        // Thread scaling on one large dense run: a packing generated at phi0 = 0.62, compressed
-        // slowly, with 1 and with 2 threads.
-        let t = Instant::now();
-        let big = generate(args.scaling_n, &psd, 2650.0, 0.62, 2)?;
-        println!();
-        println!(
-            "scaling: N = {}, phi0 = 0.62, generated in {:.1} s",
-            args.scaling_n,
-            t.elapsed().as_secs_f64()
-        );
-        let params = EngineParams {
-            time_step: TimeStep::Fixed(s.dt_s),
-            damping: Damping::default(),
-            skin_fraction: cfg.skin_fraction,
-            ..EngineParams::default()
-        };
-        // Three rounds of 1 then 2 threads: one pair of 400-step runs scatters by ±0.3 in
-        // the ratio on these VMs, the median of three by less.
-        let mut rates = Vec::new();
-        let mut prints = Vec::new();
-        for threads in [1, 2, 1, 2, 1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()?;
-            let (rate, fp) =
-                pool.install(|| -> Result<(f64, Vec<u64>), jam::engine::EngineError> {
-                    let mut e = Engine::new(&big, s.material, params)?;
-                    e.set_contact_dashpot_rate(Some(s.gamma_n_per_s))?;
-                    e.set_control(CellControl::isotropic_strain_rate(
-                        cfg.compress_strain_per_step / s.dt_s,
-                    ))?;
-                    let t = Instant::now();
-                    for k in 1..=args.scaling_steps {
-                        e.step()?;
-                        if k % cfg.record_every == 0 {
-                            std::hint::black_box(e.record());
-                        }
-                    }
-                    let w = t.elapsed().as_secs_f64();
-                    let r = e.record();
-                    let fp = r
-                        .positions
-                        .iter()
-                        .flat_map(|v| v.iter().map(|x| x.to_bits()))
-                        .collect();
-                    Ok((args.scaling_n as f64 * args.scaling_steps as f64 / w, fp))
-                })?;
-            println!(
-                "| compression | jam | {} | {threads} | {} | {:.2} | {rate:.3e} | |",
-                args.scaling_n,
-                args.scaling_steps,
-                args.scaling_n as f64 * args.scaling_steps as f64 / rate
-            );
-            rates.push(rate);
-            prints.push(fp);
-        }
-        let ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
-        let rounds = ratios
-            .iter()
-            .map(|r| format!("{r:.2}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        let identical = prints.iter().all(|p| *p == prints[0]);
-        println!(
-            "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
-            median(ratios),
-            if identical { "PASS" } else { "FAIL" }
-        );
-        pass &= identical;
-    }
+/// Thread scaling on one large dense run (`--scaling-n`): three rounds of 1 then 2 threads.
+/// Returns whether every run ended in the same bits.
+fn print_scaling(args: &Args, s: &Setup, psd: &Psd) -> Result<bool, Box<dyn std::error::Error>> {
+    let cfg = &s.config;
+    // Thread scaling on one large dense run: a packing generated at phi0 = 0.62, compressed
+    // slowly, with 1 and with 2 threads.
+    let t = Instant::now();
+    let big = generate(args.scaling_n, psd, 2650.0, 0.62, 2)?;
     println!();
-    println!("overall: {}", if pass { "PASS" } else { "FAIL" });
-    if !pass {
-        std::process::exit(1);
+    println!(
+        "scaling: N = {}, phi0 = 0.62, generated in {:.1} s",
+        args.scaling_n,
+        t.elapsed().as_secs_f64()
+    );
+    let params = EngineParams {
+        time_step: TimeStep::Fixed(s.dt_s),
+        damping: Damping::default(),
+        skin_fraction: cfg.skin_fraction,
+        ..EngineParams::default()
+    };
+    // Three rounds of 1 then 2 threads: one pair of 400-step runs scatters by ±0.3 in
+    // the ratio on these VMs, the median of three by less.
+    let mut rates = Vec::new();
+    let mut prints = Vec::new();
+    for threads in [1, 2, 1, 2, 1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        let (rate, fp) =
+            pool.install(|| -> Result<(f64, Vec<u64>), jam::engine::EngineError> {
+                let mut e = Engine::new(&big, s.material, params)?;
+                e.set_contact_dashpot_rate(Some(s.gamma_n_per_s))?;
+                e.set_control(CellControl::isotropic_strain_rate(
+                    cfg.compress_strain_per_step / s.dt_s,
+                ))?;
+                let t = Instant::now();
+                for k in 1..=args.scaling_steps {
+                    e.step()?;
+                    if k % cfg.record_every == 0 {
+                        std::hint::black_box(e.record());
+                    }
+                }
+                let w = t.elapsed().as_secs_f64();
+                let r = e.record();
+                let fp = r
+                    .positions
+                    .iter()
+                    .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                    .collect();
+                Ok((args.scaling_n as f64 * args.scaling_steps as f64 / w, fp))
+            })?;
+        println!(
+            "| compression | jam | {} | {threads} | {} | {:.2} | {rate:.3e} | |",
+            args.scaling_n,
+            args.scaling_steps,
+            args.scaling_n as f64 * args.scaling_steps as f64 / rate
+        );
+        rates.push(rate);
+        prints.push(fp);
     }
-    Ok(())
+    let ratios: Vec<f64> = rates.chunks(2).map(|r| r[1] / r[0]).collect();
+    let rounds = ratios
+        .iter()
+        .map(|r| format!("{r:.2}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let identical = prints.iter().all(|p| *p == prints[0]);
+    println!(
+        "scaling: 2 threads / 1 thread = {:.2}, the median of three rounds ({rounds}) (target 1.7); bit-identical: {}",
+        median(ratios),
+        if identical { "PASS" } else { "FAIL" }
+    );
+    Ok(identical)
 }

@@ -1,4 +1,4 @@
-//! Micro-benchmarks of the engine's hot paths and of the criteria (issue 7, item 4), so that
+//! Micro-benchmarks of the engine's hot paths and of the criteria, so that
 //! regressions show: `cargo bench -p jam-bench` (criterion; reports in target/criterion).
 //!
 //! - `force_pass/10k`: one contact force pass (geometry, law, history, sums) over a loaded

@@ -2,26 +2,6 @@
 //! the macro form (Eq. 1), with their normalised forms for the detectors (paper §3).
 //!
 //! Owns: `w2_micro`, `w2_micro_norm`, `w2_macro`, `w2_macro_norm`. May not touch: the records.
-//!
-//! Sign (criteria spec): `W2μ = − Σ_c δf^c · δl^c + Σ_p δF^p · δu^p`, with `f^c` the force on
-//! j (the paper's Eq. 2 uses the force on p), so that loading a stable elastic packing gives
-//! `W2μ > 0`.
-//!
-//! Consistent image shifts. A contact `(i, j, image)` of a record has branch
-//! `l = x_j + H·image − x_i` with wrapped positions `x`. Writing the unwrapped, time-continuous
-//! positions `X = x + H·w` (w: the record's wrap counters), the same branch is
-//! `l = X_j − X_i + H·U` with `U = image − w_j + w_i`, which does not change when a particle is
-//! wrapped. Contacts of both records are keyed by `(i, j, U)`; the union of the keys is walked
-//! in sorted order (deterministic), and each pair's branch is computed from the unwrapped
-//! positions with the same U at both ends, so `δl` is never polluted by a wrap. A pair out of
-//! contact at one end has zero force there.
-//!
-//! Normaliser (criteria spec, `w2_micro_norm`, `w2_macro_norm`): the normalised second-order
-//! work of Nicot and Darve, `W2 / (V |δσ| |δε|)`, with `|δσ|`, `|δε|` the Frobenius norms of the
-//! increments of the contact stress tensor and of the cell strain tensor
-//! ([`nicot_darve_scale_j`]). When `W2 = V δσ:δε` (an affine increment) it is the cosine of the
-//! angle between δσ and δε. The contact sum `Σ_c |δf^c||δl^c|` is kept as a diagnostic only: it
-//! adds up incoherently when contacts rearrange and is not a normaliser.
 
 use super::error::CriteriaError;
 use crate::criteria::series::SeriesRow;
@@ -99,6 +79,26 @@ fn branch(unwrapped: &[Vector], cell: &crate::math::Matrix, i: u32, j: u32, u: I
 
 /// `W2μ` over the increment a → b (paper Eq. 2 with the spec's sign), over the union of the
 /// contacts of a and b. Errors when the records do not hold the same particles.
+///
+/// Sign (criteria spec): `W2μ = − Σ_c δf^c · δl^c + Σ_p δF^p · δu^p`, with `f^c` the force on
+/// j (the paper's Eq. 2 uses the force on p), so that loading a stable elastic packing gives
+/// `W2μ > 0`.
+///
+/// Consistent image shifts. A contact `(i, j, image)` of a record has branch
+/// `l = x_j + H·image − x_i` with wrapped positions `x`. Writing the unwrapped, time-continuous
+/// positions `X = x + H·w` (w: the record's wrap counters), the same branch is
+/// `l = X_j − X_i + H·U` with `U = image − w_j + w_i`, which does not change when a particle is
+/// wrapped. Contacts of both records are keyed by `(i, j, U)`; the union of the keys is walked
+/// in sorted order (deterministic), and each pair's branch is computed from the unwrapped
+/// positions with the same U at both ends, so `δl` is never polluted by a wrap. A pair out of
+/// contact at one end has zero force there.
+///
+/// Normaliser (criteria spec, `w2_micro_norm`, `w2_macro_norm`): the normalised second-order
+/// work of Nicot and Darve, `W2 / (V |δσ| |δε|)`, with `|δσ|`, `|δε|` the Frobenius norms of the
+/// increments of the contact stress tensor and of the cell strain tensor
+/// ([`nicot_darve_scale_j`]). When `W2 = V δσ:δε` (an affine increment) it is the cosine of the
+/// angle between δσ and δε. The contact sum `Σ_c |δf^c||δl^c|` is kept as a diagnostic only: it
+/// adds up incoherently when contacts rearrange and is not a normaliser.
 pub fn micro_second_order_work(a: &Record, b: &Record) -> Result<MicroWork, CriteriaError> {
     let n = a.positions.len();
     if b.positions.len() != n {

@@ -1,27 +1,6 @@
 //! Neighbour search: a cell list binned in fractional coordinates, feeding a Verlet list with a
 //! skin, rebuilt only when some pair could have come within reach.
 //!
-//! Rule. A pair (i, j) is listed when `|l| < r_i + r_j + skin` at the build (subscript b). Since
-//! the build, with `l = H (s_j + image − s_i)`, a branch vector has changed by
-//! `Δl = H (Δs_j − Δs_i) + (H − H_b) H_b⁻¹ l_b`: each particle's own motion measured in the
-//! present cell, plus the cell's deformation since the build applied to the branch vector at
-//! the build. So `|l| ≥ (1 − ε) |l_b| − 2 max_k |H Δs_k|` with `ε = ‖H H_b⁻¹ − I‖` (an upper
-//! bound of the spectral norm, [`strain_norm`]), which grows with `|l_b|` while ε < 1: no pair
-//! that was not listed (`|l_b| ≥ r_i + r_j + skin`; another image of a listed pair, or a
-//! sphere's own image, lies further still) can touch while the approach bound
-//! `A = 2 max_k |H Δs_k| + ε (d_max + skin)` stays below the skin, and a listed pair is never
-//! closer than `|l_b| − A`. The list is rebuilt when A exceeds the skin. (A bound that counts the
-//! affine motion of the whole cell, `2 max_k |H s_k − H_b s_b,k| + Σ_c |ΔH e_c|`, is also safe
-//! but grows with the strain times the cell's size, not one pair's reach: under compression
-//! or shear it rebuilds the list several times as often.)
-//!
-//! Binning in fractional coordinates is correct for tilted cells: a real distance d changes
-//! fractional coordinate a by at most `d / w_a` (w_a the perpendicular width), so with
-//! `n_a = ⌊w_a / cutoff⌋` bins per axis every pair within the cut-off `d_max + skin` lies in
-//! adjacent bins; and since the cut-off is below half of every width, the rounded fractional
-//! difference picks the one image within reach. Nothing depends on the size ratio beyond the
-//! cut-off using the largest diameter.
-//!
 //! Owns: the reference state of the last build, the bins, the build of the sorted pair list.
 //! May not touch: the contact history (it hands the new list to the store's merge).
 
@@ -33,6 +12,27 @@ use crate::math::{Matrix, PairImage, Vector};
 use rayon::prelude::*;
 
 /// Verlet list state.
+///
+/// Rule. A pair (i, j) is listed when `|l| < r_i + r_j + skin` at the build (subscript b). Since
+/// the build, with `l = H (s_j + image − s_i)`, a branch vector has changed by
+/// `Δl = H (Δs_j − Δs_i) + (H − H_b) H_b⁻¹ l_b`: each particle's own motion measured in the
+/// present cell, plus the cell's deformation since the build applied to the branch vector at
+/// the build. So `|l| ≥ (1 − ε) |l_b| − 2 max_k |H Δs_k|` with `ε = ‖H H_b⁻¹ − I‖` (an upper
+/// bound of the spectral norm, [`strain_norm`]), which grows with `|l_b|` while ε < 1: no pair
+/// that was not listed (`|l_b| ≥ r_i + r_j + skin`; another image of a listed pair, or a
+/// sphere's own image, lies further still) can touch while the approach bound
+/// `A = 2 max_k |H Δs_k| + ε (d_max + skin)` stays below the skin, and a listed pair is never
+/// closer than `|l_b| − A`. The list is rebuilt when A exceeds the skin. (A bound that counts the
+/// affine motion of the whole cell, `2 max_k |H s_k − H_b s_b,k| + Σ_c |ΔH e_c|`, is also safe
+/// but grows with the strain times the cell's size, not one pair's reach: under compression
+/// or shear it rebuilds the list several times as often.)
+///
+/// Binning in fractional coordinates is correct for tilted cells: a real distance d changes
+/// fractional coordinate a by at most `d / w_a` (w_a the perpendicular width), so with
+/// `n_a = ⌊w_a / cutoff⌋` bins per axis every pair within the cut-off `d_max + skin` lies in
+/// adjacent bins; and since the cut-off is below half of every width, the rounded fractional
+/// difference picks the one image within reach. Nothing depends on the size ratio beyond the
+/// cut-off using the largest diameter.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Neighbors {
     /// Skin (m).

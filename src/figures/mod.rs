@@ -1,29 +1,9 @@
 //! `jam figures`: the pictures of a run, as PNG and SVG, drawn from the run's
 //! `series.parquet` and `transitions.parquet` (columns named as in `criteria.md`).
 //!
-//! This module owns reading those two tables for plotting and drawing them; it may not compute
-//! physics (every plotted number is a column value, only rescaled to display units: Pa → kPa,
-//! strain → %) and never writes anywhere but the figures folder. Which figures are drawn, and
-//! which paper figures they correspond to, is in `docs/figures.md` and in [`plots`].
-//!
-//! Per run, into `<run>/figures/` (or `--out`), named as in `docs/figures.md`:
-//! - `p_phi`: p (kPa) against φ, one branch per stage, linear or log p (paper Figs 5, 10);
-//! - `energy_ratio_phi`: E_kin/E_pot against φ, log y (Figs 7, 12);
-//! - `e_pot_phi`: the potential energy against φ (Figs 8, 13);
-//! - `coordination_<x>`: C^r, C*, Z_m, Z_iso against each natural coordinate x (Figs 9, 14, 17,
-//!   21, 25);
-//! - `w2_micro_<x>`: normalised micro second-order work with its zero line (Figs 9, 14, 17, 18,
-//!   21, 24);
-//! - `percolation_<x>`: percolation indices per k and direction (Figs 6, 11, 16, 20, 23);
-//! - `q_eps_a` (Figs 15, 18, 22, 24, 25), `q_cycle` (Fig. 19): q and p of triaxial/cyclic stages;
-//! - `q_p`: the stress path q against p of triaxial/cyclic stages;
-//! - `size_distribution`: the sample's grading against the target (Fig. 4).
-//!
-//! An experiment folder of several runs also gets overlays of its runs in `<experiment>/figures/`
-//! ([`overlay`]).
-//!
-//! Fired transitions are drawn as labelled dashed vertical lines on the figures whose
-//! coordinate matches theirs.
+//! Owns: reading those two tables for plotting and drawing them. May not touch: physics (every
+//! plotted number is a column value, only rescaled to display units: Pa → kPa, strain → %), or
+//! any folder but the figures folder. Which figures are drawn is in `docs/figures.md`.
 
 #![deny(missing_docs)]
 
@@ -72,6 +52,25 @@ pub fn render(path: &Path, out_dir: Option<&Path>) -> Result<Vec<PathBuf>, Figur
 }
 
 /// As [`render`], drawn with `options`.
+///
+/// Per run, into `<run>/figures/` (or `--out`), named as in `docs/figures.md`:
+/// - `p_phi`: p (kPa) against φ, one branch per stage, linear or log p (paper Figs 5, 10);
+/// - `energy_ratio_phi`: E_kin/E_pot against φ, log y (Figs 7, 12);
+/// - `e_pot_phi`: the potential energy against φ (Figs 8, 13);
+/// - `coordination_<x>`: C^r, C*, Z_m, Z_iso against each natural coordinate x (Figs 9, 14, 17,
+///   21, 25);
+/// - `w2_micro_<x>`: normalised micro second-order work with its zero line (Figs 9, 14, 17, 18,
+///   21, 24);
+/// - `percolation_<x>`: percolation indices per k and direction (Figs 6, 11, 16, 20, 23);
+/// - `q_eps_a` (Figs 15, 18, 22, 24, 25), `q_cycle` (Fig. 19): q and p of triaxial/cyclic stages;
+/// - `q_p`: the stress path q against p of triaxial/cyclic stages;
+/// - `size_distribution`: the sample's grading against the target (Fig. 4).
+///
+/// An experiment folder of several runs also gets overlays of its runs in `<experiment>/figures/`
+/// ([`overlay`]).
+///
+/// Fired transitions are drawn as labelled dashed vertical lines on the figures whose
+/// coordinate matches theirs.
 pub fn render_with(
     path: &Path,
     out_dir: Option<&Path>,

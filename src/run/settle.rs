@@ -9,7 +9,7 @@
 use crate::program::{Compare, StopAtom};
 
 /// Quantities the runner reads from a settled engine (after the pending kick), every
-/// energy check of [`super::stage_loop`].
+/// energy check of `run::stage_loop`.
 pub fn is_settle_quantity(name: &str) -> bool {
     matches!(
         name,

@@ -2,28 +2,6 @@
 //! crossing of its `e_kin / e_pot` branch with the branch of the last compression stage before
 //! it, both taken as functions of φ.
 //!
-//! The compression branch is interpolated linearly in `ln(e_kin/e_pot)` against φ (the ratio
-//! spans decades) at each decompression record inside its φ range; `d = ln R_dec − ln R_comp`.
-//! Records with a null or zero ratio (e_pot = 0 once unjammed), or outside the compression's φ
-//! range, have no side; the rule below runs on the records that have one, in order.
-//!
-//! NOTE (an extension of the spec's "first crossing", criteria spec "Detectors"): the reported
-//! crossing is the *final* one, where the decompression branch goes over to the side it ends
-//! on for good. Both branches are noisy in the jammed state: each rearrangement of the packing
-//! releases a burst of kinetic energy, and in the quick GI runs `d` swings by ±2–5 (factors of
-//! 10–100 in the ratio) over runs of several records from the very start of the decompression,
-//! so the first held sign change fired 0.005–0.011 in φ before unjamming, at a burst. At
-//! unjamming `d` jumps by about +10 and stays there. The rule:
-//! - the end side is the sign of `d` held over the stage's last `persist` records (otherwise
-//!   not fired: the stage ends undecided);
-//! - the crossing is the first end-side record after the last held run (`persist` records) of
-//!   the other side, interpolated linearly in φ where `d` passes through zero between it and
-//!   the record with a side before it; shorter blips of
-//!   the other side after it do not count (as in every held rule);
-//! - without a held run of the other side there was no crossing (not fired);
-//! - an earlier held run of the end side (the branches crossed before and came back) flags the
-//!   row ambiguous.
-//!
 //! Owns: that rule and the branch interpolation.
 
 use super::crossing::{crossing_fraction, lerp};
@@ -85,6 +63,28 @@ pub fn after_last_held_run(side: &[bool], other: &[bool], persist: usize) -> Opt
 }
 
 /// The decompression branch against the last compression before it (`None`: not fired).
+///
+/// The compression branch is interpolated linearly in `ln(e_kin/e_pot)` against φ (the ratio
+/// spans decades) at each decompression record inside its φ range; `d = ln R_dec − ln R_comp`.
+/// Records with a null or zero ratio (e_pot = 0 once unjammed), or outside the compression's φ
+/// range, have no side; the rule below runs on the records that have one, in order.
+///
+/// NOTE (an extension of the spec's "first crossing", criteria spec "Detectors"): the reported
+/// crossing is the *final* one, where the decompression branch goes over to the side it ends
+/// on for good. Both branches are noisy in the jammed state: each rearrangement of the packing
+/// releases a burst of kinetic energy, and in the quick GI runs `d` swings by ±2–5 (factors of
+/// 10–100 in the ratio) over runs of several records from the very start of the decompression,
+/// so the first held sign change fired 0.005–0.011 in φ before unjamming, at a burst. At
+/// unjamming `d` jumps by about +10 and stays there. The rule:
+/// - the end side is the sign of `d` held over the stage's last `persist` records (otherwise
+///   not fired: the stage ends undecided);
+/// - the crossing is the first end-side record after the last held run (`persist` records) of
+///   the other side, interpolated linearly in φ where `d` passes through zero between it and
+///   the record with a side before it; shorter blips of
+///   the other side after it do not count (as in every held rule);
+/// - without a held run of the other side there was no crossing (not fired);
+/// - an earlier held run of the end side (the branches crossed before and came back) flags the
+///   row ambiguous.
 pub fn detect(
     view: &StageView,
     compression: Option<&StageSeries>,

@@ -6,24 +6,6 @@
 //!   records,
 //! - `w2_macro_vanish`: the same rule on the macro form `W2`.
 //!
-//! Why a second rule: in an isotropic decompression W2μ does not change sign at unjamming (the
-//! `w2_micro` sign rule, which needs W2μ < 0, never fires there); it *vanishes*:
-//! W2μ = Σ_c δf^c·δl^c is the work of the contact-force increments, and once the contacts
-//! open it is the noise of a few transient contacts, orders of magnitude below its jammed value.
-//!
-//! - `|Δε_i|² = Δε_v² + Δε_q² + Δγ²` between records i − 1 and i. W2 is quadratic in the strain
-//!   increment, so `s` does not depend on how far apart the records are; under a stress-controlled
-//!   cycle it does not dip at the reversals, where both the stress and the strain increments
-//!   pass through zero.
-//! - The running maximum `M_i = max_{j ≤ i} s_j` is taken over increments whose end record is
-//!   stressed (`p ≥ p_tol`); the condition at i is `s_i < w2_vanish_frac · M_i`.
-//! - Unjamming stages only: in a jamming stage (one that starts with `p < p_tol`, e.g. a
-//!   decompression that starts unjammed) the rows are not fired, since there is nothing stressed
-//!   whose work could vanish.
-//! - Like `w2_micro`, a value belongs to the increment ending at its record and sits at the
-//!   increment's midpoint; the crossing is interpolated in `ln s` (the signal spans decades)
-//!   between the midpoints.
-//!
 //! Owns: that rule.
 
 use super::crossing::{first_held_crossing, midpoints};
@@ -89,6 +71,24 @@ fn log_fraction(a: Option<f64>, b: f64, threshold: f64) -> f64 {
 }
 
 /// Both vanishing detectors of a stage.
+///
+/// Why a second rule: in an isotropic decompression W2μ does not change sign at unjamming (the
+/// `w2_micro` sign rule, which needs W2μ < 0, never fires there); it *vanishes*:
+/// W2μ = Σ_c δf^c·δl^c is the work of the contact-force increments, and once the contacts
+/// open it is the noise of a few transient contacts, orders of magnitude below its jammed value.
+///
+/// - `|Δε_i|² = Δε_v² + Δε_q² + Δγ²` between records i − 1 and i. W2 is quadratic in the strain
+///   increment, so `s` does not depend on how far apart the records are; under a stress-controlled
+///   cycle it does not dip at the reversals, where both the stress and the strain increments
+///   pass through zero.
+/// - The running maximum `M_i = max_{j ≤ i} s_j` is taken over increments whose end record is
+///   stressed (`p ≥ p_tol`); the condition at i is `s_i < w2_vanish_frac · M_i`.
+/// - Unjamming stages only: in a jamming stage (one that starts with `p < p_tol`, e.g. a
+///   decompression that starts unjammed) the rows are not fired, since there is nothing stressed
+///   whose work could vanish.
+/// - Like `w2_micro`, a value belongs to the increment ending at its record and sits at the
+///   increment's midpoint; the crossing is interpolated in `ln s` (the signal spans decades)
+///   between the midpoints.
 pub fn detect(view: &StageView, cfg: &DetectConfig) -> Vec<Transition> {
     [
         (

@@ -2,45 +2,6 @@
 //! entry carrying its tangential spring history, and the per-particle force sums of the
 //! current step.
 //!
-//! The entries are sorted by `(i, j)` with `i < j`; each pair has exactly one image within
-//! reach (the cell is at least 4 largest diameters wide), stored with it. When the neighbour
-//! list is rebuilt, the new sorted list is merged with the old one and the history of every
-//! pair present in both is carried over.
-//!
-//! Layout for speed. An entry holds only what must persist from step to step (the pair, its
-//! image, the history `f_t` and two flags: 40 bytes; the dashpot coefficients, which only
-//! the touching pairs read, are an array beside it). The force pass screens every listed pair
-//! by an 8-byte [`PairKey`] (i, j, image code, touching flag) and the particles' Cartesian
-//! positions and radii as one 32-byte record each ([`positions_into`], formed once a pass), and
-//! reads an entry only for the pairs not clearly apart. The branch vector, overlap and normal
-//! force are recomputed from the positions when a record asks for them ([`Contact::geometry`],
-//! the very expressions of the force pass).
-//!
-//! The reach ladder. A step's pass does not even read the key of a pair that cannot touch: a
-//! pair whose gap at the neighbour build exceeds how much closer it may have come since is
-//! apart, and that is at most `d_i + d_j + ε (d_max + skin)`, with `d_k = |H Δs_k|` each
-//! sphere's own motion since the build and ε the cell's strain ([`Reach`],
-//! `engine::neighbors`). The pass keeps, per block, the pairs whose gap lies within the
-//! allowances `T_i + T_j + E` (each a rung above the motions when the list was made), and makes
-//! the list again when a sphere or the strain passes its allowance
-//! ([`ContactStore::climb_ladder`]): a two-level skin inside the Verlet list. The pairs it
-//! skips are those the screen would have found apart and left alone, so the numbers are the
-//! same bit for bit.
-//!
-//! Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
-//! (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
-//! contacts of a block (its particles as `i`) are one slice. The force pass walks each block's
-//! slice in order and scatters `±f` into the block's own particles at once (blocks run in
-//! parallel: they write disjoint ranges); a contact whose `j` lies in a later block leaves
-//! `j`'s share in a buffer, which a second pass gathers per particle in ascending contact
-//! order. A particle's force is thus `(Σ incoming from earlier blocks) + (Σ within its block,
-//! in contact order)`: the same sums in the same order on one thread or many, so the result
-//! is bit-identical whatever the thread count. With the particles in spatial order
-//! (`engine::ordering`) most contacts stay inside their block. On one thread the blocks run
-//! in order and a crossing share is added at once to j's incoming sum, which j's block adds
-//! after its own pass (`blocks_in_order`): the same additions in the same order, without
-//! the buffer.
-//!
 //! Owns: pairs, history, the contact forces of the current step, their per-particle sums, the
 //! contact reductions (stress, energy, servo stiffness) and the reach ladder. May not touch:
 //! particle state (it only reads it).
@@ -396,7 +357,7 @@ pub struct Reach<'a> {
 /// The nine numbers are `[F_e, F_v, T]`: the resultant of the elastic contact forces
 /// `Σ ±(f_n n̂ + f_t)` (N), that of the normal dashpot forces (N) and the torque of the
 /// tangential forces `Σ −r (n̂ × f_t)` (N m). A contact's share is added as two four-lane rows
-/// (numbers 0–3 and 4–7) and one scalar (number 8) ([`ParticleSum::add`]): each lane is still
+/// (numbers 0–3 and 4–7) and one scalar (number 8) (`ParticleSum::add`): each lane is still
 /// the sum of its component, added in the same order as nine scalar sums would be.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ParticleSum(pub [f64; 9]);
@@ -468,6 +429,45 @@ pub(super) struct ContactOut {
 type DashpotKey = (u64, u64, Option<u64>);
 
 /// The flat contact store with its block index.
+///
+/// The entries are sorted by `(i, j)` with `i < j`; each pair has exactly one image within
+/// reach (the cell is at least 4 largest diameters wide), stored with it. When the neighbour
+/// list is rebuilt, the new sorted list is merged with the old one and the history of every
+/// pair present in both is carried over.
+///
+/// Layout for speed. An entry holds only what must persist from step to step (the pair, its
+/// image, the history `f_t` and two flags: 40 bytes; the dashpot coefficients, which only
+/// the touching pairs read, are an array beside it). The force pass screens every listed pair
+/// by an 8-byte [`PairKey`] (i, j, image code, touching flag) and the particles' Cartesian
+/// positions and radii as one 32-byte record each ([`positions_into`], formed once a pass), and
+/// reads an entry only for the pairs not clearly apart. The branch vector, overlap and normal
+/// force are recomputed from the positions when a record asks for them ([`Contact::geometry`],
+/// the very expressions of the force pass).
+///
+/// The reach ladder. A step's pass does not even read the key of a pair that cannot touch: a
+/// pair whose gap at the neighbour build exceeds how much closer it may have come since is
+/// apart, and that is at most `d_i + d_j + ε (d_max + skin)`, with `d_k = |H Δs_k|` each
+/// sphere's own motion since the build and ε the cell's strain ([`Reach`],
+/// `engine::neighbors`). The pass keeps, per block, the pairs whose gap lies within the
+/// allowances `T_i + T_j + E` (each a rung above the motions when the list was made), and makes
+/// the list again when a sphere or the strain passes its allowance
+/// (`ContactStore::climb_ladder`): a two-level skin inside the Verlet list. The pairs it
+/// skips are those the screen would have found apart and left alone, so the numbers are the
+/// same bit for bit.
+///
+/// Sums in a fixed order. The particles are split into blocks of [`BLOCK`] consecutive indices
+/// (fixed, whatever the number of threads); since the contacts are sorted by `i`, the
+/// contacts of a block (its particles as `i`) are one slice. The force pass walks each block's
+/// slice in order and scatters `±f` into the block's own particles at once (blocks run in
+/// parallel: they write disjoint ranges); a contact whose `j` lies in a later block leaves
+/// `j`'s share in a buffer, which a second pass gathers per particle in ascending contact
+/// order. A particle's force is thus `(Σ incoming from earlier blocks) + (Σ within its block,
+/// in contact order)`: the same sums in the same order on one thread or many, so the result
+/// is bit-identical whatever the thread count. With the particles in spatial order
+/// (`engine::ordering`) most contacts stay inside their block. On one thread the blocks run
+/// in order and a crossing share is added at once to j's incoming sum, which j's block adds
+/// after its own pass (`blocks_in_order`): the same additions in the same order, without
+/// the buffer.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactStore {
     /// All candidate pairs, sorted by `(i, j)`.

@@ -1,24 +1,5 @@
 //! Overlap-free generation of a packing at a solid fraction φ0 in a cubic periodic cell.
 //!
-//! Random sequential insertion stalls near φ ≈ 0.38 for equal spheres (and the Toyoura grading
-//! is not much better), so the generator works in two phases, as the language spec says:
-//!
-//! 1. **Insertion.** The diameters are drawn from the PSD (by number, seeded), sorted largest
-//!    first, and inserted one by one at uniformly random positions of a cube sized for
-//!    φ_ins = min(φ0, 0.25), rejecting any overlap (cell list of bins ≥ d_max).
-//! 2. **Growth with overlap removal.** All radii grow by a common factor s in that fixed cube
-//!    (equivalent to an affine shrink of the cell), in adaptive steps of φ (first +10 %, larger
-//!    after easy steps, halved after failed ones). After each step the overlaps are removed by a
-//!    FIRE minimisation (Bitzek et al., PRL 97, 170201, 2006) of the frictionless harmonic
-//!    overlap energy `E = ½ Σ δ_ij²` with unit masses, using Verlet lists with a skin. During
-//!    the minimisation the radii are inflated by a relative margin η = 1e-6 and the step counts
-//!    as converged when the largest inflated overlap is below `η·r_min`; deflating then leaves
-//!    every true gap strictly positive (≥ η(r_i + r_j − r_min) > 0).
-//!
-//! At φ0 the cube is rescaled to the side `L = (Σ V_p / φ0)^{1/3}` exactly, so φ = φ0 up to
-//! round-off, the positions are wrapped into `[0, L)³` and velocities are absent (at rest).
-//! Everything is sequential and seeded: the same input gives the same packing bit for bit.
-//!
 //! Owns: the generation algorithm. May not touch: the engine (the result is a [`Packing`]).
 
 use super::cell_list::for_each_pair_within;
@@ -71,6 +52,25 @@ pub fn generate(
 }
 
 /// [`generate`], also returning what the generation did.
+///
+/// Random sequential insertion stalls near φ ≈ 0.38 for equal spheres (and the Toyoura grading
+/// is not much better), so the generator works in two phases, as the language spec says:
+///
+/// 1. **Insertion.** The diameters are drawn from the PSD (by number, seeded), sorted largest
+///    first, and inserted one by one at uniformly random positions of a cube sized for
+///    φ_ins = min(φ0, 0.25), rejecting any overlap (cell list of bins ≥ d_max).
+/// 2. **Growth with overlap removal.** All radii grow by a common factor s in that fixed cube
+///    (equivalent to an affine shrink of the cell), in adaptive steps of φ (first +10 %, larger
+///    after easy steps, halved after failed ones). After each step the overlaps are removed by a
+///    FIRE minimisation (Bitzek et al., PRL 97, 170201, 2006) of the frictionless harmonic
+///    overlap energy `E = ½ Σ δ_ij²` with unit masses, using Verlet lists with a skin. During
+///    the minimisation the radii are inflated by a relative margin η = 1e-6 and the step counts
+///    as converged when the largest inflated overlap is below `η·r_min`; deflating then leaves
+///    every true gap strictly positive (≥ η(r_i + r_j − r_min) > 0).
+///
+/// At φ0 the cube is rescaled to the side `L = (Σ V_p / φ0)^{1/3}` exactly, so φ = φ0 up to
+/// round-off, the positions are wrapped into `[0, L)³` and velocities are absent (at rest).
+/// Everything is sequential and seeded: the same input gives the same packing bit for bit.
 pub fn generate_with_stats(
     n: usize,
     psd: &Psd,

@@ -1,28 +1,6 @@
 //! LAMMPS data files of `atom_style sphere` (units si): read one as a [`Packing`], write a
 //! packing as one that LAMMPS `read_data` accepts and that this reader reads back bit for bit.
 //!
-//! Mapping (LAMMPS manual, "Howto triclinic" and `read_data`):
-//! - The box `xlo xhi / ylo yhi / zlo zhi` and the optional tilt line `xy xz yz` give the cell
-//!   vectors `a = (xhi−xlo, 0, 0)`, `b = (xy, yhi−ylo, 0)`, `c = (xz, yz, zhi−zlo)`, the columns
-//!   of `H = [[lx, xy, xz], [0, ly, yz], [0, 0, lz]]`. Positions are taken relative to the box
-//!   origin `(xlo, ylo, zlo)` and wrapped into the cell; image flags are accepted and
-//!   dropped (a [`Packing`] holds wrapped positions only).
-//! - `Atoms # sphere` lines are `id type diameter density x y z [ix iy iz]`; the radius is
-//!   `diameter / 2`, the density is kept per particle, the type is dropped. Particles are
-//!   ordered by atom id. A diameter ≤ 0 (a LAMMPS point particle) is an error.
-//! - `Velocities` lines are `id vx vy vz wx wy wz`; the translational velocities are kept,
-//!   the angular velocities are dropped ([`Packing`] has no spins: the sample starts without
-//!   rotation).
-//! - The first line is a title (skipped, as LAMMPS does), `#` starts a comment, blank lines
-//!   are ignored, sections may come in any order, and sections other than `Atoms` and
-//!   `Velocities` (`Masses`, `Pair Coeffs`, ...) are skipped.
-//! - Units must be SI (m, kg/m³, m/s). A title line of `write_data` (`... units = lj ...`)
-//!   that names other units is an error; a file without that note is taken to be SI, so say
-//!   `units si` in LAMMPS before `write_data`.
-//!
-//! Writing uses Rust's shortest round-trip formatting of f64 (`{}`), the origin at 0, type 1
-//! for every atom, zero image flags and zero angular velocities.
-//!
 //! Owns: the LAMMPS data format. May not touch: anything else.
 
 use super::error::SampleError;
@@ -50,6 +28,28 @@ pub fn read_lammps_data(path: &Path) -> Result<Packing, SampleError> {
 
 /// Parse the text of a LAMMPS data file (see [`read_lammps_data`]); `source` names it in
 /// errors.
+///
+/// Mapping (LAMMPS manual, "Howto triclinic" and `read_data`):
+/// - The box `xlo xhi / ylo yhi / zlo zhi` and the optional tilt line `xy xz yz` give the cell
+///   vectors `a = (xhi−xlo, 0, 0)`, `b = (xy, yhi−ylo, 0)`, `c = (xz, yz, zhi−zlo)`, the columns
+///   of `H = [[lx, xy, xz], [0, ly, yz], [0, 0, lz]]`. Positions are taken relative to the box
+///   origin `(xlo, ylo, zlo)` and wrapped into the cell; image flags are accepted and
+///   dropped (a [`Packing`] holds wrapped positions only).
+/// - `Atoms # sphere` lines are `id type diameter density x y z [ix iy iz]`; the radius is
+///   `diameter / 2`, the density is kept per particle, the type is dropped. Particles are
+///   ordered by atom id. A diameter ≤ 0 (a LAMMPS point particle) is an error.
+/// - `Velocities` lines are `id vx vy vz wx wy wz`; the translational velocities are kept,
+///   the angular velocities are dropped ([`Packing`] has no spins: the sample starts without
+///   rotation).
+/// - The first line is a title (skipped, as LAMMPS does), `#` starts a comment, blank lines
+///   are ignored, sections may come in any order, and sections other than `Atoms` and
+///   `Velocities` (`Masses`, `Pair Coeffs`, ...) are skipped.
+/// - Units must be SI (m, kg/m³, m/s). A title line of `write_data` (`... units = lj ...`)
+///   that names other units is an error; a file without that note is taken to be SI, so say
+///   `units si` in LAMMPS before `write_data`.
+///
+/// Writing uses Rust's shortest round-trip formatting of f64 (`{}`), the origin at 0, type 1
+/// for every atom, zero image flags and zero angular velocities.
 pub fn parse_lammps_data(text: &str, source: &str) -> Result<Packing, SampleError> {
     let err = |line: usize, m: String| SampleError::parse(source, line, m);
     let mut n_atoms: Option<(usize, usize)> = None; // (count, line)

@@ -5,7 +5,7 @@
 //! packings. May not touch: the integrator or contact store (the engine builds its state from a
 //! [`Packing`]).
 //!
-//! One file per concept: [`psd`] (size distributions, by number or by mass), [`generate`]
+//! One file per concept: [`psd`] (size distributions, by number or by mass), [`generate`](mod@generate)
 //! (insertion and frictionless growth to φ0), [`cell_list`] (pair search in any periodic cell),
 //! [`overlap`] (O(N) and O(N²) overlap checks), [`lammps`] (LAMMPS data files), [`xyz`]
 //! (extended XYZ for OVITO), [`error`] (the one error type). See `docs/samples.md`.

@@ -30,13 +30,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // A text that does not compile comes back as rendered diagnostics, as `jam check` shows them.
     let planned = plan(&[file], &Overrides::default()).map_err(|e| e.message)?;
     let opts = BatchOptions {
-        results_dir: results_dir.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
         echo: true,
-        wait: false,
-        checkpoint_every: None,
+        ..BatchOptions::new(&results_dir)
     };
     for (run, outcome) in planned.iter().zip(execute_plan(&planned, &opts)) {
         let dir = results_dir.join(&run.experiment).join(&run.run.id);

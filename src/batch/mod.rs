@@ -50,6 +50,22 @@ pub struct BatchOptions {
     pub checkpoint_every: Option<std::time::Duration>,
 }
 
+impl BatchOptions {
+    /// The options of a plain `jam run --jobs 1 --out results_dir` without progress lines or
+    /// progress checkpoints: no overrides, no `--force`, no `--wait`.
+    pub fn new(results_dir: impl Into<PathBuf>) -> BatchOptions {
+        BatchOptions {
+            results_dir: results_dir.into(),
+            overrides: Overrides::default(),
+            force: false,
+            jobs: 1,
+            echo: false,
+            wait: false,
+            checkpoint_every: None,
+        }
+    }
+}
+
 /// One run of the plan.
 #[derive(Clone, Debug)]
 pub struct PlannedRun {

@@ -31,15 +31,7 @@ fn find_phi_j_writes_its_table_and_the_run_completes() {
         &Overrides::default(),
     )
     .expect("plan");
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let outcomes: Vec<Outcome> = execute_plan(&planned, &opts)
         .into_iter()
         .map(|(_, o)| o)

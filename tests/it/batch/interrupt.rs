@@ -28,15 +28,7 @@ fn planned(o: &Overrides) -> Vec<PlannedRun> {
 }
 
 fn options(out: &Path) -> BatchOptions {
-    BatchOptions {
-        results_dir: out.to_path_buf(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    }
+    BatchOptions::new(out)
 }
 
 /// Keeps every report, with its wall time.

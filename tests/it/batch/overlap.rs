@@ -24,15 +24,7 @@ fn compression_to_1_mpa_runs_records_overlap_and_unjams_at_phi_j() {
         &Overrides::default(),
     )
     .expect("plan");
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let mut phi_j = Vec::new();
     for (run, outcome) in execute_plan(&planned, &opts) {
         let Outcome::Done(report) = &outcome else {

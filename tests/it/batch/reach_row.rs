@@ -21,15 +21,7 @@ fn reach_on_a_record_column_stops_the_stage() {
         &Overrides::default(),
     )
     .unwrap();
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let r = execute_plan(&planned, &opts);
     assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);
     let rows = read_series(out.join("reach_row/base/series.parquet")).unwrap();

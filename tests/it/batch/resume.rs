@@ -392,13 +392,9 @@ fn resuming_a_settling_run_from_any_checkpoint_gives_the_same_bytes() {
 /// tests of this binary fork holds this process's lock files until it executes `jam`.
 fn options(out: &Path, checkpoint_every: Option<Duration>) -> jam::batch::BatchOptions {
     jam::batch::BatchOptions {
-        results_dir: out.to_path_buf(),
-        overrides: jam::program::Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
         wait: true,
         checkpoint_every,
+        ..jam::batch::BatchOptions::new(out)
     }
 }
 

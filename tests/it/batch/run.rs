@@ -47,15 +47,7 @@ fn run_once(out: &Path) -> Vec<Outcome> {
     let file = PathBuf::from("tests/batch/frictionless.jam");
     let planned = plan(&[file], &Overrides::default()).expect("plan");
     assert_eq!(planned.len(), 1);
-    let opts = BatchOptions {
-        results_dir: out.to_path_buf(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(out);
     execute_plan(&planned, &opts)
         .into_iter()
         .map(|(_, o)| o)
@@ -178,15 +170,7 @@ fn a_step_count_stops_a_stage_exactly_beside_an_energy_condition() {
         &Overrides::default(),
     )
     .unwrap();
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let r = execute_plan(&planned, &opts);
     assert!(matches!(r[0].1, Outcome::Done(_)), "{:?}", r[0].1);
     let rows = read_series(out.join("steps_stop/base/series.parquet")).unwrap();

@@ -22,15 +22,7 @@ fn temp(name: &str) -> PathBuf {
 }
 
 fn options(out: &Path) -> BatchOptions {
-    BatchOptions {
-        results_dir: out.to_path_buf(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    }
+    BatchOptions::new(out)
 }
 
 /// The outcomes of a `jam run` of `files` into `out`, as `experiment/run: word`.

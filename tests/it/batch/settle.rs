@@ -51,15 +51,7 @@ fn run_warned(file: &str) -> Vec<(String, Vec<StageLine>, Vec<String>)> {
     ));
     let _ = std::fs::remove_dir_all(&out);
     let planned = plan(&[PathBuf::from(file)], &Overrides::default()).expect("plan");
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let mut runs = Vec::new();
     for (r, outcome) in execute_plan(&planned, &opts) {
         let Outcome::Done(report) = &outcome else {
@@ -221,15 +213,7 @@ fn a_cyclic_target_the_sample_cannot_carry_runs_out_at_the_rate_cap() {
     let _ = std::fs::remove_dir_all(&out);
     let file = PathBuf::from("tests/batch/cyclic_run_out.jam");
     let planned = plan(&[file], &Overrides::default()).expect("plan");
-    let opts = BatchOptions {
-        results_dir: out.clone(),
-        overrides: Overrides::default(),
-        force: false,
-        jobs: 1,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
-    };
+    let opts = BatchOptions::new(&out);
     let (r, outcome) = execute_plan(&planned, &opts).remove(0);
     assert!(matches!(outcome, Outcome::Done(_)), "{outcome:?}");
     let dir = out.join("cyclic_run_out").join(&r.run.id);

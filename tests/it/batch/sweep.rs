@@ -19,13 +19,8 @@ fn run(files: &[&str], out: &Path, jobs: usize) -> Vec<(PlannedRun, Outcome)> {
     let files: Vec<PathBuf> = files.iter().map(PathBuf::from).collect();
     let planned = plan(&files, &Overrides::default()).expect("plan");
     let opts = BatchOptions {
-        results_dir: out.to_path_buf(),
-        overrides: Overrides::default(),
-        force: false,
         jobs,
-        echo: false,
-        wait: false,
-        checkpoint_every: None,
+        ..BatchOptions::new(out)
     };
     execute_plan(&planned, &opts)
 }

@@ -51,294 +51,390 @@ pub fn read_lammps_data(path: &Path) -> Result<Packing, SampleError> {
 /// Writing uses Rust's shortest round-trip formatting of f64 (`{}`), the origin at 0, type 1
 /// for every atom, zero image flags and zero angular velocities.
 pub fn parse_lammps_data(text: &str, source: &str) -> Result<Packing, SampleError> {
-    let err = |line: usize, m: String| SampleError::parse(source, line, m);
-    let mut n_atoms: Option<(usize, usize)> = None; // (count, line)
-    let mut bounds: [Option<(f64, f64)>; 3] = [None; 3];
-    let mut tilt = (0.0, 0.0, 0.0);
-    let mut section: Option<String> = None;
-    let mut section_line = 0;
-    // (id, line, diameter, density, position)
-    let mut atoms: Vec<(u64, usize, f64, f64, Vector)> = Vec::new();
-    let mut velocities: Vec<(u64, usize, Vector)> = Vec::new();
-    let mut seen_sections: Vec<String> = Vec::new();
-
-    // `write_data` titles say `units = si`; refuse a file that says otherwise.
+    let mut data = DataFile::new(source);
     if let Some(title) = text.lines().next() {
-        if let Some(p) = title.find("units = ") {
-            let units = title[p + 8..].split_whitespace().next().unwrap_or("");
-            let units = units.trim_end_matches(',');
-            if units != "si" {
-                return Err(err(
-                    1,
-                    format!("the file was written with `units {units}`, expected `units si` (m, kg/m^3, m/s): write it again after `units si` or convert it"),
-                ));
-            }
+        data.check_units(title)?;
+    }
+    for (k, raw) in text.lines().enumerate().skip(1) {
+        data.line(k + 1, raw)?;
+    }
+    data.into_packing(text.lines().count().max(1))
+}
+
+/// One atom of the `Atoms` section: (id, line, diameter, density, position).
+type AtomLine = (u64, usize, f64, f64, Vector);
+
+/// What a LAMMPS data file has said so far, line by line.
+struct DataFile<'a> {
+    source: &'a str,
+    /// The `N atoms` header: (count, line).
+    n_atoms: Option<(usize, usize)>,
+    bounds: [Option<(f64, f64)>; 3],
+    tilt: (f64, f64, f64),
+    section: Option<String>,
+    section_line: usize,
+    seen_sections: Vec<String>,
+    atoms: Vec<AtomLine>,
+    /// (id, line, velocity).
+    velocities: Vec<(u64, usize, Vector)>,
+}
+
+/// One data line's tokens, with the line number for its errors.
+struct Tokens<'t> {
+    line: usize,
+    tokens: Vec<&'t str>,
+}
+
+impl Tokens<'_> {
+    fn num(&self, k: usize, what: &str, source: &str) -> Result<f64, SampleError> {
+        let t = self.tokens[k];
+        t.parse::<f64>().map_err(|_| {
+            SampleError::parse(
+                source,
+                self.line,
+                format!("expected a number for {what}, found `{t}`"),
+            )
+        })
+    }
+
+    fn int(&self, k: usize, what: &str, source: &str) -> Result<i64, SampleError> {
+        let t = self.tokens[k];
+        t.parse::<i64>().map_err(|_| {
+            SampleError::parse(
+                source,
+                self.line,
+                format!("expected an integer for {what}, found `{t}`"),
+            )
+        })
+    }
+}
+
+impl<'a> DataFile<'a> {
+    fn new(source: &'a str) -> Self {
+        DataFile {
+            source,
+            n_atoms: None,
+            bounds: [None; 3],
+            tilt: (0.0, 0.0, 0.0),
+            section: None,
+            section_line: 0,
+            seen_sections: Vec::new(),
+            atoms: Vec::new(),
+            velocities: Vec::new(),
         }
     }
 
-    for (k, raw) in text.lines().enumerate().skip(1) {
-        let line_no = k + 1;
+    fn err(&self, line: usize, m: impl Into<String>) -> SampleError {
+        SampleError::parse(self.source, line, m)
+    }
+
+    /// `write_data` titles say `units = si`; refuses a file that says otherwise.
+    fn check_units(&self, title: &str) -> Result<(), SampleError> {
+        let Some(p) = title.find("units = ") else {
+            return Ok(());
+        };
+        let units = title[p + 8..].split_whitespace().next().unwrap_or("");
+        let units = units.trim_end_matches(',');
+        if units != "si" {
+            return Err(self.err(
+                1,
+                format!("the file was written with `units {units}`, expected `units si` (m, kg/m^3, m/s): write it again after `units si` or convert it"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Reads line `line_no` (after the title): a section keyword or a line of data.
+    fn line(&mut self, line_no: usize, raw: &str) -> Result<(), SampleError> {
         let (body, comment) = match raw.find('#') {
             Some(p) => (&raw[..p], raw[p + 1..].trim()),
             None => (raw, ""),
         };
         let body = body.trim();
         if body.is_empty() {
-            continue;
+            return Ok(());
         }
-        let tokens: Vec<&str> = body.split_whitespace().collect();
-        let starts_with_number = tokens[0].parse::<f64>().is_ok();
-        if !starts_with_number {
-            // A section keyword.
-            let name = tokens.join(" ");
-            if seen_sections.contains(&name) {
-                return Err(err(line_no, format!("section `{name}` appears twice")));
-            }
-            if name == "Atoms" && !comment.is_empty() && comment != "sphere" {
-                return Err(err(
-                    line_no,
-                    format!(
-                        "the Atoms section is of atom_style `{comment}`, expected `sphere` (id type diameter density x y z)"
-                    ),
-                ));
-            }
-            seen_sections.push(name.clone());
-            section = Some(name);
-            section_line = line_no;
-            continue;
+        let t = Tokens {
+            line: line_no,
+            tokens: body.split_whitespace().collect(),
+        };
+        if t.tokens[0].parse::<f64>().is_err() {
+            return self.section_keyword(line_no, t.tokens.join(" "), comment);
         }
-        let num = |t: &str, what: &str| -> Result<f64, SampleError> {
-            t.parse::<f64>().map_err(|_| {
-                err(
-                    line_no,
-                    format!("expected a number for {what}, found `{t}`"),
-                )
-            })
-        };
-        let int = |t: &str, what: &str| -> Result<i64, SampleError> {
-            t.parse::<i64>().map_err(|_| {
-                err(
-                    line_no,
-                    format!("expected an integer for {what}, found `{t}`"),
-                )
-            })
-        };
-        match section.as_deref() {
-            None => {
-                // Header: numbers followed by a keyword.
-                let n_num = tokens
-                    .iter()
-                    .take_while(|t| t.parse::<f64>().is_ok())
-                    .count();
-                let keyword = tokens[n_num..].join(" ");
-                match keyword.as_str() {
-                    "atoms" => {
-                        let n = int(tokens[0], "the number of atoms")?;
-                        if n < 0 {
-                            return Err(err(line_no, format!("negative atom count {n}")));
-                        }
-                        n_atoms = Some((n as usize, line_no));
-                    }
-                    "xlo xhi" | "ylo yhi" | "zlo zhi" => {
-                        if n_num != 2 {
-                            return Err(err(
-                                line_no,
-                                format!("expected two numbers before `{keyword}`, found {n_num}"),
-                            ));
-                        }
-                        let lo = num(tokens[0], "the lower bound")?;
-                        let hi = num(tokens[1], "the upper bound")?;
-                        if !(hi - lo > 0.0 && lo.is_finite() && hi.is_finite()) {
-                            return Err(err(
-                                line_no,
-                                format!("expected lo < hi in `{keyword}`, found {lo} {hi}"),
-                            ));
-                        }
-                        let axis = match keyword.as_bytes()[0] {
-                            b'x' => 0,
-                            b'y' => 1,
-                            _ => 2,
-                        };
-                        bounds[axis] = Some((lo, hi));
-                    }
-                    "xy xz yz" => {
-                        if n_num != 3 {
-                            return Err(err(
-                                line_no,
-                                format!(
-                                    "expected three tilt factors before `xy xz yz`, found {n_num}"
-                                ),
-                            ));
-                        }
-                        tilt = (
-                            num(tokens[0], "xy")?,
-                            num(tokens[1], "xz")?,
-                            num(tokens[2], "yz")?,
-                        );
-                    }
-                    "" => {
-                        return Err(err(
-                            line_no,
-                            "expected a header keyword after the numbers (e.g. `atoms`, `xlo xhi`)"
-                                .into(),
-                        ))
-                    }
-                    _ => {} // atom types, bonds, ellipsoids, ...: irrelevant to spheres
-                }
-            }
-            Some("Atoms") => {
-                if tokens.len() != 7 && tokens.len() != 10 {
-                    return Err(err(
-                        line_no,
-                        format!(
-                            "expected `id type diameter density x y z [ix iy iz]` (7 or 10 columns), found {} columns",
-                            tokens.len()
-                        ),
-                    ));
-                }
-                let id = int(tokens[0], "the atom id")?;
-                int(tokens[1], "the atom type")?;
-                let d = num(tokens[2], "the diameter")?;
-                let rho = num(tokens[3], "the density")?;
-                if !(d.is_finite() && d > 0.0) {
-                    return Err(err(
-                        line_no,
-                        format!("expected a positive diameter, found {d} (a LAMMPS point particle is not a sphere)"),
-                    ));
-                }
-                if !(rho.is_finite() && rho > 0.0) {
-                    return Err(err(
-                        line_no,
-                        format!("expected a positive density, found {rho}"),
-                    ));
-                }
-                let x = Vector::new(
-                    num(tokens[4], "x")?,
-                    num(tokens[5], "y")?,
-                    num(tokens[6], "z")?,
-                );
-                if tokens.len() == 10 {
-                    for t in &tokens[7..] {
-                        int(t, "an image flag")?;
-                    }
-                }
-                if id < 1 {
-                    return Err(err(line_no, format!("expected an atom id ≥ 1, found {id}")));
-                }
-                atoms.push((id as u64, line_no, d, rho, x));
-            }
-            Some("Velocities") => {
-                if tokens.len() != 7 {
-                    return Err(err(
-                        line_no,
-                        format!(
-                            "expected `id vx vy vz wx wy wz` (7 columns for atom_style sphere), found {} columns",
-                            tokens.len()
-                        ),
-                    ));
-                }
-                let id = int(tokens[0], "the atom id")?;
-                let v = Vector::new(
-                    num(tokens[1], "vx")?,
-                    num(tokens[2], "vy")?,
-                    num(tokens[3], "vz")?,
-                );
-                for t in &tokens[4..] {
-                    num(t, "an angular velocity")?;
-                }
-                velocities.push((id.max(0) as u64, line_no, v));
-            }
-            Some(_) => {} // Masses, Pair Coeffs, ...: skipped
+        match self.section.as_deref() {
+            None => self.header(&t),
+            Some("Atoms") => self.atom(&t),
+            Some("Velocities") => self.velocity(&t),
+            Some(_) => Ok(()), // Masses, Pair Coeffs, ...: skipped
         }
     }
 
-    let last_line = text.lines().count().max(1);
-    let (n, n_line) =
-        n_atoms.ok_or_else(|| err(1, "expected a header line `N atoms`, found none".into()))?;
-    let names = ["xlo xhi", "ylo yhi", "zlo zhi"];
-    let mut lo = Vector::zeros();
-    let mut len = Vector::zeros();
-    for k in 0..3 {
-        let (l, h) = bounds[k].ok_or_else(|| {
-            err(
-                1,
-                format!("expected a header line `lo hi {}`, found none", names[k]),
-            )
-        })?;
-        lo[k] = l;
-        len[k] = h - l;
-    }
-    if !seen_sections.iter().any(|s| s == "Atoms") {
-        return Err(err(
-            last_line,
-            "expected an `Atoms # sphere` section, found none".into(),
-        ));
-    }
-    if atoms.len() != n {
-        return Err(err(
-            section_line.max(n_line),
-            format!(
-                "the header says {n} atoms (line {n_line}), the Atoms section has {}",
-                atoms.len()
-            ),
-        ));
-    }
-    atoms.sort_by_key(|a| a.0);
-    for w in atoms.windows(2) {
-        if w[0].0 == w[1].0 {
-            return Err(err(
-                w[1].1,
+    fn section_keyword(
+        &mut self,
+        line_no: usize,
+        name: String,
+        comment: &str,
+    ) -> Result<(), SampleError> {
+        if self.seen_sections.contains(&name) {
+            return Err(self.err(line_no, format!("section `{name}` appears twice")));
+        }
+        if name == "Atoms" && !comment.is_empty() && comment != "sphere" {
+            return Err(self.err(
+                line_no,
                 format!(
-                    "atom id {} appears twice (first at line {})",
-                    w[1].0, w[0].1
+                    "the Atoms section is of atom_style `{comment}`, expected `sphere` (id type diameter density x y z)"
                 ),
             ));
         }
+        self.seen_sections.push(name.clone());
+        self.section = Some(name);
+        self.section_line = line_no;
+        Ok(())
     }
-    let cell = Matrix::new(
-        len[0], tilt.0, tilt.1, 0.0, len[1], tilt.2, 0.0, 0.0, len[2],
-    );
-    let h_inv = cell
-        .try_inverse()
-        .ok_or_else(|| err(n_line, "the box has zero volume".into()))?;
-    let positions = atoms
-        .iter()
-        .map(|a| wrap_into_cell(&cell, &h_inv, a.4 - lo))
-        .collect();
-    let vel = if velocities.is_empty() {
-        None
-    } else {
-        if velocities.len() != n {
-            return Err(err(
-                velocities[velocities.len() - 1].1,
+
+    /// A header line: numbers followed by a keyword.
+    fn header(&mut self, t: &Tokens) -> Result<(), SampleError> {
+        let tokens = &t.tokens;
+        let n_num = tokens
+            .iter()
+            .take_while(|t| t.parse::<f64>().is_ok())
+            .count();
+        let keyword = tokens[n_num..].join(" ");
+        match keyword.as_str() {
+            "atoms" => {
+                let n = t.int(0, "the number of atoms", self.source)?;
+                if n < 0 {
+                    return Err(self.err(t.line, format!("negative atom count {n}")));
+                }
+                self.n_atoms = Some((n as usize, t.line));
+            }
+            "xlo xhi" | "ylo yhi" | "zlo zhi" => self.bound(t, &keyword, n_num)?,
+            "xy xz yz" => {
+                if n_num != 3 {
+                    return Err(self.err(
+                        t.line,
+                        format!("expected three tilt factors before `xy xz yz`, found {n_num}"),
+                    ));
+                }
+                self.tilt = (
+                    t.num(0, "xy", self.source)?,
+                    t.num(1, "xz", self.source)?,
+                    t.num(2, "yz", self.source)?,
+                );
+            }
+            "" => {
+                return Err(self.err(
+                    t.line,
+                    "expected a header keyword after the numbers (e.g. `atoms`, `xlo xhi`)",
+                ))
+            }
+            _ => {} // atom types, bonds, ellipsoids, ...: irrelevant to spheres
+        }
+        Ok(())
+    }
+
+    /// `lo hi xlo xhi` (or y, z).
+    fn bound(&mut self, t: &Tokens, keyword: &str, n_num: usize) -> Result<(), SampleError> {
+        if n_num != 2 {
+            return Err(self.err(
+                t.line,
+                format!("expected two numbers before `{keyword}`, found {n_num}"),
+            ));
+        }
+        let lo = t.num(0, "the lower bound", self.source)?;
+        let hi = t.num(1, "the upper bound", self.source)?;
+        if !(hi - lo > 0.0 && lo.is_finite() && hi.is_finite()) {
+            return Err(self.err(
+                t.line,
+                format!("expected lo < hi in `{keyword}`, found {lo} {hi}"),
+            ));
+        }
+        let axis = match keyword.as_bytes()[0] {
+            b'x' => 0,
+            b'y' => 1,
+            _ => 2,
+        };
+        self.bounds[axis] = Some((lo, hi));
+        Ok(())
+    }
+
+    /// An `Atoms # sphere` line: `id type diameter density x y z [ix iy iz]`.
+    fn atom(&mut self, t: &Tokens) -> Result<(), SampleError> {
+        let n = t.tokens.len();
+        if n != 7 && n != 10 {
+            return Err(self.err(
+                t.line,
+                format!(
+                    "expected `id type diameter density x y z [ix iy iz]` (7 or 10 columns), found {n} columns"
+                ),
+            ));
+        }
+        let src = self.source;
+        let id = t.int(0, "the atom id", src)?;
+        t.int(1, "the atom type", src)?;
+        let d = t.num(2, "the diameter", src)?;
+        let rho = t.num(3, "the density", src)?;
+        if !(d.is_finite() && d > 0.0) {
+            return Err(self.err(
+                t.line,
+                format!("expected a positive diameter, found {d} (a LAMMPS point particle is not a sphere)"),
+            ));
+        }
+        if !(rho.is_finite() && rho > 0.0) {
+            return Err(self.err(t.line, format!("expected a positive density, found {rho}")));
+        }
+        let x = Vector::new(
+            t.num(4, "x", src)?,
+            t.num(5, "y", src)?,
+            t.num(6, "z", src)?,
+        );
+        for k in 7..n {
+            t.int(k, "an image flag", src)?;
+        }
+        if id < 1 {
+            return Err(self.err(t.line, format!("expected an atom id ≥ 1, found {id}")));
+        }
+        self.atoms.push((id as u64, t.line, d, rho, x));
+        Ok(())
+    }
+
+    /// A `Velocities` line: `id vx vy vz wx wy wz` (the spins are read and dropped).
+    fn velocity(&mut self, t: &Tokens) -> Result<(), SampleError> {
+        if t.tokens.len() != 7 {
+            return Err(self.err(
+                t.line,
+                format!(
+                    "expected `id vx vy vz wx wy wz` (7 columns for atom_style sphere), found {} columns",
+                    t.tokens.len()
+                ),
+            ));
+        }
+        let src = self.source;
+        let id = t.int(0, "the atom id", src)?;
+        let v = Vector::new(
+            t.num(1, "vx", src)?,
+            t.num(2, "vy", src)?,
+            t.num(3, "vz", src)?,
+        );
+        for k in 4..7 {
+            t.num(k, "an angular velocity", src)?;
+        }
+        self.velocities.push((id.max(0) as u64, t.line, v));
+        Ok(())
+    }
+
+    /// The packing the file describes, once every line is read (`last_line`: for errors about
+    /// what is missing).
+    fn into_packing(mut self, last_line: usize) -> Result<Packing, SampleError> {
+        let (n, n_line) = self
+            .n_atoms
+            .ok_or_else(|| self.err(1, "expected a header line `N atoms`, found none"))?;
+        let (cell, lo) = self.cell()?;
+        self.check_atoms(n, n_line, last_line)?;
+        let h_inv = cell
+            .try_inverse()
+            .ok_or_else(|| self.err(n_line, "the box has zero volume"))?;
+        let positions = self
+            .atoms
+            .iter()
+            .map(|a| wrap_into_cell(&cell, &h_inv, a.4 - lo))
+            .collect();
+        let velocities = self.sorted_velocities(n)?;
+        let packing = Packing {
+            cell,
+            positions,
+            radii: self.atoms.iter().map(|a| 0.5 * a.2).collect(),
+            density_kg_per_m3: self.atoms.iter().map(|a| a.3).collect(),
+            velocities,
+        };
+        check_no_deep_overlap(&packing, &self.atoms, self.source)?;
+        Ok(packing)
+    }
+
+    /// The cell matrix H (edges and tilts) and the box's lower corner.
+    fn cell(&self) -> Result<(Matrix, Vector), SampleError> {
+        let names = ["xlo xhi", "ylo yhi", "zlo zhi"];
+        let mut lo = Vector::zeros();
+        let mut len = Vector::zeros();
+        for k in 0..3 {
+            let (l, h) = self.bounds[k].ok_or_else(|| {
+                self.err(
+                    1,
+                    format!("expected a header line `lo hi {}`, found none", names[k]),
+                )
+            })?;
+            lo[k] = l;
+            len[k] = h - l;
+        }
+        let (xy, xz, yz) = self.tilt;
+        let cell = Matrix::new(len[0], xy, xz, 0.0, len[1], yz, 0.0, 0.0, len[2]);
+        Ok((cell, lo))
+    }
+
+    /// The Atoms section exists, has the header's count, and no id twice; sorts it by id.
+    fn check_atoms(
+        &mut self,
+        n: usize,
+        n_line: usize,
+        last_line: usize,
+    ) -> Result<(), SampleError> {
+        if !self.seen_sections.iter().any(|s| s == "Atoms") {
+            return Err(self.err(
+                last_line,
+                "expected an `Atoms # sphere` section, found none",
+            ));
+        }
+        if self.atoms.len() != n {
+            return Err(self.err(
+                self.section_line.max(n_line),
+                format!(
+                    "the header says {n} atoms (line {n_line}), the Atoms section has {}",
+                    self.atoms.len()
+                ),
+            ));
+        }
+        self.atoms.sort_by_key(|a| a.0);
+        for w in self.atoms.windows(2) {
+            if w[0].0 == w[1].0 {
+                return Err(self.err(
+                    w[1].1,
+                    format!(
+                        "atom id {} appears twice (first at line {})",
+                        w[1].0, w[0].1
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The velocities in the atoms' (sorted) order; `None` without a Velocities section.
+    fn sorted_velocities(&mut self, n: usize) -> Result<Option<Vec<Vector>>, SampleError> {
+        if self.velocities.is_empty() {
+            return Ok(None);
+        }
+        if self.velocities.len() != n {
+            return Err(self.err(
+                self.velocities[self.velocities.len() - 1].1,
                 format!(
                     "the Velocities section has {} lines for {n} atoms",
-                    velocities.len()
+                    self.velocities.len()
                 ),
             ));
         }
-        velocities.sort_by_key(|v| v.0);
+        self.velocities.sort_by_key(|v| v.0);
         let mut out = Vec::with_capacity(n);
-        for (a, v) in atoms.iter().zip(&velocities) {
+        for (a, v) in self.atoms.iter().zip(&self.velocities) {
             if a.0 != v.0 {
-                return Err(err(
+                return Err(self.err(
                     v.1,
                     format!("expected a velocity for every atom id; atom {} has none (or an id appears twice)", a.0),
                 ));
             }
             out.push(v.2);
         }
-        Some(out)
-    };
-    let packing = Packing {
-        cell,
-        positions,
-        radii: atoms.iter().map(|a| 0.5 * a.2).collect(),
-        density_kg_per_m3: atoms.iter().map(|a| a.3).collect(),
-        velocities: vel,
-    };
-    check_no_deep_overlap(&packing, &atoms, source)?;
-    Ok(packing)
+        Ok(Some(out))
+    }
 }
 
 /// Refuses a file with two atoms closer than the engine's runaway bound allows
@@ -346,7 +442,7 @@ pub fn parse_lammps_data(text: &str, source: &str) -> Result<Packing, SampleErro
 /// named by the two atom ids, before any step could report it as an instability.
 fn check_no_deep_overlap(
     packing: &Packing,
-    atoms: &[(u64, usize, f64, f64, Vector)],
+    atoms: &[AtomLine],
     source: &str,
 ) -> Result<(), SampleError> {
     let Some((i, j, ratio)) = deepest_overlap(packing) else {

@@ -9,13 +9,15 @@
 //! (sweeps, dependencies, parallel runs) → [`cli`].
 //!
 //! Engine code never knows about the language; criteria never mutate the engine; output never
-//! computes physics.
+//! computes physics. Below them all: [`math`] (vectors, cell matrices) and [`input_file`] (input
+//! files read safely, whoever parses them).
 
 pub mod batch;
 pub mod cli;
 pub mod criteria;
 pub mod engine;
 pub mod figures;
+pub mod input_file;
 pub mod lang;
 pub mod math;
 pub mod output;

@@ -8,7 +8,6 @@
 
 pub mod ast;
 pub mod diagnostic;
-pub mod input_file;
 pub mod parse;
 pub mod units;
 

@@ -14,9 +14,9 @@ use std::path::Path;
 /// Read a LAMMPS data file of `atom_style sphere` (units si) as a [`Packing`].
 pub fn read_lammps_data(path: &Path) -> Result<Packing, SampleError> {
     let name = path.display().to_string();
-    let text = crate::lang::input_file::read_text(
+    let text = crate::input_file::read_text(
         path,
-        crate::lang::input_file::MAX_DATA_BYTES,
+        crate::input_file::MAX_DATA_BYTES,
         "a LAMMPS data file",
     )
     .map_err(|message| SampleError::Io {

@@ -136,15 +136,12 @@ impl Psd {
     /// Errors name the file and line.
     pub fn from_table_csv(path: &Path) -> Result<Psd, SampleError> {
         let name = path.display().to_string();
-        let text = crate::lang::input_file::read_text(
-            path,
-            crate::lang::input_file::MAX_TABLE_BYTES,
-            "a size table",
-        )
-        .map_err(|message| SampleError::Io {
-            path: name.clone(),
-            message,
-        })?;
+        let text =
+            crate::input_file::read_text(path, crate::input_file::MAX_TABLE_BYTES, "a size table")
+                .map_err(|message| SampleError::Io {
+                    path: name.clone(),
+                    message,
+                })?;
         Psd::parse_table_csv(&text, &name)
     }
 

@@ -19,7 +19,7 @@ impl Compiler {
         let shown = path.display().to_string();
         let canonical = path.canonicalize().unwrap_or_else(|_| path.clone());
         let max = crate::lang::parse::MAX_SOURCE_BYTES as u64;
-        let source = match crate::lang::input_file::read_text(&path, max, "a .jam file") {
+        let source = match crate::input_file::read_text(&path, max, "a .jam file") {
             Ok(s) => s,
             Err(e) => {
                 self.err_main(

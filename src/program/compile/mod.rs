@@ -57,7 +57,7 @@ pub fn compile_file_with_overrides(
     overrides: &Overrides,
 ) -> Result<Program, Vec<Diagnostic>> {
     let label = path.display().to_string();
-    let source = crate::lang::input_file::read_text(
+    let source = crate::input_file::read_text(
         path,
         crate::lang::parse::MAX_SOURCE_BYTES as u64,
         "a .jam file",

@@ -1,427 +1,181 @@
-//! Checkpoints: the full state as a compact little-endian byte stream, restored bit for bit.
+//! Checkpoints: the full state as bytes, restored bit for bit.
 //!
-//! Format: the magic `JAMCKPT\0`, a `u32` version (3), then in order: material, parameters,
-//! time step, step, time, control and its start time, the servo's pending deformation and integrals, the
-//! cell (H, H at the run start, L), every particle array, the neighbour reference state, every
-//! contact with its history and flags (touching, sliding), the contact sums of the last step,
-//! and each particle's id in the packing the engine was built from (its spatial order). All
-//! floats are stored as their IEEE-754 bits, so a resumed run is bit-identical to an
-//! uninterrupted one. The block index is rebuilt from the sorted contacts, which is
-//! deterministic. The engine uses no random numbers, so there is no RNG state to keep.
+//! Format: the magic `JAMCKPT\0`, a little-endian `u32` version (4), then one [`State`] in
+//! bincode with fixed-width little-endian integers (the encoding of the progress
+//! checkpoints): material, parameters, time step, step, time, control and its start time, the
+//! servo's pending deformation and integrals, the cell (H, H at the run start, L), every
+//! particle array, the neighbour reference state, every contact with its history and flags
+//! (touching, sliding), the contact sums of the last step, and each particle's id in the
+//! packing the engine was built from (its spatial order). Floats keep their IEEE-754 bits, so a
+//! resumed run is bit-identical to an uninterrupted one. The block index is rebuilt from the
+//! sorted contacts, which is deterministic. The engine uses no random numbers, so there is no
+//! RNG state to keep. A restore checks every length against the particle count and every
+//! index and image, so damaged bytes are an error, never a panic.
 //!
 //! Owns: the byte format. May not touch: anything beyond reading and rebuilding the state.
 
+use std::borrow::Cow;
+
+use bincode::Options;
+use serde::{Deserialize, Serialize};
+
 use super::cell::Cell;
 use super::contact::store::{Contact, ContactStore, ContactSums, MAX_PARTICLES};
-use super::control::{AxisControl, CellControl};
-use super::damping::Damping;
+use super::control::CellControl;
 use super::error::EngineError;
 use super::material::Material;
 use super::neighbors::Neighbors;
-use super::params::{EngineParams, TimeStep};
+use super::params::EngineParams;
 use super::particles::Particles;
 use super::servo::Deformation;
 use super::Engine;
 use crate::math::{Image, Matrix, PairImage, Vector};
 
 const MAGIC: &[u8; 8] = b"JAMCKPT\0";
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
+/// The magic and the version.
+const HEAD_BYTES: usize = MAGIC.len() + 4;
 
-struct Writer(Vec<u8>);
-
-impl Writer {
-    fn f(&mut self, x: f64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
-    }
-    fn u(&mut self, x: u64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
-    }
-    fn i(&mut self, x: i32) {
-        self.0.extend_from_slice(&x.to_le_bytes());
-    }
-    fn b(&mut self, x: bool) {
-        self.0.push(x as u8);
-    }
-    fn v(&mut self, x: &Vector) {
-        x.iter().for_each(|c| self.f(*c));
-    }
-    fn m(&mut self, x: &Matrix) {
-        x.iter().for_each(|c| self.f(*c));
-    }
-    fn img(&mut self, x: &Image) {
-        x.iter().for_each(|c| self.i(*c));
-    }
-    fn vs(&mut self, x: &[Vector]) {
-        self.u(x.len() as u64);
-        x.iter().for_each(|c| self.v(c));
-    }
-    fn fs(&mut self, x: &[f64]) {
-        self.u(x.len() as u64);
-        x.iter().for_each(|c| self.f(*c));
-    }
+/// Everything a checkpoint holds, in the order it is written; borrowed from the engine when
+/// saving, owned when restoring.
+#[derive(Serialize, Deserialize)]
+struct State<'a> {
+    material: Material,
+    params: EngineParams,
+    dt_s: f64,
+    step: u64,
+    time_s: f64,
+    control: CellControl,
+    control_start_s: f64,
+    deformation: Deformation,
+    servo_integral_pa_steps: [f64; 3],
+    h: Matrix,
+    h_run_start: Matrix,
+    l: Matrix,
+    particles: Cow<'a, Particles>,
+    neighbors: SavedNeighbors<'a>,
+    contacts: Vec<SavedContact>,
+    sums: ContactSums,
+    solid_volume_m3: f64,
+    ids: Cow<'a, [u32]>,
 }
 
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
+/// The neighbour list's reference state (the list itself is rebuilt).
+#[derive(Serialize, Deserialize)]
+struct SavedNeighbors<'a> {
+    skin_m: f64,
+    d_max_m: f64,
+    s_ref: Cow<'a, [Vector]>,
+    h_ref: Matrix,
+    builds: u64,
 }
 
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], EngineError> {
-        if self.at + n > self.bytes.len() {
-            return Err(EngineError::Checkpoint(format!(
-                "truncated at byte {} of {}",
-                self.at,
-                self.bytes.len()
-            )));
-        }
-        let s = &self.bytes[self.at..self.at + n];
-        self.at += n;
-        Ok(s)
-    }
-    fn f(&mut self) -> Result<f64, EngineError> {
-        Ok(f64::from_le_bytes(
-            self.take(8)?.try_into().unwrap_or([0; 8]),
-        ))
-    }
-    fn u(&mut self) -> Result<u64, EngineError> {
-        Ok(u64::from_le_bytes(
-            self.take(8)?.try_into().unwrap_or([0; 8]),
-        ))
-    }
-    fn i(&mut self) -> Result<i32, EngineError> {
-        Ok(i32::from_le_bytes(
-            self.take(4)?.try_into().unwrap_or([0; 4]),
-        ))
-    }
-    fn b(&mut self) -> Result<bool, EngineError> {
-        Ok(self.take(1)?[0] != 0)
-    }
-    fn v(&mut self) -> Result<Vector, EngineError> {
-        Ok(Vector::new(self.f()?, self.f()?, self.f()?))
-    }
-    fn m(&mut self) -> Result<Matrix, EngineError> {
-        let mut m = Matrix::zeros();
-        for c in m.iter_mut() {
-            *c = self.f()?;
-        }
-        Ok(m)
-    }
-    fn img(&mut self) -> Result<Image, EngineError> {
-        Ok([self.i()?, self.i()?, self.i()?])
-    }
-    fn len(&mut self, n_expected: Option<usize>) -> Result<usize, EngineError> {
-        let n = self.u()? as usize;
-        if let Some(e) = n_expected {
-            if n != e {
-                return Err(EngineError::Checkpoint(format!(
-                    "array of {n} entries where {e} were expected"
-                )));
-            }
-        }
-        if n > self.bytes.len() {
-            return Err(EngineError::Checkpoint(format!("implausible length {n}")));
-        }
-        Ok(n)
-    }
-    fn vs(&mut self, n: Option<usize>) -> Result<Vec<Vector>, EngineError> {
-        let n = self.len(n)?;
-        (0..n).map(|_| self.v()).collect()
-    }
-    fn fs(&mut self, n: Option<usize>) -> Result<Vec<f64>, EngineError> {
-        let n = self.len(n)?;
-        (0..n).map(|_| self.f()).collect()
-    }
+/// A contact with its image as `i32`, the type of the other images (the store's `i16` is an
+/// in-memory economy).
+#[derive(Serialize, Deserialize)]
+struct SavedContact {
+    i: u32,
+    j: u32,
+    image: Image,
+    ft: Vector,
+    touching: bool,
+    sliding: bool,
 }
 
-fn write_axis(w: &mut Writer, a: &AxisControl) {
-    let (tag, x) = match *a {
-        AxisControl::StrainRate { rate_per_s } => (0, [rate_per_s, 0.0, 0.0]),
-        AxisControl::BoundaryVelocity { velocity_m_per_s } => (1, [velocity_m_per_s, 0.0, 0.0]),
-        AxisControl::Stress {
-            target_pa,
-            max_rate_per_s,
-        } => (2, [target_pa, max_rate_per_s, 0.0]),
-        AxisControl::ConstantVolume => (3, [0.0; 3]),
-        AxisControl::CyclicDeviatoric {
-            amplitude_pa,
-            angular_frequency_rad_per_s,
-            max_rate_per_s,
-        } => (
-            4,
-            [amplitude_pa, angular_frequency_rad_per_s, max_rate_per_s],
-        ),
-    };
-    w.u(tag);
-    x.iter().for_each(|c| w.f(*c));
+/// bincode with fixed-width little-endian integers, reading at most `limit_bytes`.
+fn encoding(limit_bytes: u64) -> impl Options {
+    bincode::options()
+        .with_fixint_encoding()
+        .with_little_endian()
+        .with_limit(limit_bytes)
+        .allow_trailing_bytes()
 }
 
-fn read_axis(r: &mut Reader<'_>) -> Result<AxisControl, EngineError> {
-    let tag = r.u()?;
-    let x = [r.f()?, r.f()?, r.f()?];
-    Ok(match tag {
-        0 => AxisControl::StrainRate { rate_per_s: x[0] },
-        1 => AxisControl::BoundaryVelocity {
-            velocity_m_per_s: x[0],
-        },
-        2 => AxisControl::Stress {
-            target_pa: x[0],
-            max_rate_per_s: x[1],
-        },
-        3 => AxisControl::ConstantVolume,
-        4 => AxisControl::CyclicDeviatoric {
-            amplitude_pa: x[0],
-            angular_frequency_rad_per_s: x[1],
-            max_rate_per_s: x[2],
-        },
-        t => {
-            return Err(EngineError::Checkpoint(format!(
-                "unknown axis control tag {t}"
-            )))
-        }
-    })
+fn corrupt(what: String) -> EngineError {
+    EngineError::Checkpoint(what)
 }
 
 impl Engine {
     /// The full state as bytes (see the module docs for the format).
     pub fn checkpoint(&self) -> Vec<u8> {
         self.assert_settled("checkpoint");
-        let mut w = Writer(Vec::new());
-        w.0.extend_from_slice(MAGIC);
-        w.0.extend_from_slice(&VERSION.to_le_bytes());
-        let m = &self.material;
-        [m.kn_n_per_m, m.ks_n_per_m, m.friction]
-            .iter()
-            .for_each(|x| w.f(*x));
-        let pr = &self.params;
-        match pr.time_step {
-            TimeStep::Auto(f) => {
-                w.u(0);
-                w.f(f)
-            }
-            TimeStep::Fixed(f) => {
-                w.u(1);
-                w.f(f)
-            }
-        }
-        let d = &pr.damping;
-        [
-            pr.density_scale,
-            d.local_alpha,
-            d.contact_viscous_ratio,
-            d.background_drag,
-            pr.skin_fraction,
-            pr.servo_gain,
-        ]
-        .iter()
-        .for_each(|x| w.f(*x));
-        w.f(self.dt_s);
-        w.u(self.step);
-        w.f(self.time_s);
-        self.control.axes.iter().for_each(|a| write_axis(&mut w, a));
-        w.f(self.control.shear_rate_xz_per_s);
-        w.f(self.control_start_s);
-        self.deformation.factors.iter().for_each(|x| w.f(*x));
-        w.f(self.deformation.l_xz_per_s);
-        w.b(self.deformation.q_target_pa.is_some());
-        w.f(self.deformation.q_target_pa.unwrap_or(0.0));
-        self.servo_integral_pa_steps.iter().for_each(|x| w.f(*x));
-        w.m(&self.cell.h);
-        w.m(&self.cell.h_run_start);
-        w.m(&self.cell.l);
-        let p = &self.particles;
-        w.vs(&p.s);
-        w.u(p.wraps.len() as u64);
-        p.wraps.iter().for_each(|x| w.img(x));
-        for a in [&p.v, &p.w, &p.f, &p.t, &p.f_contact, &p.u_nonaffine] {
-            w.vs(a);
-        }
-        for a in [&p.r, &p.m, &p.inv_m, &p.inv_i] {
-            w.fs(a);
-        }
         let nb = &self.neighbors;
-        w.f(nb.skin_m);
-        w.f(nb.d_max_m);
-        w.vs(&nb.s_ref);
-        w.m(&nb.h_ref);
-        w.u(nb.builds);
-        w.u(self.store.contacts.len() as u64);
-        for c in &self.store.contacts {
-            w.u(c.i as u64);
-            w.u(c.j as u64);
-            w.img(&c.image.map(i32::from));
-            w.v(&c.ft);
-            w.b(c.touching);
-            w.b(c.sliding);
-        }
-        let s = &self.contact_sums();
-        w.m(&s.fl);
-        w.f(s.e_pot_j);
-        w.u(s.n_touching as u64);
-        w.f(s.kn_l2);
-        w.f(s.max_overlap_ratio);
-        w.f(self.solid_volume_m3);
-        self.ids.iter().for_each(|&id| w.u(id as u64));
-        w.0
+        let state = State {
+            material: self.material,
+            params: self.params,
+            dt_s: self.dt_s,
+            step: self.step,
+            time_s: self.time_s,
+            control: self.control,
+            control_start_s: self.control_start_s,
+            deformation: self.deformation,
+            servo_integral_pa_steps: self.servo_integral_pa_steps,
+            h: self.cell.h,
+            h_run_start: self.cell.h_run_start,
+            l: self.cell.l,
+            particles: Cow::Borrowed(&self.particles),
+            neighbors: SavedNeighbors {
+                skin_m: nb.skin_m,
+                d_max_m: nb.d_max_m,
+                s_ref: Cow::Borrowed(&nb.s_ref),
+                h_ref: nb.h_ref,
+                builds: nb.builds,
+            },
+            contacts: self.store.contacts.iter().map(saved_contact).collect(),
+            sums: self.contact_sums(),
+            solid_volume_m3: self.solid_volume_m3,
+            ids: Cow::Borrowed(&self.ids),
+        };
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&VERSION.to_le_bytes());
+        encoding(u64::MAX)
+            .serialize_into(&mut bytes, &state)
+            .expect("plain numbers and sized arrays always encode");
+        bytes
     }
 
     /// Restores an engine from [`Engine::checkpoint`] bytes.
     pub fn restore(bytes: &[u8]) -> Result<Engine, EngineError> {
-        let mut r = Reader { bytes, at: 0 };
-        if r.take(8)? != MAGIC {
-            return Err(EngineError::Checkpoint(
-                "not a jam checkpoint (bad magic)".into(),
-            ));
-        }
-        let version = u32::from_le_bytes(r.take(4)?.try_into().unwrap_or([0; 4]));
-        if version != VERSION {
-            return Err(EngineError::Checkpoint(format!(
-                "checkpoint version {version}, this build reads {VERSION}"
-            )));
-        }
-        let material = Material {
-            kn_n_per_m: r.f()?,
-            ks_n_per_m: r.f()?,
-            friction: r.f()?,
-        };
-        let time_step = match (r.u()?, r.f()?) {
-            (0, f) => TimeStep::Auto(f),
-            (1, f) => TimeStep::Fixed(f),
-            (t, _) => {
-                return Err(EngineError::Checkpoint(format!(
-                    "unknown time step tag {t}"
-                )))
-            }
-        };
-        let density_scale = r.f()?;
-        let damping = Damping {
-            local_alpha: r.f()?,
-            contact_viscous_ratio: r.f()?,
-            background_drag: r.f()?,
-        };
-        let params = EngineParams {
-            time_step,
-            density_scale,
-            damping,
-            skin_fraction: r.f()?,
-            servo_gain: r.f()?,
-        };
-        material.validate()?;
-        params.validate()?;
-        let dt_s = r.f()?;
-        let step = r.u()?;
-        let time_s = r.f()?;
-        let axes = [read_axis(&mut r)?, read_axis(&mut r)?, read_axis(&mut r)?];
-        let control = CellControl {
-            axes,
-            shear_rate_xz_per_s: r.f()?,
-        };
-        control.validate()?;
-        let control_start_s = r.f()?;
-        let factors = [r.f()?, r.f()?, r.f()?];
-        let l_xz_per_s = r.f()?;
-        let has_q = r.b()?;
-        let q = r.f()?;
-        let servo_integral_pa_steps = [r.f()?, r.f()?, r.f()?];
-        let deformation = Deformation {
-            factors,
-            l_xz_per_s,
-            q_target_pa: has_q.then_some(q),
-        };
-        let mut cell = Cell::new(r.m()?)?;
-        cell.h_run_start = r.m()?;
-        cell.l = r.m()?;
-        let s = r.vs(None)?;
-        let n = s.len();
-        if n > MAX_PARTICLES {
-            return Err(EngineError::Checkpoint(format!(
-                "{n} particles, beyond the engine's {MAX_PARTICLES}"
-            )));
-        }
-        let nw = r.len(Some(n))?;
-        let wraps = (0..nw).map(|_| r.img()).collect::<Result<Vec<_>, _>>()?;
-        let mut p = Particles {
-            s,
-            wraps,
-            v: r.vs(Some(n))?,
-            w: r.vs(Some(n))?,
-            f: r.vs(Some(n))?,
-            t: r.vs(Some(n))?,
-            f_contact: r.vs(Some(n))?,
-            u_nonaffine: r.vs(Some(n))?,
-            ..Particles::default()
-        };
-        p.r = r.fs(Some(n))?;
-        p.m = r.fs(Some(n))?;
-        p.inv_m = r.fs(Some(n))?;
-        p.inv_i = r.fs(Some(n))?;
-        let mut neighbors = Neighbors::new(r.f()?, r.f()?);
-        neighbors.s_ref = r.vs(Some(n))?;
-        neighbors.h_ref = r.m()?;
-        neighbors.builds = r.u()?;
-        let nc = r.len(None)?;
+        let state = decode(bytes)?;
+        state.material.validate()?;
+        state.params.validate()?;
+        state.control.validate()?;
+        let n = state.particles.s.len();
+        check_lengths(&state, n)?;
+        let mut cell = Cell::new(state.h)?;
+        cell.h_run_start = state.h_run_start;
+        cell.l = state.l;
+        let nb = state.neighbors;
+        let mut neighbors = Neighbors::new(nb.skin_m, nb.d_max_m);
+        neighbors.s_ref = nb.s_ref.into_owned();
+        neighbors.h_ref = nb.h_ref;
+        neighbors.builds = nb.builds;
         let mut store = ContactStore::default();
-        for _ in 0..nc {
-            let c = Contact {
-                i: r.u()? as u32,
-                j: r.u()? as u32,
-                image: pair_image(r.img()?)?,
-                ft: r.v()?,
-                touching: r.b()?,
-                sliding: r.b()?,
-            };
-            if c.i >= c.j || c.j as usize >= n {
-                return Err(EngineError::Checkpoint(format!(
-                    "contact ({}, {}) out of range for {n} particles",
-                    c.i, c.j
-                )));
-            }
-            store.contacts.push(c);
-        }
+        store.contacts = state
+            .contacts
+            .iter()
+            .map(|c| contact(c, n))
+            .collect::<Result<_, _>>()?;
         store.build_index(n);
-        let sums = ContactSums {
-            fl: r.m()?,
-            e_pot_j: r.f()?,
-            n_touching: r.u()? as usize,
-            kn_l2: r.f()?,
-            max_overlap_ratio: r.f()?,
-        };
-        let solid_volume_m3 = r.f()?;
-        let mut ids = Vec::with_capacity(n);
-        let mut seen = vec![false; n];
-        for _ in 0..n {
-            let id = r.u()? as usize;
-            if id >= n || std::mem::replace(&mut seen[id], true) {
-                return Err(EngineError::Checkpoint(format!(
-                    "particle id {id} repeated or out of range for {n} particles"
-                )));
-            }
-            ids.push(id as u32);
-        }
-        if r.at != bytes.len() {
-            return Err(EngineError::Checkpoint(format!(
-                "{} trailing bytes",
-                bytes.len() - r.at
-            )));
-        }
+        check_ids(&state.ids, n)?;
         Ok(Engine {
             cell,
-            particles: p,
+            particles: state.particles.into_owned(),
             store,
             neighbors,
-            material,
-            params,
-            control,
-            control_start_s,
-            servo_integral_pa_steps,
-            deformation,
-            dt_s,
-            step,
-            time_s,
-            sums,
-            solid_volume_m3,
+            material: state.material,
+            params: state.params,
+            control: state.control,
+            control_start_s: state.control_start_s,
+            servo_integral_pa_steps: state.servo_integral_pa_steps,
+            deformation: state.deformation,
+            dt_s: state.dt_s,
+            step: state.step,
+            time_s: state.time_s,
+            sums: state.sums,
+            solid_volume_m3: state.solid_volume_m3,
             dashpot_rate_per_s: None,
-            ids,
+            ids: state.ids.into_owned(),
             conventions: super::Conventions::Jam,
             kick_pending: false,
             reach_ladder: true,
@@ -433,12 +187,128 @@ impl Engine {
     }
 }
 
+/// The state in `bytes` once the magic, the version and the length are right.
+fn decode(bytes: &[u8]) -> Result<State<'static>, EngineError> {
+    if bytes.len() < HEAD_BYTES {
+        return Err(corrupt(format!(
+            "truncated at byte 0 of {} (shorter than the {HEAD_BYTES}-byte header)",
+            bytes.len()
+        )));
+    }
+    if &bytes[..MAGIC.len()] != MAGIC {
+        return Err(corrupt("not a jam checkpoint (bad magic)".into()));
+    }
+    let version = u32::from_le_bytes(bytes[MAGIC.len()..HEAD_BYTES].try_into().unwrap_or([0; 4]));
+    if version != VERSION {
+        return Err(corrupt(format!(
+            "checkpoint version {version}, this build reads {VERSION}"
+        )));
+    }
+    let mut rest = &bytes[HEAD_BYTES..];
+    let state: State = encoding(rest.len() as u64)
+        .deserialize_from(&mut rest)
+        .map_err(|e| decode_error(*e, bytes.len()))?;
+    if !rest.is_empty() {
+        return Err(corrupt(format!("{} trailing bytes", rest.len())));
+    }
+    Ok(state)
+}
+
+/// A bincode error in words: a read past the end (or past the limit) is a truncation.
+fn decode_error(e: bincode::ErrorKind, n_bytes: usize) -> EngineError {
+    use bincode::ErrorKind as K;
+    match e {
+        K::SizeLimit => corrupt(format!(
+            "truncated: the state runs past its {n_bytes} bytes"
+        )),
+        K::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => corrupt(format!(
+            "truncated: the state runs past its {n_bytes} bytes"
+        )),
+        K::InvalidTagEncoding(t) => corrupt(format!("unknown variant tag {t}")),
+        e => corrupt(format!("cannot decode the state ({e})")),
+    }
+}
+
+/// Every per-particle array has `n` entries, and `n` is one the engine can hold.
+fn check_lengths(state: &State<'_>, n: usize) -> Result<(), EngineError> {
+    if n > MAX_PARTICLES {
+        return Err(corrupt(format!(
+            "{n} particles, beyond the engine's {MAX_PARTICLES}"
+        )));
+    }
+    let p = &state.particles;
+    let lengths = [
+        ("wraps", p.wraps.len()),
+        ("v", p.v.len()),
+        ("w", p.w.len()),
+        ("f", p.f.len()),
+        ("t", p.t.len()),
+        ("f_contact", p.f_contact.len()),
+        ("u_nonaffine", p.u_nonaffine.len()),
+        ("r", p.r.len()),
+        ("m", p.m.len()),
+        ("inv_m", p.inv_m.len()),
+        ("inv_i", p.inv_i.len()),
+        ("s_ref", state.neighbors.s_ref.len()),
+        ("ids", state.ids.len()),
+    ];
+    match lengths.iter().find(|(_, len)| *len != n) {
+        Some((name, len)) => Err(corrupt(format!(
+            "array {name} of {len} entries where {n} were expected"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Each id in `0..n` exactly once.
+fn check_ids(ids: &[u32], n: usize) -> Result<(), EngineError> {
+    let mut seen = vec![false; n];
+    for &id in ids {
+        let k = id as usize;
+        if k >= n || std::mem::replace(&mut seen[k], true) {
+            return Err(corrupt(format!(
+                "particle id {id} repeated or out of range for {n} particles"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn saved_contact(c: &Contact) -> SavedContact {
+    SavedContact {
+        i: c.i,
+        j: c.j,
+        image: c.image.map(i32::from),
+        ft: c.ft,
+        touching: c.touching,
+        sliding: c.sliding,
+    }
+}
+
+/// A saved contact back in the store's type, its pair ordered and within `n` particles.
+fn contact(c: &SavedContact, n: usize) -> Result<Contact, EngineError> {
+    if c.i >= c.j || c.j as usize >= n {
+        return Err(corrupt(format!(
+            "contact ({}, {}) out of range for {n} particles",
+            c.i, c.j
+        )));
+    }
+    Ok(Contact {
+        i: c.i,
+        j: c.j,
+        image: pair_image(c.image)?,
+        ft: c.ft,
+        touching: c.touching,
+        sliding: c.sliding,
+    })
+}
+
 /// A saved pair image (written as i32, the format of the other images) back in the store's
 /// type; a component beyond ±1 is not one the neighbour list makes.
 fn pair_image(image: Image) -> Result<PairImage, EngineError> {
     // (a range test: `x.abs()` overflows for i32::MIN)
     if image.iter().any(|x| !(-1..=1).contains(x)) {
-        return Err(EngineError::Checkpoint(format!(
+        return Err(corrupt(format!(
             "pair image {image:?} beyond one cell vector"
         )));
     }

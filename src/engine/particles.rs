@@ -8,9 +8,10 @@
 //! Owns: per-particle state. May not touch: the cell or the contacts.
 
 use crate::math::{Image, Vector};
+use serde::{Deserialize, Serialize};
 
 /// Per-particle state (SI units).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// Fractional coordinates s (`x = H s`), unwrapped since the last neighbour build.
     pub s: Vec<Vector>,

@@ -52,6 +52,7 @@ use crate::engine::particles::Particles;
 use crate::math::lanes::F4;
 use crate::math::{is_diagonal, mat_vec, Matrix, PairImage, Vector};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Particles per block of the force pass; the contact reductions are summed per block and
 /// combined in block order.
@@ -296,7 +297,7 @@ impl Contact {
 }
 
 /// Sums over a chunk of contacts, combined in chunk order.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactSums {
     /// `Σ f ⊗ l` of the elastic forces (N m), not divided by V, not symmetrised.
     pub fl: Matrix,

@@ -9,6 +9,7 @@ pub mod stress;
 
 use super::control::{AxisControl, CellControl};
 use crate::math::Matrix;
+use serde::{Deserialize, Serialize};
 
 /// What the servos need to know about the current state.
 #[derive(Clone, Copy, Debug)]
@@ -32,7 +33,7 @@ pub struct ServoInputs {
 }
 
 /// The servos' result for one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Deformation {
     /// Diagonal factors `f_a = 1 − Δt ε̇_a`.
     pub factors: [f64; 3],

@@ -1,5 +1,6 @@
 //! The engine against physics: collisions, energy, guards, invariances, jamming, servos, and the samples it starts from.
 
+mod checkpoint;
 mod collision;
 mod energy;
 mod guards;

@@ -1,16 +1,6 @@
 //! The Slurm executor: a plan handed to Slurm as one job array per dependency level, and the
 //! array task that executes its slice of the plan.
 //!
-//! `jam run FILE… --executor slurm` plans as a local `jam run` does, writes the
-//! [`PlanFile`], then for each dependency level with runs to execute writes an sbatch script
-//! into `DIR/.jam-plan/` and submits it as `sbatch --parsable --array=0-(T-1)`, T = ⌈runs / K⌉.
-//! Level L+1 waits on level L (`--dependency=afterok:<job>`, `--kill-on-invalid-dep=yes`); a
-//! last job runs `jam collect DIR` once every level has ended (`afterany` on all of them, so
-//! that the summary of what completed is written even when a task failed or was cancelled).
-//! Each array task runs `jam run <same files and overrides> --out DIR --jobs $CPUS
-//! --only-task <plan>:<level>:$SLURM_ARRAY_TASK_ID` with `RAYON_NUM_THREADS=$CPUS`
-//! (`SLURM_CPUS_PER_TASK`, 1 when unset).
-//!
 //! Owns: the scripts, the sbatch command lines, the submission and the task's selection of its
 //! runs. May not touch: planning ([`super::plan`]), the runs ([`super::execute_plan_with`]),
 //! the tables ([`super::collect`]). There is no state besides the results folder: the plan
@@ -27,6 +17,16 @@ use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 /// What `--executor slurm` was given besides the plan.
+///
+/// `jam run FILE… --executor slurm` plans as a local `jam run` does, writes the
+/// [`PlanFile`], then for each dependency level with runs to execute writes an sbatch script
+/// into `DIR/.jam-plan/` and submits it as `sbatch --parsable --array=0-(T-1)`, T = ⌈runs / K⌉.
+/// Level L+1 waits on level L (`--dependency=afterok:<job>`, `--kill-on-invalid-dep=yes`); a
+/// last job runs `jam collect DIR` once every level has ended (`afterany` on all of them, so
+/// that the summary of what completed is written even when a task failed or was cancelled).
+/// Each array task runs `jam run <same files and overrides> --out DIR --jobs $CPUS
+/// --only-task <plan>:<level>:$SLURM_ARRAY_TASK_ID` with `RAYON_NUM_THREADS=$CPUS`
+/// (`SLURM_CPUS_PER_TASK`, 1 when unset).
 #[derive(Clone, Debug)]
 pub struct SlurmOptions {
     /// `--partition`: the partition of every job (Slurm's default partition when `None`).

@@ -1,6 +1,6 @@
 //! Checkpoints: the full state as bytes, restored bit for bit.
 //!
-//! Format: the magic `JAMCKPT\0`, a little-endian `u32` version (4), then one [`State`] in
+//! Format: the magic `JAMCKPT\0`, a little-endian `u32` version (4), then one `State` in
 //! bincode with fixed-width little-endian integers (the encoding of the progress
 //! checkpoints): material, parameters, time step, step, time, control and its start time, the
 //! servo's pending deformation and integrals, the cell (H, H at the run start, L), every

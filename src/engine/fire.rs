@@ -2,19 +2,6 @@
 //! Gähler, Moseler & Gumbsch, PRL 97, 170201 (2006)), and the affine change of φ that the
 //! `find phi_J` bisection (O'Hern, Silbert, Liu & Nagel, PRE 68, 011306 (2003)) steps with.
 //!
-//! FIRE is molecular dynamics with the engine's own step (velocity Verlet, the contact law of
-//! the force pass) in which, after each step, the velocity is turned towards the force,
-//! `v ← (1 − α) v + α |v| F̂` (norms over the 3N translational degrees of freedom), the time
-//! step grows by `f_inc` and α shrinks by `f_α` once the power `P = F·v` has stayed positive
-//! for `N_min` steps, and on `P ≤ 0` the velocities are frozen, `Δt ← f_dec Δt`, `α ← α_start`.
-//! During the minimisation the cell is held, every damping form is off (the force is the
-//! gradient of the elastic energy `E = Σ_c ½ k_n δ_c²` alone) and the simulated time does not
-//! advance (FIRE's time is fictitious); the step counter does. The run's damping, control,
-//! time step and time are restored afterwards.
-//!
-//! Only frictionless packings: Coulomb friction dissipates and its tangential springs depend
-//! on the path, so a frictional packing has no potential energy for FIRE to minimise.
-//!
 //! Owns: the FIRE loop, its parameters and stop rules, and the affine rescaling of the cell.
 //! May not touch: the contact law (it calls the engine's force pass), the language, criteria.
 
@@ -138,6 +125,18 @@ impl Engine {
     /// Minimises the elastic energy at the current cell with FIRE, from rest; see the module
     /// docs. `on_step` is called with the energy (J) after each step (tests read it; `|_| ()`
     /// otherwise). Errors on friction ≠ 0, bad tolerances, or an instability of a step.
+    /// FIRE is molecular dynamics with the engine's own step (velocity Verlet, the contact law of
+    /// the force pass) in which, after each step, the velocity is turned towards the force,
+    /// `v ← (1 − α) v + α |v| F̂` (norms over the 3N translational degrees of freedom), the time
+    /// step grows by `f_inc` and α shrinks by `f_α` once the power `P = F·v` has stayed positive
+    /// for `N_min` steps, and on `P ≤ 0` the velocities are frozen, `Δt ← f_dec Δt`, `α ← α_start`.
+    /// During the minimisation the cell is held, every damping form is off (the force is the
+    /// gradient of the elastic energy `E = Σ_c ½ k_n δ_c²` alone) and the simulated time does not
+    /// advance (FIRE's time is fictitious); the step counter does. The run's damping, control,
+    /// time step and time are restored afterwards.
+    ///
+    /// Only frictionless packings: Coulomb friction dissipates and its tangential springs depend
+    /// on the path, so a frictional packing has no potential energy for FIRE to minimise.
     pub fn minimize_fire(
         &mut self,
         opts: &FireOptions,

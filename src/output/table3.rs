@@ -6,12 +6,6 @@
 //! reference (the stress reference; the q peak for GV), since agreement between detectors is
 //! judged run by run.
 //!
-//! Groups are recognised by experiment folder name (`g1…` → GI, …, `g5…` → GV, as the files of
-//! `experiments/paper/` are named); GIV's runs are split by their `q_cyc` (the larger amplitude
-//! is GIV-1, as in the paper's Table 2). The stage of each run is the one its group is about:
-//! GI, GII the last decompression that starts jammed; GIII, GV the triaxial stage; GIV the
-//! cyclic stage.
-//!
 //! Owns: the Table 3 layout (Markdown and CSV) and the paper's values. May not touch: the
 //! detectors (every value is read from the runs' `transitions.parquet`).
 
@@ -361,6 +355,12 @@ pub struct Row {
 }
 
 /// Table 3 regenerated: the rows of the groups that have runs.
+///
+/// Groups are recognised by experiment folder name (`g1…` → GI, …, `g5…` → GV, as the files of
+/// `experiments/paper/` are named); GIV's runs are split by their `q_cyc` (the larger amplitude
+/// is GIV-1, as in the paper's Table 2). The stage of each run is the one its group is about:
+/// GI, GII the last decompression that starts jammed; GIII, GV the triaxial stage; GIV the
+/// cyclic stage.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table3 {
     /// Rows in the paper's order.

@@ -3,20 +3,6 @@
 //! run killed at any moment and started again with the same command resumes from its last
 //! checkpoint and ends with the files of an uninterrupted run, bit for bit.
 //!
-//! What it holds: the engine's state ([`crate::engine::Engine::checkpoint`]), the stage being
-//! run and where it started (step, time, cell), the stop conditions' state (the side each
-//! `=` target started on, the `jammed`/`unjammed` hold counters, each stop quantity's value at
-//! the stage start, the settling quantity's values, `consolidate`'s hold of the cell, the
-//! stage's largest overlap), the record rule's last coordinate and step, the series rows recorded so
-//! far (the series file is rewritten from them), the warnings logged, and the size and
-//! checksum of each save written so far. The previous record, kept for increments
-//! (second-order work), is not stored: the checkpoint is taken just after a record, and the
-//! restored engine gives that record again. The engine draws no random numbers, so there is no
-//! RNG state. A checkpoint carries its run's input hash (the cache key) and a BLAKE3 checksum
-//! ([`crate::output::checkpoint_file`]); one of another input, one that fails its checksum or
-//! does not decode, or one whose saves are no longer as written, is ignored with a log line and
-//! the run starts over.
-//!
 //! Owns: the checkpoint's contents, its file name, its interval. May not touch: the engine's
 //! byte format (the engine's), the checksum trailer (the output's), the stage loop (the
 //! runner's).
@@ -42,6 +28,20 @@ const MAGIC: &[u8; 8] = b"JAMPROG\0";
 const FORMAT: u32 = 1;
 
 /// Everything a run carries between two steps, at a record of a stepping stage.
+///
+/// What it holds: the engine's state ([`crate::engine::Engine::checkpoint`]), the stage being
+/// run and where it started (step, time, cell), the stop conditions' state (the side each
+/// `=` target started on, the `jammed`/`unjammed` hold counters, each stop quantity's value at
+/// the stage start, the settling quantity's values, `consolidate`'s hold of the cell, the
+/// stage's largest overlap), the record rule's last coordinate and step, the series rows recorded so
+/// far (the series file is rewritten from them), the warnings logged, and the size and
+/// checksum of each save written so far. The previous record, kept for increments
+/// (second-order work), is not stored: the checkpoint is taken just after a record, and the
+/// restored engine gives that record again. The engine draws no random numbers, so there is no
+/// RNG state. A checkpoint carries its run's input hash (the cache key) and a BLAKE3 checksum
+/// ([`crate::output::checkpoint_file`]); one of another input, one that fails its checksum or
+/// does not decode, or one whose saves are no longer as written, is ignored with a log line and
+/// the run starts over.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ProgressCheckpoint {
     /// The run's input hash: a checkpoint of another input is not resumed.

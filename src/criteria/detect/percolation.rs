@@ -9,9 +9,6 @@
 //!   topological wrap flags `perc_k{K}_wrap_{x,y,z}`, stricter: a cluster as long as the cell
 //!   need not close on itself across the periodic boundary.
 //!
-//! `K` is written with `p` for the decimal point, as the series columns are: `percolation_k1`,
-//! `percolation_k1p5`, `percolation_k2p2_fragile`, `percolation_k1_wrap`.
-//!
 //! Owns: those rules and the `k` label. The index is clamped at 1 and the flags are booleans,
 //! so nothing is interpolated: the reported point is the first record of the held run itself.
 
@@ -59,6 +56,9 @@ impl Rule {
 
 /// Detector id for one `k` and rule: `percolation_k{K}`, `…_fragile`, `…_wrap`,
 /// `…_wrap_fragile`.
+///
+/// `K` is written with `p` for the decimal point, as the series columns are: `percolation_k1`,
+/// `percolation_k1p5`, `percolation_k2p2_fragile`, `percolation_k1_wrap`.
 pub fn rule_id(k: f64, rule: Rule) -> String {
     let mut id = format!("percolation_k{}", k_label(k));
     if rule.wrap {

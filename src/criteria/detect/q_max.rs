@@ -4,19 +4,6 @@
 //! peak at ε_a = 1.718 %). It is the "peak deviator stress" of an undrained test as it is read
 //! off the curve.
 //!
-//! Why beside `q_peak`: the spec's `q_peak` is the *first* held decrease of q. On a smooth curve
-//! the two coincide; on a small sample's curve, whose q after its first yield runs along a noisy
-//! plateau before it collapses, `q_peak` fires at the start of the plateau and `q_max` at its
-//! top (docs/reproduction.md, "What agrees, and each remaining difference").
-//!
-//! Placement: the vertex of the parabola through the largest record and its two neighbours, in
-//! the stage coordinate, clamped to their interval (for a parabolic peak, the vertex exactly);
-//! the time is interpolated linearly in the coordinate. Not fired when the maximum is not above
-//! `q_tol` or the shear stress never falls below half of it afterwards (a curve that hardens to
-//! the end of the stage, or a peak without a collapse). Ambiguous when another hump comes
-//! within `q_tol` of the top: a record at least `max − q_tol` beyond a record below it, on
-//! either side of the largest (a plateau with rivals for its top; a smooth peak has none).
-//!
 //! Owns: that rule. The shear stress is [`super::q_peak::shear_stress_pa`].
 
 use super::crossing::lerp;
@@ -27,6 +14,19 @@ use super::{DetectConfig, StageView, Transition};
 pub const ID: &str = "q_max";
 
 /// The largest shear stress of the stage, when a collapse to below half of it follows.
+///
+/// Why beside `q_peak`: the spec's `q_peak` is the *first* held decrease of q. On a smooth curve
+/// the two coincide; on a small sample's curve, whose q after its first yield runs along a noisy
+/// plateau before it collapses, `q_peak` fires at the start of the plateau and `q_max` at its
+/// top (docs/reproduction.md, "What agrees, and each remaining difference").
+///
+/// Placement: the vertex of the parabola through the largest record and its two neighbours, in
+/// the stage coordinate, clamped to their interval (for a parabolic peak, the vertex exactly);
+/// the time is interpolated linearly in the coordinate. Not fired when the maximum is not above
+/// `q_tol` or the shear stress never falls below half of it afterwards (a curve that hardens to
+/// the end of the stage, or a peak without a collapse). Ambiguous when another hump comes
+/// within `q_tol` of the top: a record at least `max − q_tol` beyond a record below it, on
+/// either side of the largest (a plateau with rivals for its top; a smooth peak has none).
 pub fn detect(view: &StageView, cfg: &DetectConfig) -> Transition {
     let rows = view.rows();
     let kind = view.stage.kind;

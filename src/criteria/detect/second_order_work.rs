@@ -3,19 +3,6 @@
 //!   W2μ ≡ 0 because nothing touches), W2μ rises above zero and stays,
 //! - `w2_macro`: the same rule on the macro form `W2 = (dε_v dp + dε_q dq) V`.
 //!
-//! "Stays" is measured in the stage coordinate, not in records: the sign must hold over
-//! `w2_hold` of it (a φ, a strain, or `w2_hold` in cycles for a cyclic stage). Only
-//! significant increments count either way: an increment whose `|δσ|` (Frobenius norm of the
-//! increment of the stress tensor) is below `w2_noise` × the stage's median `|δσ|` — a stress
-//! reversal in a cyclic stage, the noise of a flowing sample — neither confirms nor breaks a
-//! held sign. The reported point is the first increment of the first held run, interpolated
-//! at the zero of W2 between it and the increment before it; more held runs make it
-//! ambiguous.
-//!
-//! NOTE: W2 belongs to the increment ending at its record, so its value sits at the midpoint of
-//! the increment. Under constant volume `w2_macro = V dq dε_q` and so fires at the peak of q;
-//! that is the criterion's behaviour, reported as it is.
-//!
 //! Owns: that rule and its defaults. May not touch: how W2 is computed.
 
 use super::crossing::{crossing_fraction, midpoints, HeldCrossing};
@@ -35,6 +22,19 @@ pub const DEFAULT_HOLD_CYCLES: f64 = 0.05;
 pub const DEFAULT_NOISE: f64 = 0.1;
 
 /// Both second-order-work detectors of a stage.
+///
+/// "Stays" is measured in the stage coordinate, not in records: the sign must hold over
+/// `w2_hold` of it (a φ, a strain, or `w2_hold` in cycles for a cyclic stage). Only
+/// significant increments count either way: an increment whose `|δσ|` (Frobenius norm of the
+/// increment of the stress tensor) is below `w2_noise` × the stage's median `|δσ|` — a stress
+/// reversal in a cyclic stage, the noise of a flowing sample — neither confirms nor breaks a
+/// held sign. The reported point is the first increment of the first held run, interpolated
+/// at the zero of W2 between it and the increment before it; more held runs make it
+/// ambiguous.
+///
+/// NOTE: W2 belongs to the increment ending at its record, so its value sits at the midpoint of
+/// the increment. Under constant volume `w2_macro = V dq dε_q` and so fires at the peak of q;
+/// that is the criterion's behaviour, reported as it is.
 pub fn detect(view: &StageView, cfg: &DetectConfig) -> Vec<Transition> {
     let rows = view.rows();
     let significant = significant_increments(rows, cfg.w2_noise);

@@ -1,26 +1,5 @@
 //! The force pass of one block of contacts, with the contact law evaluated in SIMD lanes.
 //!
-//! A block's contacts are taken [`CHUNK`] at a time, in three phases:
-//! 1. **screen** (one contact at a time): from the pair's 8-byte key and the two particles'
-//!    32-byte records `[x, r]` (`x = H s`, formed once a pass), the branch vector
-//!    `l = (x_j − x_i) + H img` and `|l|²`; a pair clearly apart is passed by (its 40-byte
-//!    contact is not read unless it separates now), any other is *hot*: `l`, `|l|²` and the
-//!    radii go into structure-of-arrays buffers, then a second loop over the hot pairs alone
-//!    adds `v_j − v_i`, `r_i ω_i + r_j ω_j`, the history `f_t` and the dashpot coefficient (so
-//!    a loose packing, where most listed pairs are apart, does not fetch them for every pair);
-//! 2. **law** (all hot contacts at once): the contact law of [`super::linear_spring`] as one loop
-//!    over those buffers, without a branch, so that the compiler runs it in vector lanes (four
-//!    contacts per AVX2 instruction where the processor has it, chosen at run time);
-//! 3. **scatter** (one contact at a time, in ascending contact order): the new history and
-//!    flags, the forces on the block's own particles, the cross-block shares and the
-//!    reductions.
-//!
-//! Every expression of phase 2 is the one of the scalar law (`LinearSpring::force`,
-//! `rotate_onto_plane`), operation for operation: IEEE arithmetic is exact per lane and Rust
-//! never fuses a multiply and an add, so the lanes give the scalar law's numbers bit for bit,
-//! on any processor (with or without AVX2). Phase 3 sums in contact order, as before: the
-//! result does not depend on the number of threads either.
-//!
 //! Owns: the evaluation of one block's contacts. May not touch: particle state (read only),
 //! other blocks' particles (their shares go to the cross-block buffer).
 
@@ -253,6 +232,27 @@ impl Buffers {
 /// Evaluates the contacts of the block whose first particle is `first`, adds their forces to
 /// the block's particles (and leaves the shares of particles beyond the block in `out`), and
 /// returns the block's reductions.
+///
+/// A block's contacts are taken [`CHUNK`] at a time, in three phases:
+/// 1. **screen** (one contact at a time): from the pair's 8-byte key and the two particles'
+///    32-byte records `[x, r]` (`x = H s`, formed once a pass), the branch vector
+///    `l = (x_j − x_i) + H img` and `|l|²`; a pair clearly apart is passed by (its 40-byte
+///    contact is not read unless it separates now), any other is *hot*: `l`, `|l|²` and the
+///    radii go into structure-of-arrays buffers, then a second loop over the hot pairs alone
+///    adds `v_j − v_i`, `r_i ω_i + r_j ω_j`, the history `f_t` and the dashpot coefficient (so
+///    a loose packing, where most listed pairs are apart, does not fetch them for every pair);
+/// 2. **law** (all hot contacts at once): the contact law of [`super::linear_spring`] as one loop
+///    over those buffers, without a branch, so that the compiler runs it in vector lanes (four
+///    contacts per AVX2 instruction where the processor has it, chosen at run time);
+/// 3. **scatter** (one contact at a time, in ascending contact order): the new history and
+///    flags, the forces on the block's own particles, the cross-block shares and the
+///    reductions.
+///
+/// Every expression of phase 2 is the one of the scalar law (`LinearSpring::force`,
+/// `rotate_onto_plane`), operation for operation: IEEE arithmetic is exact per lane and Rust
+/// never fuses a multiply and an add, so the lanes give the scalar law's numbers bit for bit,
+/// on any processor (with or without AVX2). Phase 3 sums in contact order, as before: the
+/// result does not depend on the number of threads either.
 pub(super) fn block_pass(
     st: BlockState<'_>,
     first: usize,

@@ -1,21 +1,6 @@
 //! Particle size distributions (PSD): the forms of the `.jam` `psd` key, their analytical
 //! moments and mass-passing curves, and seeded sampling of diameters.
 //!
-//! Conventions (say them once, because sand people think by mass and simulations count by
-//! number):
-//! - `Mono`, `Uniform`, `Bidisperse` and `Lognormal` are distributions **by number**: they give
-//!   the probability that one particle drawn at random has a given diameter.
-//! - `Table` is a sieve curve **by mass** (percentage of the sample's mass passing each sieve),
-//!   as a laboratory grading is. Between two sieve sizes the percentage passing is interpolated
-//!   **linearly in the diameter d**, i.e. the mass density per unit diameter is constant in each
-//!   sieve interval. Sampling draws particles by number, so the mass density `m(d)` is converted
-//!   to the number density `n(d) ∝ m(d) / d³` (a particle of diameter d has mass ∝ d³). Reading
-//!   the table as a number distribution would make the sample far too coarse by mass (the tests
-//!   show by how much).
-//! - `Lognormal { median_m, sigma }`: ln d is normal by number with mean `ln median_m` and
-//!   standard deviation `sigma`, **truncated at ±3σ** (so `d ∈ [median e^{-3σ}, median e^{3σ}]`);
-//!   all moments and curves below include the truncation.
-//!
 //! Owns: the PSD forms, reading a sieve table from CSV, and sampling. May not touch: positions,
 //! cells, the engine.
 
@@ -33,6 +18,21 @@ pub const LOGNORMAL_TRUNCATION_SIGMAS: f64 = 3.0;
 pub const LOGNORMAL_SIGMA_MAX: f64 = 2.0;
 
 /// A particle size distribution. Diameters in metres.
+///
+/// Conventions (say them once, because sand people think by mass and simulations count by
+/// number):
+/// - `Mono`, `Uniform`, `Bidisperse` and `Lognormal` are distributions **by number**: they give
+///   the probability that one particle drawn at random has a given diameter.
+/// - `Table` is a sieve curve **by mass** (percentage of the sample's mass passing each sieve),
+///   as a laboratory grading is. Between two sieve sizes the percentage passing is interpolated
+///   **linearly in the diameter d**, i.e. the mass density per unit diameter is constant in each
+///   sieve interval. Sampling draws particles by number, so the mass density `m(d)` is converted
+///   to the number density `n(d) ∝ m(d) / d³` (a particle of diameter d has mass ∝ d³). Reading
+///   the table as a number distribution would make the sample far too coarse by mass (the tests
+///   show by how much).
+/// - `Lognormal { median_m, sigma }`: ln d is normal by number with mean `ln median_m` and
+///   standard deviation `sigma`, **truncated at ±3σ** (so `d ∈ [median e^{-3σ}, median e^{3σ}]`);
+///   all moments and curves below include the truncation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Psd {
     /// All particles of diameter `d_m`.

@@ -4,6 +4,7 @@
 //! Owns: the per-particle contact counts `z_i`, `C^r`, `C*`, `Z_m` in the paper's and in
 //! Thornton's form, the sliding fraction `f_s` and `Z_iso`. May not touch: the record.
 
+use crate::engine::contact::linear_spring::SLIDING_TOLERANCE;
 use crate::engine::record::ContactRecord;
 
 /// Contact count `z_i` of every particle. A contact of a particle with its own periodic image
@@ -64,12 +65,13 @@ pub fn coordination(counts: &[u32]) -> Coordination {
 }
 
 /// Whether a contact's tangential force sits on the Coulomb limit: the integrator's cap flag,
-/// or `|f_t| ≥ (1 − 1e-9) μ f_n` (the spec's tolerance) for a contact whose flag was lost.
+/// or `|f_t| ≥ (1 − ε) μ f_n`, ε the integrator's own [`SLIDING_TOLERANCE`] (10⁻⁹, the spec's),
+/// for a contact whose flag was lost.
 #[inline]
 pub fn is_sliding(c: &ContactRecord, friction: f64) -> bool {
     c.sliding
         || (c.normal_force_n > 0.0
-            && c.tangential_force.norm() >= (1.0 - 1e-9) * friction * c.normal_force_n)
+            && c.tangential_force.norm() >= (1.0 - SLIDING_TOLERANCE) * friction * c.normal_force_n)
 }
 
 /// Sliding fraction `f_s`: the share of the contacts on the Coulomb limit. With `μ = 0` every

@@ -48,6 +48,8 @@ use std::time::Instant;
 /// The harness's flags (see the module doc).
 #[derive(Parser)]
 #[command(name = "lammps_compare", about = "jam side by side with LAMMPS")]
+// The scripts pass defaults that a user's own arguments after them replace (`--scaling-n 0`).
+#[command(args_override_self = true)]
 struct Args {
     /// The small protocol of the smoke test.
     #[arg(long)]

@@ -27,6 +27,7 @@ use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::file::metadata::ParquetMetaData;
 use parquet::file::statistics::Statistics;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -389,8 +390,11 @@ pub fn read_frames(dir: &Path, records: &[u32]) -> Result<Vec<Frame>, OutputErro
     Ok(frames)
 }
 
-/// Rows `[start, end)` of one record's run in a batch sorted by record.
-fn record_runs(rec: &[u32]) -> Vec<(u32, usize, usize)> {
+/// One record's rows in a batch sorted by record: (record, start, end), rows `[start, end)`.
+type RecordRun = (u32, usize, usize);
+
+/// The [`RecordRun`]s of a batch sorted by record.
+fn record_runs(rec: &[u32]) -> Vec<RecordRun> {
     let mut runs = Vec::new();
     let mut start = 0;
     for k in 1..=rec.len() {
@@ -407,60 +411,66 @@ fn read_particle_batch(
     b: &RecordBatch,
     frames: &mut [Frame],
 ) -> Result<(), OutputError> {
-    let rec = u32_col(path, b, "record")?;
-    let runs = record_runs(&rec);
-    if !runs.iter().any(|r| frames.iter().any(|f| f.record == r.0)) {
+    let Some(runs) = wanted_runs(path, b, frames)? else {
         return Ok(());
-    }
+    };
     let position = vec_col(path, b, ["x", "y", "z"])?;
     let wrapped = vec_col(path, b, ["xw", "yw", "zw"])?;
     let velocity = vec_col(path, b, ["vx", "vy", "vz"])?;
     let spin = vec_col(path, b, ["wx", "wy", "wz"])?;
     let force = vec_col(path, b, ["fx", "fy", "fz"])?;
-    let opt_f64 = |name: &str| -> Result<Option<Vec<f64>>, OutputError> {
-        b.column_by_name(name)
-            .map(|_| f64_col(path, b, name))
-            .transpose()
-    };
-    let radius = opt_f64("radius")?;
-    let mass = opt_f64("mass")?;
-    let contacts = b
-        .column_by_name("contacts")
-        .map(|_| u32_col(path, b, "contacts"))
-        .transpose()?;
-    let rattler = b
-        .column_by_name("rattler")
-        .map(|_| bool_col(path, b, "rattler"))
-        .transpose()?;
+    let radius = optional(path, b, "radius", f64_col)?;
+    let mass = optional(path, b, "mass", f64_col)?;
+    let contacts = optional(path, b, "contacts", u32_col)?;
+    let rattler = optional(path, b, "rattler", bool_col)?;
     for (r, s, e) in runs {
         let Some(fr) = frames.iter_mut().find(|f| f.record == r) else {
             continue;
         };
-        let take_v = |v: &Option<Vec<Vector>>| v.as_ref().map(|v| v[s..e].to_vec());
-        let take_f = |v: &Option<Vec<f64>>| v.as_ref().map(|v| v[s..e].to_vec());
-        extend(&mut fr.position, take_v(&position));
-        extend(&mut fr.wrapped, take_v(&wrapped));
-        extend(&mut fr.velocity, take_v(&velocity));
-        extend(&mut fr.spin, take_v(&spin));
-        extend(&mut fr.force, take_v(&force));
-        extend(&mut fr.radius, take_f(&radius));
-        extend(&mut fr.mass, take_f(&mass));
-        extend(
-            &mut fr.contacts,
-            contacts.as_ref().map(|v| v[s..e].to_vec()),
-        );
-        extend(&mut fr.rattler, rattler.as_ref().map(|v| v[s..e].to_vec()));
+        extend(&mut fr.position, &position, s..e);
+        extend(&mut fr.wrapped, &wrapped, s..e);
+        extend(&mut fr.velocity, &velocity, s..e);
+        extend(&mut fr.spin, &spin, s..e);
+        extend(&mut fr.force, &force, s..e);
+        extend(&mut fr.radius, &radius, s..e);
+        extend(&mut fr.mass, &mass, s..e);
+        extend(&mut fr.contacts, &contacts, s..e);
+        extend(&mut fr.rattler, &rattler, s..e);
     }
     Ok(())
 }
 
-/// Appends `more` to `into` (a frame may span several batches).
-fn extend<T>(into: &mut Option<Vec<T>>, more: Option<Vec<T>>) {
-    if let Some(m) = more {
-        match into {
-            Some(v) => v.extend(m),
-            None => *into = Some(m),
-        }
+/// The record runs of a batch (see [`record_runs`]), or `None` when none of them is one of
+/// the `frames` asked for (the batch is skipped without reading its other columns).
+fn wanted_runs(
+    path: &Path,
+    b: &RecordBatch,
+    frames: &[Frame],
+) -> Result<Option<Vec<RecordRun>>, OutputError> {
+    let rec = u32_col(path, b, "record")?;
+    let runs = record_runs(&rec);
+    let wanted = runs.iter().any(|r| frames.iter().any(|f| f.record == r.0));
+    Ok(wanted.then_some(runs))
+}
+
+/// The column `name` read by `read`, or `None` when the batch does not have it (a dump
+/// without that field).
+fn optional<T>(
+    path: &Path,
+    b: &RecordBatch,
+    name: &str,
+    read: fn(&Path, &RecordBatch, &str) -> Result<Vec<T>, OutputError>,
+) -> Result<Option<Vec<T>>, OutputError> {
+    b.column_by_name(name)
+        .map(|_| read(path, b, name))
+        .transpose()
+}
+
+/// Appends rows `rows` of `column` to `into` (a frame may span several batches).
+fn extend<T: Clone>(into: &mut Option<Vec<T>>, column: &Option<Vec<T>>, rows: Range<usize>) {
+    if let Some(c) = column {
+        into.get_or_insert_with(Vec::new)
+            .extend_from_slice(&c[rows]);
     }
 }
 
@@ -469,11 +479,9 @@ fn read_contact_batch(
     b: &RecordBatch,
     frames: &mut [Frame],
 ) -> Result<(), OutputError> {
-    let rec = u32_col(path, b, "record")?;
-    let runs = record_runs(&rec);
-    if !runs.iter().any(|r| frames.iter().any(|f| f.record == r.0)) {
+    let Some(runs) = wanted_runs(path, b, frames)? else {
         return Ok(());
-    }
+    };
     let i = u32_col(path, b, "i")?;
     let j = u32_col(path, b, "j")?;
     let branch = vec_col(path, b, ["branch_x", "branch_y", "branch_z"])?.unwrap_or_default();
@@ -492,7 +500,7 @@ fn read_contact_batch(
             ft_n: ft[k],
             sliding: sliding[k],
         });
-        extend(&mut fr.network, Some(rows.collect()));
+        fr.network.get_or_insert_with(Vec::new).extend(rows);
     }
     Ok(())
 }

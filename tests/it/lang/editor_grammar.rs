@@ -4,8 +4,9 @@
 //! where they are. TextMate scans a line by taking, at each position, the earliest match of
 //! its patterns (the first pattern on a tie); the scanner below does the same.
 
+use crate::experiments_compile::jam_files;
 use regex::Regex;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// One pattern: its regex and the scope of the whole match or of capture groups.
 struct Rule {
@@ -139,17 +140,6 @@ fn every_unit_follows_its_number() {
             "{line}: {tokens:?}"
         );
         assert!(scoped(unit, "keyword.other.unit.jam"), "{line}: {tokens:?}");
-    }
-}
-
-fn jam_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            jam_files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "jam") {
-            out.push(p);
-        }
     }
 }
 

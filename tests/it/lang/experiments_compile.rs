@@ -6,7 +6,8 @@ use jam::batch::plan;
 use jam::program::{compile_file, Overrides};
 use std::path::{Path, PathBuf};
 
-fn jam_files(dir: &Path, out: &mut Vec<PathBuf>) {
+/// Every `.jam` file below `dir`, into `out` (unsorted).
+pub(crate) fn jam_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         if p.is_dir() {

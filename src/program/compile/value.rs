@@ -293,6 +293,24 @@ impl Compiler {
         Some(x)
     }
 
+    /// A statement's value of `key` in SI, of the kind `expect` says, refused unless positive
+    /// (as [`Compiler::positive`] for a block entry's value).
+    pub(super) fn positive_scalar(
+        &mut self,
+        env: &Env,
+        key: &str,
+        s: &Scalar,
+        expect: Expect,
+    ) -> Option<f64> {
+        let origin = self.main.clone();
+        let (x, sv) = self.scalar_number(env, key, s, &origin, expect)?;
+        if x <= 0.0 {
+            self.range_err(key, &sv, x, "positive");
+            return None;
+        }
+        Some(x)
+    }
+
     /// The value of `key` in a block, with overrides applied.
     pub(super) fn key_value(
         &self,

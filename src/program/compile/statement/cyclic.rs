@@ -21,12 +21,7 @@ impl Compiler {
         let start_phi = *phi;
         stage.kind = StageKind::Cyclic;
         let amplitude = self.stress(env, "q", q)?;
-        let origin = self.main.clone();
-        let (w, sv) = self.scalar_number(env, "omega", omega, &origin, OMEGA)?;
-        if w <= 0.0 {
-            self.range_err("omega", &sv, w, "positive");
-            return None;
-        }
+        let w = self.positive_scalar(env, "omega", omega, OMEGA)?;
         let side = match lateral {
             Some(l) => self.lateral(env, l)?,
             None => AxisControl::ConstantVolume,
@@ -103,14 +98,7 @@ impl Compiler {
         };
         let cap = match max_rate.first() {
             None => CYCLIC_MAX_RATE_PER_S,
-            Some(s) => {
-                let (r, sv) = self.scalar_number(env, "max rate", s, &origin, STRAIN_RATE)?;
-                if r <= 0.0 {
-                    self.range_err("max rate", &sv, r, "positive");
-                    return None;
-                }
-                r
-            }
+            Some(s) => self.positive_scalar(env, "max rate", s, STRAIN_RATE)?,
         };
         Some((g, cap))
     }

@@ -125,23 +125,11 @@ impl Compiler {
     }
 
     pub(super) fn strain_rate(&mut self, env: &Env, s: &Scalar) -> Option<f64> {
-        let origin = self.main.clone();
-        let (x, sv) = self.scalar_number(env, "rate", s, &origin, STRAIN_RATE)?;
-        if x <= 0.0 {
-            self.range_err("rate", &sv, x, "positive");
-            return None;
-        }
-        Some(x)
+        self.positive_scalar(env, "rate", s, STRAIN_RATE)
     }
 
     pub(super) fn stress(&mut self, env: &Env, key: &str, s: &Scalar) -> Option<f64> {
-        let origin = self.main.clone();
-        let (x, sv) = self.scalar_number(env, key, s, &origin, STRESS)?;
-        if x <= 0.0 {
-            self.range_err(key, &sv, x, "positive");
-            return None;
-        }
-        Some(x)
+        self.positive_scalar(env, key, s, STRESS)
     }
 
     pub(super) fn lateral(&mut self, env: &Env, l: &Lateral) -> Option<AxisControl> {

@@ -79,29 +79,30 @@ struct DataFile<'a> {
     velocities: Vec<(u64, usize, Vector)>,
 }
 
-/// One data line's tokens, with the line number for its errors.
+/// One data line's tokens, with the file and line number for its errors.
 struct Tokens<'t> {
+    source: &'t str,
     line: usize,
     tokens: Vec<&'t str>,
 }
 
 impl Tokens<'_> {
-    fn num(&self, k: usize, what: &str, source: &str) -> Result<f64, SampleError> {
+    fn num(&self, k: usize, what: &str) -> Result<f64, SampleError> {
         let t = self.tokens[k];
         t.parse::<f64>().map_err(|_| {
             SampleError::parse(
-                source,
+                self.source,
                 self.line,
                 format!("expected a number for {what}, found `{t}`"),
             )
         })
     }
 
-    fn int(&self, k: usize, what: &str, source: &str) -> Result<i64, SampleError> {
+    fn int(&self, k: usize, what: &str) -> Result<i64, SampleError> {
         let t = self.tokens[k];
         t.parse::<i64>().map_err(|_| {
             SampleError::parse(
-                source,
+                self.source,
                 self.line,
                 format!("expected an integer for {what}, found `{t}`"),
             )
@@ -155,6 +156,7 @@ impl<'a> DataFile<'a> {
             return Ok(());
         }
         let t = Tokens {
+            source: self.source,
             line: line_no,
             tokens: body.split_whitespace().collect(),
         };
@@ -202,7 +204,7 @@ impl<'a> DataFile<'a> {
         let keyword = tokens[n_num..].join(" ");
         match keyword.as_str() {
             "atoms" => {
-                let n = t.int(0, "the number of atoms", self.source)?;
+                let n = t.int(0, "the number of atoms")?;
                 if n < 0 {
                     return Err(self.err(t.line, format!("negative atom count {n}")));
                 }
@@ -216,11 +218,7 @@ impl<'a> DataFile<'a> {
                         format!("expected three tilt factors before `xy xz yz`, found {n_num}"),
                     ));
                 }
-                self.tilt = (
-                    t.num(0, "xy", self.source)?,
-                    t.num(1, "xz", self.source)?,
-                    t.num(2, "yz", self.source)?,
-                );
+                self.tilt = (t.num(0, "xy")?, t.num(1, "xz")?, t.num(2, "yz")?);
             }
             "" => {
                 return Err(self.err(
@@ -241,8 +239,8 @@ impl<'a> DataFile<'a> {
                 format!("expected two numbers before `{keyword}`, found {n_num}"),
             ));
         }
-        let lo = t.num(0, "the lower bound", self.source)?;
-        let hi = t.num(1, "the upper bound", self.source)?;
+        let lo = t.num(0, "the lower bound")?;
+        let hi = t.num(1, "the upper bound")?;
         if !(hi - lo > 0.0 && lo.is_finite() && hi.is_finite()) {
             return Err(self.err(
                 t.line,
@@ -269,11 +267,10 @@ impl<'a> DataFile<'a> {
                 ),
             ));
         }
-        let src = self.source;
-        let id = t.int(0, "the atom id", src)?;
-        t.int(1, "the atom type", src)?;
-        let d = t.num(2, "the diameter", src)?;
-        let rho = t.num(3, "the density", src)?;
+        let id = t.int(0, "the atom id")?;
+        t.int(1, "the atom type")?;
+        let d = t.num(2, "the diameter")?;
+        let rho = t.num(3, "the density")?;
         if !(d.is_finite() && d > 0.0) {
             return Err(self.err(
                 t.line,
@@ -283,13 +280,9 @@ impl<'a> DataFile<'a> {
         if !(rho.is_finite() && rho > 0.0) {
             return Err(self.err(t.line, format!("expected a positive density, found {rho}")));
         }
-        let x = Vector::new(
-            t.num(4, "x", src)?,
-            t.num(5, "y", src)?,
-            t.num(6, "z", src)?,
-        );
+        let x = Vector::new(t.num(4, "x")?, t.num(5, "y")?, t.num(6, "z")?);
         for k in 7..n {
-            t.int(k, "an image flag", src)?;
+            t.int(k, "an image flag")?;
         }
         if id < 1 {
             return Err(self.err(t.line, format!("expected an atom id ≥ 1, found {id}")));
@@ -309,15 +302,10 @@ impl<'a> DataFile<'a> {
                 ),
             ));
         }
-        let src = self.source;
-        let id = t.int(0, "the atom id", src)?;
-        let v = Vector::new(
-            t.num(1, "vx", src)?,
-            t.num(2, "vy", src)?,
-            t.num(3, "vz", src)?,
-        );
+        let id = t.int(0, "the atom id")?;
+        let v = Vector::new(t.num(1, "vx")?, t.num(2, "vy")?, t.num(3, "vz")?);
         for k in 4..7 {
-            t.num(k, "an angular velocity", src)?;
+            t.num(k, "an angular velocity")?;
         }
         self.velocities.push((id.max(0) as u64, t.line, v));
         Ok(())
